@@ -2,7 +2,7 @@
 
 use clap::Args;
 use glam::Vec3;
-use multibounce::models::{self, Estimator, MisPdf, Options};
+use multibounce::models::{self, Estimator, MisPdf, Options, Sampler};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
 
 /// The material: model, microsurface, Fresnel and bounce limits.
@@ -37,6 +37,11 @@ pub struct MaterialArgs {
     /// Eval estimator of cui2023 and wang2022: pt (unidirectional) or bdpt (bidirectional).
     #[arg(long, default_value = "pt", value_parser = parse_estimator)]
     pub estimator: Estimator,
+    /// Sampler and roulette of cui2023 and bitterli2022: walk (the random walk's sampler
+    /// with the model's MIS pdf, exit roulette; the default, faster at equal time) or paper
+    /// (the paper's Algorithm 2 sampler and the released depth roulette).
+    #[arg(long, default_value = "walk", value_parser = parse_sampler)]
+    pub sampler: Sampler,
     /// Uncorrelated masking-shadowing (single: G1 G1, wang2022: products of G1).
     #[arg(long)]
     pub uncorrelated: bool,
@@ -66,7 +71,8 @@ impl MaterialArgs {
 
 /// Builds one model by name with the command line's options.
 pub fn build(name: &str, params: Params, m: &MaterialArgs) -> Result<Box<dyn Brdf>, String> {
-    let options = Options { estimator: m.estimator, mis_pdf: m.mis_pdf, uncorrelated: m.uncorrelated };
+    let options =
+        Options { estimator: m.estimator, mis_pdf: m.mis_pdf, sampler: m.sampler, uncorrelated: m.uncorrelated };
     models::build_with(name, params, options).map_err(|e| e.to_string())
 }
 
@@ -104,6 +110,11 @@ pub fn parse_fresnel(s: &str) -> Result<Fresnel, String> {
 pub fn parse_max_order(s: &str) -> Result<u32, String> {
     let k: u32 = s.trim().parse().map_err(|_| format!("'{s}' is not an integer: expected 1..=256"))?;
     if (1..=256).contains(&k) { Ok(k) } else { Err(format!("{k} is out of range: expected 1..=256")) }
+}
+
+/// A clap value parser.
+pub fn parse_sampler(s: &str) -> Result<Sampler, String> {
+    s.parse().map_err(|e: multibounce::ParamError| e.to_string())
 }
 
 /// A clap value parser.

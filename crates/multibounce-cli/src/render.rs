@@ -2,9 +2,9 @@
 
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
-use multibounce::models::{self, Estimator, MisPdf, Options};
+use multibounce::models::{self, Estimator, MisPdf, Options, Sampler};
 use multibounce::{Distribution, Microfacet};
-use multibounce_cli::material::{parse_count, parse_estimator, parse_mis_pdf};
+use multibounce_cli::material::{parse_count, parse_estimator, parse_mis_pdf, parse_sampler};
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{Conductor, RenderSettings, Scene, Stats, pbrt};
@@ -40,6 +40,10 @@ pub struct RenderArgs {
     /// MIS pdf of cui2023: h-function or lambert.
     #[arg(long, default_value = "h-function", value_parser = parse_mis_pdf)]
     pub mis_pdf: MisPdf,
+    /// Sampler of cui2023 and bitterli2022: walk (default) or paper (Algorithm 2 and the
+    /// released roulette, to reproduce the paper).
+    #[arg(long, default_value = "walk", value_parser = parse_sampler)]
+    pub sampler: Sampler,
     /// Samples per pixel (default: the scene's; in --time mode, a cap).
     #[arg(long, value_parser = parse_count)]
     pub spp: Option<u64>,
@@ -83,7 +87,7 @@ pub const INTERRUPTED: &str = "interrupted";
 /// The settings a saved state must share to be resumed.
 fn description(a: &RenderArgs, scene: &Scene, model: Option<&str>) -> String {
     format!(
-        "scene={} model={} alpha={:?} distribution={} max_order={} estimator={:?} mis_pdf={:?} resolution={}x{} max_depth={} seed={}",
+        "scene={} model={} alpha={:?} distribution={} max_order={} estimator={:?} mis_pdf={:?} sampler={} resolution={}x{} max_depth={} seed={}",
         a.scene,
         model.unwrap_or("(scene)"),
         a.alpha,
@@ -91,6 +95,7 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<&str>) -> String {
         a.max_order,
         a.estimator,
         a.mis_pdf,
+        a.sampler,
         scene.width,
         scene.height,
         scene.max_depth,
@@ -101,7 +106,7 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<&str>) -> String {
 /// Loads the scene and applies the command line's overrides.
 pub fn load_scene(a: &RenderArgs, model: Option<&str>) -> Result<Scene, String> {
     let distribution: Distribution = a.distribution.parse().map_err(|e: multibounce::ParamError| e.to_string())?;
-    let options = Options { estimator: a.estimator, mis_pdf: a.mis_pdf, uncorrelated: false };
+    let options = Options { estimator: a.estimator, mis_pdf: a.mis_pdf, sampler: a.sampler, uncorrelated: false };
     if let Some(m) = model
         && !models::MODEL_NAMES.contains(&m)
     {

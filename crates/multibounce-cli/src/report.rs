@@ -58,7 +58,7 @@ fn machine() -> String {
 fn choice(model: &str, estimator: Estimator, mis_pdf: MisPdf) -> ModelChoice {
     ModelChoice {
         model: model.into(),
-        options: Options { estimator, mis_pdf, uncorrelated: false },
+        options: Options { estimator, mis_pdf, ..Options::default() },
         max_bounces: 10,
         distribution: Distribution::Ggx,
     }

@@ -17,6 +17,7 @@
 
 use crate::error::ParamError;
 use crate::spectrum::Rgb;
+use glam::Vec3A;
 
 /// Measured metals: `(name, eta RGB, k RGB)`.
 #[allow(clippy::approx_constant)] // Cr k = 3.14 is a measurement, not pi
@@ -105,9 +106,7 @@ impl Fresnel {
                 let t = (1.0 - c).powi(5);
                 f0 + (Rgb::ONE - f0) * t
             }
-            Self::Conductor { eta, k } => {
-                Rgb::new(conductor(c, eta.x, k.x), conductor(c, eta.y, k.y), conductor(c, eta.z, k.z))
-            }
+            Self::Conductor { eta, k } => conductor(c, eta, k),
         }
     }
 
@@ -119,12 +118,42 @@ impl Fresnel {
 }
 
 /// Unpolarised reflectance of a conductor `n = eta + i k` seen from vacuum at incidence
-/// cosine `c`. With `n^2 - sin^2 = (a + i b)^2`:
-/// `Rs = ((c - a)^2 + b^2) / ((c + a)^2 + b^2)` and
-/// `Rp = Rs ((a - s t)^2 + b^2) / ((a + s t)^2 + b^2)` with `s t = sin^2 / c`
-/// (Born and Wolf, Principles of Optics, section 14.2), evaluated in f64.
-fn conductor(c: f32, eta: f32, k: f32) -> f32 {
-    let c = c as f64;
+/// cosine `c`, for the three channels at once. With `n^2 - sin^2 = (a + i b)^2` and
+/// `t = |n^2 - sin^2| = a^2 + b^2`:
+/// `Rs = (t + c^2 - 2 a c) / (t + c^2 + 2 a c)` and
+/// `Rp = Rs (t c^2 - 2 a c s^2 + s^4) / (t c^2 + 2 a c s^2 + s^4)` (Born and Wolf,
+/// Principles of Optics, section 14.2, multiplied through by `c^2` so that grazing
+/// incidence needs no division by `c`). Only `a` is needed; it is taken as
+/// `sqrt((t + re) / 2)` where `re >= 0` and as `(im / 2) / sqrt((t - re) / 2)` where
+/// `re < 0`, so that neither form cancels. In f32 lanes: within 2e-6 of the f64
+/// evaluation [`conductor_f64`] for every preset and absorbing material (tested; up to 2e-3
+/// for a non-absorbing `eta <= 1` at its critical angle, where `sqrt(re)` is ill-conditioned).
+#[inline]
+fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
+    let (eta, k) = (Vec3A::from(eta), Vec3A::from(k));
+    let c2 = c * c;
+    let s2 = (1.0 - c) * (1.0 + c);
+    let re = eta * eta - k * k - Vec3A::splat(s2);
+    let im = 2.0 * eta * k;
+    let t = (re * re + im * im).map(f32::sqrt);
+    let a_plus = (0.5 * (t + re)).max(Vec3A::ZERO).map(f32::sqrt);
+    let b_minus = (0.5 * (t - re)).max(Vec3A::ZERO).map(f32::sqrt);
+    let a_minus = Vec3A::select(b_minus.cmpgt(Vec3A::ZERO), 0.5 * im / b_minus, Vec3A::ZERO);
+    let a = Vec3A::select(re.cmpge(Vec3A::ZERO), a_plus, a_minus);
+    let two_ac = 2.0 * c * a;
+    let rs = (t + Vec3A::splat(c2) - two_ac) / (t + Vec3A::splat(c2) + two_ac);
+    let (tc2, s4) = (t * c2, Vec3A::splat(s2 * s2));
+    let rp = rs * (tc2 - two_ac * s2 + s4) / (tc2 + two_ac * s2 + s4);
+    let r = 0.5 * (rs + rp);
+    // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
+    Rgb::from(Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE))
+}
+
+/// The same reflectance in f64 per channel, written as the textbook formula: the reference
+/// the f32 lanes are tested against.
+#[must_use]
+pub fn conductor_f64(c: f32, eta: f32, k: f32) -> f32 {
+    let c = c.clamp(0.0, 1.0) as f64;
     let (eta, k) = (eta as f64, k as f64);
     let s2 = 1.0 - c * c;
     // (a + i b)^2 = eta^2 - k^2 - s2 + 2 i eta k.
@@ -192,5 +221,40 @@ impl std::fmt::Display for Fresnel {
                 write!(f, "conductor:{},{},{}:{},{},{}", eta.x, eta.y, eta.z, k.x, k.y, k.z)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The f32 lanes against the f64 textbook formula, every preset and a sweep of
+    /// materials (dielectric-like k = 0, k >> eta, eta near 1, large eta), 2001 cosines.
+    #[test]
+    fn f32_conductor_matches_f64_formula() {
+        let mut materials: Vec<(f32, f32)> =
+            PRESETS.iter().flat_map(|(_, e, k)| (0..3).map(|i| (e[i], k[i]))).collect();
+        for eta in [0.01f32, 0.2, 0.99, 1.0, 1.5, 3.0, 20.0, 999.0] {
+            for k in [0.0f32, 1e-3, 0.5, 1.0, 4.0, 10.0, 999.0] {
+                materials.push((eta, k));
+            }
+        }
+        let mut worst = 0.0f32;
+        for (eta, k) in materials {
+            let f = Fresnel::conductor(Rgb::splat(eta), Rgb::splat(k)).unwrap();
+            for i in 0..=2000 {
+                let c = i as f32 / 2000.0;
+                let (got, want) = (f.eval(c).x, conductor_f64(c, eta, k));
+                assert!(got.is_finite(), "eta {eta} k {k} cos {c}: {got}");
+                worst = worst.max((got - want).abs());
+                // Without absorption and with eta <= 1 (not a metal) a = sqrt(re) is
+                // ill-conditioned where re = eta^2 - sin^2 crosses 0 (the critical
+                // angle; grazing for eta = 1): f32 rounding of eta^2 alone moves the
+                // result by up to 2e-3 there.
+                let tol = if k < 0.1 && eta <= 1.0 { 5e-3 } else { 2e-6 };
+                assert!((got - want).abs() < tol, "eta {eta} k {k} cos {c}: f32 {got} vs f64 {want}");
+            }
+        }
+        assert!(worst > 0.0, "the comparison compared nothing");
     }
 }

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use glam::Vec3;
 use multibounce::models::energy::{self, EnergyTable, alpha_at, compute_albedo, mu_at};
-use multibounce::models::{Bitterli2022, Cui2023, Estimator, Options, Single, Wang2022, build_with};
+use multibounce::models::{Bitterli2022, Cui2023, Estimator, Options, Sampler, Single, Wang2022, build_with};
 use multibounce::sampling::stream;
 use multibounce::testing::{albedo, albedo_by_eval, albedo_quadrature, eval_mean};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
@@ -64,8 +64,16 @@ fn bitterli2022_agrees_with_cui2023_per_order() {
         let p = params(mf, fresnel, 10);
         agree_per_order(&Bitterli2022::new(p), &Cui2023::new(p), theta, 100_000, 300 + 2 * i as u64);
         let wi = dir(theta, 0.0);
-        let a = albedo(&Bitterli2022::new(p), wi, 200_000, 5, &mut stream(310, i as u64));
-        let b = albedo(&Cui2023::new(p), wi, 200_000, 5, &mut stream(311, i as u64));
+        // Their own position-free samplers (the default for both is the same random walk).
+        let a = albedo(
+            &Bitterli2022 { sampler: Sampler::Paper, ..Bitterli2022::new(p) },
+            wi,
+            200_000,
+            5,
+            &mut stream(310, i as u64),
+        );
+        let b =
+            albedo(&Cui2023 { sampler: Sampler::Paper, ..Cui2023::new(p) }, wi, 200_000, 5, &mut stream(311, i as u64));
         for k in 0..5 {
             let s = a.order_stderr[k].hypot(b.order_stderr[k]);
             assert_close(&format!("bitterli albedo order {}", k + 1), a.order_value[k], b.order_value[k], s, 2e-4);

@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use glam::Vec3;
-use multibounce::models::{Cui2023, Heitz2016, Single, build};
+use multibounce::models::{Cui2023, Heitz2016, Options, Sampler, Single, build, build_with};
 use multibounce::sampling::stream;
 use multibounce::testing::{
     HemisphereGrid, albedo, albedo_quadrature, chi2_sample_vs_pdf, chi2_weighted_sample_vs_eval, eval_mean,
@@ -13,7 +13,10 @@ use multibounce::testing::{
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet};
 
 fn furnace(model: &str, mf: Microfacet, theta: f32, samples: u64) {
-    let brdf = build(model, params(mf, Fresnel::One, 256)).unwrap();
+    // cui2023's own Algorithm 2 sampler: its default sampler is the random walk of
+    // heitz2016, which that model's furnace covers.
+    let options = Options { sampler: Sampler::Paper, ..Options::default() };
+    let brdf = build_with(model, params(mf, Fresnel::One, 256), options).unwrap();
     let mut rng = stream(17, (theta * 10.0) as u64);
     let e = albedo(brdf.as_ref(), dir(theta, 15.0), samples, 0, &mut rng);
     assert_close(&format!("{model} furnace {mf:?} theta {theta}"), e.value, 1.0, e.stderr, 1e-3);
@@ -100,6 +103,11 @@ fn one_bounce_albedo_of_cui2023_matches_quadrature_of_single() {
     }
 }
 
+/// cui2023 with the paper's Algorithm 2 sampler and released roulette.
+fn cui_paper(p: multibounce::Params) -> Cui2023 {
+    Cui2023 { sampler: Sampler::Paper, ..Cui2023::new(p) }
+}
+
 /// Configurations for the cross-checks: (surface, fresnel, theta_i).
 fn cross_configs() -> Vec<(Microfacet, Fresnel, f32)> {
     vec![
@@ -115,7 +123,8 @@ fn per_order_albedo_of_cui2023_agrees_with_heitz2016() {
     for (i, (mf, fresnel, theta)) in cross_configs().into_iter().enumerate() {
         let wi = dir(theta, 10.0);
         let p = params(mf, fresnel, 10);
-        let a = albedo(&Cui2023::new(p), wi, 300_000, 5, &mut stream(7, i as u64));
+        // Algorithm 2: the default sampler is heitz2016's own walk, nothing to compare.
+        let a = albedo(&cui_paper(p), wi, 300_000, 5, &mut stream(7, i as u64));
         let b = albedo(&Heitz2016::new(p), wi, 300_000, 5, &mut stream(8, i as u64));
         for k in 0..5 {
             let sigma = a.order_stderr[k].hypot(b.order_stderr[k]);
@@ -131,12 +140,15 @@ fn per_order_eval_of_cui2023_agrees_with_heitz2016() {
         for (j, (to, phi)) in [(20.0, 180.0), (60.0, 90.0), (75.0, 0.0)].into_iter().enumerate() {
             let (wi, wo) = (dir(theta, 0.0), dir(to, phi));
             let seq = (i * 10 + j) as u64;
-            let a = eval_mean(&Cui2023::new(p), wi, wo, 200_000, 5, &mut stream(9, seq));
             let b = eval_mean(&Heitz2016::new(p), wi, wo, 200_000, 5, &mut stream(10, seq));
-            for k in 0..5 {
-                let sigma = a.order_stderr[k].hypot(b.order_stderr[k]);
-                let what = format!("eval order {} {mf:?} wi {theta} wo {to},{phi}", k + 1);
-                assert_close(&what, a.order_value[k], b.order_value[k], sigma, 1e-4 * (1.0 + b.order_value[0]));
+            // Both roulettes: the exit roulette (default) and the released depth roulette.
+            for (r, cui) in [Cui2023::new(p), cui_paper(p)].into_iter().enumerate() {
+                let a = eval_mean(&cui, wi, wo, 200_000, 5, &mut stream(9 + 100 * r as u64, seq));
+                for k in 0..5 {
+                    let sigma = a.order_stderr[k].hypot(b.order_stderr[k]);
+                    let what = format!("eval order {} {:?} {mf:?} wi {theta} wo {to},{phi}", k + 1, cui.sampler);
+                    assert_close(&what, a.order_value[k], b.order_value[k], sigma, 1e-4 * (1.0 + b.order_value[0]));
+                }
             }
         }
     }
@@ -162,7 +174,10 @@ fn weighted_sample_histogram_matches_integrated_eval() {
     for (i, (mf, fresnel, theta)) in cross_configs().into_iter().enumerate() {
         let p = params(mf, fresnel, 10);
         let wi = dir(theta, 0.0);
-        let models: [Box<dyn Brdf>; 2] = [Box::new(Cui2023::new(p)), Box::new(Heitz2016::new(p))];
+        // cui2023 samples by the random walk and evaluates position-free (two independent
+        // computations); with Algorithm 2 both are position-free; heitz2016 both walks.
+        let models: [Box<dyn Brdf>; 3] =
+            [Box::new(Cui2023::new(p)), Box::new(cui_paper(p)), Box::new(Heitz2016::new(p))];
         for m in &models {
             let c = chi2_weighted_sample_vs_eval(m.as_ref(), wi, grid, 400_000, 1024, &mut stream(13, i as u64));
             assert!(

@@ -36,10 +36,13 @@ pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
     l.max(0.0) as f32
 }
 
-/// Inverts a monotone CDF on `[lo, hi]` by Newton steps kept inside a shrinking bracket.
-fn invert_cdf(cdf: impl Fn(f64) -> f64, pdf: impl Fn(f64) -> f64, target: f64, lo: f64, hi: f64) -> f64 {
+/// Inverts a monotone CDF on `[lo, hi]` by Newton steps from `x0`, kept inside a shrinking
+/// bracket (a step that would leave it bisects instead). Stops once a step is below
+/// `1e-7 (1 + |x|)`: Newton converges quadratically, so the returned point (after that
+/// step) is good to about 1e-13, far below the f32 the normal is returned in.
+fn invert_cdf(cdf: impl Fn(f64) -> f64, pdf: impl Fn(f64) -> f64, target: f64, x0: f64, lo: f64, hi: f64) -> f64 {
     let (mut lo, mut hi) = (lo, hi);
-    let mut x = 0.5 * (lo + hi);
+    let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
     for _ in 0..100 {
         let f = cdf(x) - target;
         if f > 0.0 {
@@ -52,7 +55,7 @@ fn invert_cdf(cdf: impl Fn(f64) -> f64, pdf: impl Fn(f64) -> f64, target: f64, l
         if !(next > lo && next < hi) {
             next = 0.5 * (lo + hi);
         }
-        if (next - x).abs() <= 1e-13 * (1.0 + x.abs()) {
+        if (next - x).abs() <= 1e-7 * (1.0 + x.abs()) {
             return next;
         }
         x = next;
@@ -77,10 +80,27 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
         // Nothing is visible in f64: sigma(w), hence the walk's weight, is zero here.
         return Vec3::Z;
     }
-    let x = invert_cdf(cdf, pdf, u1 as f64 * area, lo, hi);
-    // Slope y across the azimuth: a Gaussian with density exp(-y^2) / sqrt(pi).
-    let y = invert_cdf(|y| 0.5 * libm::erfc(-y), |y| INV_SQRT_PI * (-y * y).exp(), u2 as f64, -10.0, 10.0);
+    let target = u1 as f64 * area;
+    // Starting guess: the Gaussian quantile (exact at normal incidence), or, where the
+    // linear factor dominates (grazing views), that of -x exp(-x^2) on x < 0, shifted to
+    // end at cot t when cot t < 0. Newton corrects either.
+    let x0 = if cos_t >= sin_t {
+        gaussian_quantile(u1 as f64)
+    } else {
+        hi.min(0.0) - (-(u1 as f64).max(1e-300).ln()).sqrt()
+    };
+    let x = invert_cdf(cdf, pdf, target, x0, lo, hi);
+    // Slope y across the azimuth: a Gaussian with density exp(-y^2) / sqrt(pi), inverted
+    // in closed form.
+    let y = gaussian_quantile(u2 as f64);
     // Rotate the slopes back to the view's azimuth; the stretched normal is (-x, -y, 1).
     let (sx, sy) = (cos_p * x - sin_p * y, sin_p * x + cos_p * y);
     super::unstretch_normal([-sx, -sy, 1.0], ax, ay)
+}
+
+/// The quantile of the density `exp(-y^2) / sqrt(pi)` (CDF `erfc(-y) / 2`) at `u`, kept in
+/// `[-10, 10]` (beyond which the density is below f64's reach).
+#[inline]
+fn gaussian_quantile(u: f64) -> f64 {
+    (-statrs::function::erf::erfc_inv(2.0 * u)).clamp(-10.0, 10.0)
 }

@@ -2,7 +2,6 @@
 //! (Dupuy and Benyoub 2023), which stays valid for views below the horizon.
 
 use glam::Vec3;
-use std::f64::consts::PI;
 
 /// `D(m) = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2)` for normalized `m`, `m.z > 0`.
 #[inline]
@@ -27,15 +26,25 @@ pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
 /// Visible normal for the view `w` (either hemisphere). In the stretched configuration the
 /// visible normals of a view `v` are `normalize(v + c)` with `c` uniform on the unit sphere
 /// restricted to `c.z > -v.z` (the cap above the plane where `v + c` stays upward).
+///
+/// In f32: with `z = 1 - u2 (1 + v.z)` the normal's height is written as
+/// `z + v.z = (1 + v.z)(1 - u2)` and the cap radius as `sqrt(u2 w (2 - u2 w))`,
+/// `w = 1 + v.z`, so that neither cancels for views near the horizon or straight down;
+/// `1 + v.z` itself is `(v.x^2 + v.y^2) / (1 - v.z)` for downward views.
 #[inline]
 pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec3 {
-    let v = super::stretch(w, ax, ay);
-    let phi = 2.0 * PI * u1 as f64;
-    // z uniform in (-v.z, 1]. 1 + v.z written without cancellation for v.z near -1.
-    let one_plus_vz = if v[2] >= 0.0 { 1.0 + v[2] } else { (v[0] * v[0] + v[1] * v[1]) / (1.0 - v[2]) };
-    let z = 1.0 - u2 as f64 * one_plus_vz;
-    let z = z.clamp(-1.0, 1.0);
-    let s = (1.0 - z * z).max(0.0).sqrt();
-    let h = [s * phi.cos() + v[0], s * phi.sin() + v[1], z + v[2]];
-    super::unstretch_normal(h, ax, ay)
+    let v = Vec3::new(ax * w.x, ay * w.y, w.z).normalize();
+    let (sin_p, cos_p) = (std::f32::consts::TAU * u1).sin_cos();
+    let r2 = v.x * v.x + v.y * v.y;
+    let one_plus_vz = if v.z >= 0.0 { 1.0 + v.z } else { r2 / (1.0 - v.z) };
+    let t = u2 * one_plus_vz;
+    let s = (t * (2.0 - t)).max(0.0).sqrt();
+    let h = Vec3::new(s * cos_p + v.x, s * sin_p + v.y, one_plus_vz * (1.0 - u2));
+    let m = Vec3::new(ax * h.x, ay * h.y, h.z.max(0.0));
+    let n2 = m.length_squared();
+    if !(n2 > 0.0) || !n2.is_finite() {
+        return Vec3::Z;
+    }
+    let m = m * n2.sqrt().recip();
+    if m.z > 0.0 { m } else { Vec3::new(m.x, m.y, f32::MIN_POSITIVE).normalize() }
 }

@@ -18,12 +18,13 @@
 //! the f32 arithmetic a renderer would use and **fails safe**: a `p_exit` that is not
 //! finite or outside `[0, 1]` is dropped (the connection contributes 0) and counted, see
 //! [`Bitterli2022::eval_checked`] and [`diagnose`]. Eval: unidirectional walk with a
-//! connection at every vertex, as `cui2023`; sample: the same VNDF walk with G1 exits.
+//! connection at every vertex, as `cui2023`; sample: the random walk in optical depth by
+//! default, or (`Sampler::Paper`) the VNDF walk with G1 exits weighted by `p_exit`.
 
 use crate::brdf::{Brdf, BrdfSample, Params, add_order, scatter, upward, vertex};
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_lobe;
-use crate::models::position_free::{PathTerm, depth_roulette, exit_roulette, sample_walk};
+use crate::models::position_free::{PathTerm, Sampler, exit_roulette, random_walk_sample, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::{Stream, uniform};
 use crate::segment::{MAX_BOUNCES, SegmentTerm};
@@ -89,13 +90,18 @@ fn sane(p: f32) -> bool {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bitterli2022 {
     pub params: Params,
+    /// [`Sampler::Walk`] (default): `sample()` is the random walk in optical depth, as for
+    /// `cui2023`; [`Sampler::Paper`]: the position-free VNDF walk with G1 exits weighted by
+    /// this model's `p_exit`. The eval walk ends by the exit roulette either way (Bitterli
+    /// and d'Eon give no roulette rule; this is the one `cui2023` uses, like for like).
+    pub sampler: Sampler,
 }
 
 impl Bitterli2022 {
     /// The model.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params }
+        Self { params, sampler: Sampler::Walk }
     }
 
     /// Eval that also returns how many connections had an unusable `p_exit` (dropped).
@@ -112,7 +118,7 @@ impl Bitterli2022 {
 
     fn walk<const CAP: usize>(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> (Rgb, u32) {
         let Params { microfacet: mf, fresnel, .. } = &self.params;
-        let (k_max, rr_depth) = (self.params.max_bounces(), self.params.rr_depth());
+        let k_max = self.params.max_bounces();
         let lambda_o = mf.lambda(wo);
         let mut d = -wi;
         let mut lambda = mf.lambda(d);
@@ -120,20 +126,13 @@ impl Bitterli2022 {
         let mut throughput = Rgb::ONE; // prod F: VNDF sampling samples the phase function
         let (mut f, mut flagged) = (Rgb::ZERO, 0u32);
         let inv_cos_o = 1.0 / wo.z;
-        let mut first = 1.0f32;
         for k in 1..=k_max {
             let p_exit = depth.exit(lambda_o);
             let ok = sane(p_exit);
             flagged += u32::from(!ok);
             // This vertex's weight towards wo, p_exit / |Lambda(d)| (the phase function's
-            // 1 / |Lambda|), drives the same roulette as cui2023's.
+            // 1 / |Lambda|).
             let weight = if ok { p_exit.max(0.0) / lambda.abs() } else { 0.0 };
-            if k == 1 {
-                first = weight;
-            }
-            if k >= rr_depth && !depth_roulette(rng, &mut throughput, weight / first) {
-                break;
-            }
             if ok {
                 let c = throughput * vertex(mf, fresnel, d, wo) * (weight * inv_cos_o);
                 if c.is_finite() {
@@ -211,10 +210,10 @@ impl Brdf for Bitterli2022 {
             return None;
         }
         let p = &self.params;
-        let (wo, weight, bounces) = if p.max_bounces() <= 16 {
-            sample_walk::<ExitTerm<16>, 16>(p, wi, rng)?
-        } else {
-            sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, rng)?
+        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= 16) {
+            (Sampler::Walk, _) => random_walk_sample(p, wi, rng)?,
+            (Sampler::Paper, true) => sample_walk::<ExitTerm<16>, 16>(p, wi, rng)?,
+            (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, rng)?,
         };
         Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
     }

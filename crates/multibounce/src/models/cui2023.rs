@@ -9,25 +9,31 @@
 //! | `params.max_bounces` | 10 | bounce limit K (1..=256) |
 //! | `params.rr_depth` | 3 | bounce count from which roulette may end the eval walk |
 //! | `estimator` | `Pt` | eval estimator: unidirectional (`Pt`) or bidirectional (`Bdpt`) |
+//! | `sampler` | `Walk` | sampler and roulette: the random walk (default) or the paper's Algorithm 2 and released roulette |
 //! | `pdf` | `HFunction` | MIS pdf: single-bounce VNDF pdf plus the half-space H-function lobe, or plus `cos / pi` |
 //!
 //! `f cos_o = sum_k int prod v(d_i, d_{i+1}) S(d0..dk)` (Eq. 1 of the supplementary), with
 //! the exact segment term of [`crate::segment`]. Estimators:
 //! - eval: the unidirectional walk of Algorithm 3 (VNDF reflection from `-wi`, a connection
-//!   to `wo` at every vertex) with two unbiased roulettes: from `rr_depth` on, continue with
-//!   probability `clamp(throughput * S / S(d0, wo), 0.25, 1)` (the order's expected share of
-//!   the first order's contribution), and after an upward direction with probability
-//!   `max(1 - G1(d), 0.1)` (going on multiplies the throughput by its small Lambda). The
-//!   released code's `clamp(S, 0.3, 0.95)` measured 0.63x the random walk's efficiency
-//!   here, these rules 1.43x (`multibounce efficiency`);
+//!   to `wo` at every vertex). With the default [`Sampler::Walk`] its only roulette is the
+//!   exit roulette: after an upward direction continue with probability
+//!   `max(1 - G1(d), 0.1)` (going on multiplies the throughput by its small Lambda), as the
+//!   random walk escapes; a depth roulette on top only added variance (`docs/RESULTS.md`).
+//!   [`Sampler::Paper`] uses the released code's `clamp(S, 0.3, 0.95)` from `rr_depth` on;
 //! - eval, `--estimator bdpt`: the bidirectional estimator of Wang et al. 2022 with this
 //!   segment term ([`crate::models::position_free::eval_bdpt`]);
-//! - sample: Algorithm 2 (VNDF walk; at an upward direction exit with probability `G1`).
+//! - sample, [`Sampler::Walk`] (default): the random walk in optical depth, whose weight is
+//!   exactly the Fresnel product, with the model's own MIS pdf. The balance-heuristic
+//!   weights of a renderer still sum to one (the pdf is deterministic and the same in both
+//!   strategies), so the estimate stays unbiased; the Algorithm 2 weight has 200-6000x
+//!   the variance;
+//! - sample, [`Sampler::Paper`]: Algorithm 2 (VNDF walk; at an upward direction exit with
+//!   probability `G1`; weight `prod F |Lambda| S / p(exit decisions)`).
 //!
-//! Both are unbiased for the Smith multiple-scattering model truncated at K bounces.
+//! All are unbiased for the Smith multiple-scattering model truncated at K bounces.
 
 use crate::brdf::{Brdf, BrdfSample, Params, upward};
-use crate::models::position_free::{Estimator, PathTerm, eval_bdpt, eval_pt, sample_walk};
+use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, random_walk_sample, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::Stream;
 use crate::segment::{MAX_BOUNCES, SegmentTerm};
@@ -51,13 +57,14 @@ pub struct Cui2023 {
     pub params: Params,
     pub pdf: MisPdf,
     pub estimator: Estimator,
+    pub sampler: Sampler,
 }
 
 impl Cui2023 {
     /// The model with the H-function MIS pdf.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params, pdf: MisPdf::HFunction, estimator: Estimator::Pt }
+        Self { params, pdf: MisPdf::HFunction, estimator: Estimator::Pt, sampler: Sampler::Walk }
     }
 }
 
@@ -110,8 +117,10 @@ impl Brdf for Cui2023 {
         }
         let small = self.params.max_bounces() <= 16;
         match (self.estimator, small) {
-            (Estimator::Pt, true) => eval_pt::<SegmentTerm<16>>(&self.params, wi, wo, rng, orders),
-            (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(&self.params, wi, wo, rng, orders),
+            (Estimator::Pt, true) => eval_pt::<SegmentTerm<16>>(&self.params, self.sampler, wi, wo, rng, orders),
+            (Estimator::Pt, false) => {
+                eval_pt::<SegmentTerm<MAX_BOUNCES>>(&self.params, self.sampler, wi, wo, rng, orders)
+            }
             (Estimator::Bdpt, true) => eval_bdpt::<SegmentTerm<17>, 17>(&self.params, wi, wo, rng, orders),
             (Estimator::Bdpt, false) => {
                 eval_bdpt::<SegmentTerm<{ MAX_BOUNCES + 1 }>, { MAX_BOUNCES + 1 }>(&self.params, wi, wo, rng, orders)
@@ -123,10 +132,10 @@ impl Brdf for Cui2023 {
         if !upward(wi) {
             return None;
         }
-        let (wo, weight, bounces) = if self.params.max_bounces() <= 16 {
-            sample_walk::<SegmentTerm<16>, 16>(&self.params, wi, rng)?
-        } else {
-            sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(&self.params, wi, rng)?
+        let (wo, weight, bounces) = match (self.sampler, self.params.max_bounces() <= 16) {
+            (Sampler::Walk, _) => random_walk_sample(&self.params, wi, rng)?,
+            (Sampler::Paper, true) => sample_walk::<SegmentTerm<16>, 16>(&self.params, wi, rng)?,
+            (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(&self.params, wi, rng)?,
         };
         Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
     }

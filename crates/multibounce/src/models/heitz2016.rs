@@ -18,6 +18,7 @@
 
 use crate::brdf::{Brdf, BrdfSample, Params, add_order, scatter, upward, vertex};
 use crate::models::cui2023::h_lobe;
+use crate::models::position_free::random_walk_sample;
 use crate::models::single::Single;
 use crate::sampling::{Stream, exponential};
 use crate::spectrum::Rgb;
@@ -40,7 +41,7 @@ impl Heitz2016 {
 /// Free flight along `d` (signed Lambda `lambda`) from depth `tau`: the new depth, or
 /// `None` if the flight escapes through `tau = 0`.
 #[inline]
-fn flight(rng: &mut Stream, tau: f32, d: Vec3, lambda: f32) -> Option<f32> {
+pub(crate) fn flight(rng: &mut Stream, tau: f32, d: Vec3, lambda: f32) -> Option<f32> {
     if d.z > 0.0 {
         if !(lambda > 0.0) {
             return None; // straight up: nothing to hit
@@ -106,26 +107,8 @@ impl Brdf for Heitz2016 {
         if !upward(wi) {
             return None;
         }
-        let Params { microfacet: mf, fresnel, .. } = &self.params;
-        let mut d = -wi;
-        let mut tau = exponential(rng, -mf.lambda(d));
-        let mut throughput = Rgb::ONE;
-        for k in 1..=self.params.max_bounces() {
-            let (next, fr) = scatter(mf, fresnel, d, rng)?;
-            throughput *= fr;
-            d = next;
-            match flight(rng, tau, d, mf.lambda(d)) {
-                Some(t) => tau = t,
-                None => {
-                    if !upward(d) {
-                        return None;
-                    }
-                    let pdf = Single::vndf_pdf(mf, wi, d) + h_lobe(mf.alpha(), wi.z, d.z);
-                    return Some(BrdfSample { wo: d, weight: throughput, pdf, bounces: k });
-                }
-            }
-        }
-        None
+        let (wo, weight, bounces) = random_walk_sample(&self.params, wi, rng)?;
+        Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
     }
 
     fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {

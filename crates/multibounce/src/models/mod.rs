@@ -13,7 +13,7 @@ pub use bitterli2022::Bitterli2022;
 pub use compensation::{KullaConty, Turquin};
 pub use cui2023::{Cui2023, MisPdf};
 pub use heitz2016::Heitz2016;
-pub use position_free::Estimator;
+pub use position_free::{Estimator, Sampler};
 pub use single::Single;
 pub use wang2022::Wang2022;
 
@@ -34,6 +34,8 @@ pub struct Options {
     pub estimator: Estimator,
     /// MIS pdf of `cui2023`.
     pub mis_pdf: MisPdf,
+    /// Sampler and roulette of `cui2023` and `bitterli2022`.
+    pub sampler: Sampler,
     /// Uncorrelated masking-shadowing (`single`: G1 G1; `wang2022`: products of G1).
     pub uncorrelated: bool,
 }
@@ -47,9 +49,11 @@ pub fn build(name: &str, params: Params) -> Result<Box<dyn Brdf>, ParamError> {
 pub fn build_with(name: &str, params: Params, options: Options) -> Result<Box<dyn Brdf>, ParamError> {
     let (mf, fresnel) = (params.microfacet, params.fresnel);
     Ok(match name.to_ascii_lowercase().as_str() {
-        "cui2023" => Box::new(Cui2023 { params, pdf: options.mis_pdf, estimator: options.estimator }),
+        "cui2023" => {
+            Box::new(Cui2023 { params, pdf: options.mis_pdf, estimator: options.estimator, sampler: options.sampler })
+        }
         "heitz2016" => Box::new(Heitz2016::new(params)),
-        "bitterli2022" => Box::new(Bitterli2022::new(params)),
+        "bitterli2022" => Box::new(Bitterli2022 { params, sampler: options.sampler }),
         "wang2022" => Box::new(Wang2022 { params, estimator: options.estimator, correlated: !options.uncorrelated }),
         "single" => Box::new(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
         "kulla-conty" => Box::new(KullaConty::new(mf, fresnel)),

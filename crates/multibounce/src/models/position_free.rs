@@ -7,12 +7,14 @@
 //!   (supplementary Alg. 3) and Russian roulette;
 //! - [`eval_bdpt`]: sub-paths from `wi` and from `wo`, every split joined by one vertex term,
 //!   balance heuristic over the splits (Wang et al. 2022, Sec. 5);
-//! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2).
+//! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
+//! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
 use crate::brdf::{Params, add_order, scatter, upward, vertex};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
-use crate::sampling::{Stream, uniform};
+use crate::models::heitz2016::flight;
+use crate::sampling::{Stream, exponential, uniform};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 
@@ -47,14 +49,56 @@ impl std::str::FromStr for Estimator {
     }
 }
 
-/// Russian roulette from the roulette depth on: continue with probability
-/// `clamp(share, 0.25, 1)`, where `share = max(throughput) * term_ratio` with
-/// `term_ratio = T / T(d0, wo)` is this order's expected contribution relative to the first
-/// order's. Divides the throughput by the continue probability; returns whether to go on.
+/// How `cui2023` and `bitterli2022` sample and roulette their walks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Sampler {
+    /// The default, the one that wins at equal time (`docs/RESULTS.md`). `sample()` draws
+    /// `wo` with the random walk in optical depth (an exact sampler of `f cos / prod F`, so
+    /// the weight is exactly the Fresnel product) and reports the model's deterministic
+    /// MIS pdf; the eval walk ends only by the exit roulette (no depth roulette).
+    #[default]
+    Walk,
+    /// The paper's own: Algorithm 2's position-free sampler (weight
+    /// `prod F |Lambda| S / p(exit decisions)`) and the released code's depth roulette,
+    /// continue with `clamp(S, 0.3, 0.95)` from the roulette depth on, no exit roulette.
+    /// Kept to reproduce the paper's numbers.
+    Paper,
+}
+
+impl Sampler {
+    /// The command-line spelling.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Walk => "walk",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+impl std::str::FromStr for Sampler {
+    type Err = crate::ParamError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "walk" => Ok(Self::Walk),
+            "paper" => Ok(Self::Paper),
+            _ => Err(crate::ParamError::Unknown { what: "sampler", value: s.into(), accepted: "walk, paper" }),
+        }
+    }
+}
+
+impl std::fmt::Display for Sampler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The released code's depth roulette: from the roulette depth on, continue with
+/// probability `clamp(term, 0.3, 0.95)` (`term` is the path term read at this vertex).
+/// Divides the throughput by the continue probability; returns whether to go on.
 #[inline]
-pub(crate) fn depth_roulette(rng: &mut Stream, throughput: &mut Rgb, term_ratio: f32) -> bool {
-    let share = throughput.max_element() * term_ratio;
-    let q = if share.is_finite() { share.clamp(0.25, 1.0) } else { 1.0 };
+pub(crate) fn released_roulette(rng: &mut Stream, throughput: &mut Rgb, term: f32) -> bool {
+    let q = if term.is_finite() { term.clamp(0.3, 0.95) } else { 0.95 };
     if uniform(rng) >= q {
         return false;
     }
@@ -79,8 +123,17 @@ pub(crate) fn exit_roulette(rng: &mut Stream, throughput: &mut Rgb, lambda: f32)
     true
 }
 
-/// Unidirectional eval (`f`, no cosine) for `wi`, `wo` above the horizon.
-pub fn eval_pt<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+/// Unidirectional eval (`f`, no cosine) for `wi`, `wo` above the horizon. `sampler` picks
+/// the roulette: [`Sampler::Walk`] the exit roulette alone, [`Sampler::Paper`] the
+/// released depth roulette alone.
+pub fn eval_pt<T: PathTerm>(
+    params: &Params,
+    sampler: Sampler,
+    wi: Vec3,
+    wo: Vec3,
+    rng: &mut Stream,
+    orders: &mut [Rgb],
+) -> Rgb {
     let Params { microfacet: mf, fresnel, .. } = params;
     let (k_max, rr_depth) = (params.max_bounces(), params.rr_depth());
     let mut term = T::start(mf.lambda(wo));
@@ -88,15 +141,12 @@ pub fn eval_pt<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Strea
     let mut throughput = Rgb::ONE;
     let mut f = Rgb::ZERO;
     let inv_cos_o = 1.0 / wo.z;
-    let mut t1 = 1.0f32;
+    let paper = sampler == Sampler::Paper;
     for k in 1..=k_max {
         let lambda = mf.lambda(d);
         term.push(lambda);
         let t = term.value();
-        if k == 1 {
-            t1 = t;
-        }
-        if k >= rr_depth && !depth_roulette(rng, &mut throughput, t / t1) {
+        if paper && k >= rr_depth && !released_roulette(rng, &mut throughput, t) {
             break;
         }
         let c = throughput * vertex(mf, fresnel, d, wo) * (t * inv_cos_o);
@@ -108,7 +158,7 @@ pub fn eval_pt<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Strea
         if k == k_max {
             break;
         }
-        if !exit_roulette(rng, &mut throughput, lambda) {
+        if !paper && !exit_roulette(rng, &mut throughput, lambda) {
             break;
         }
         let Some((next, fr)) = scatter(mf, fresnel, d, rng) else {
@@ -123,6 +173,27 @@ pub fn eval_pt<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Strea
         }
     }
     f
+}
+
+/// The random walk of Heitz et al. 2016 in optical depth (MODEL.md section 3): returns
+/// `(wo, prod F, bounces)`, an exact sample of `f cos / prod F` (VNDF reflection samples
+/// the phase function, free flights the depth), or `None` for a path absorbed by the
+/// bounce limit or leaving below the horizon.
+pub fn random_walk_sample(params: &Params, wi: Vec3, rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
+    let Params { microfacet: mf, fresnel, .. } = params;
+    let mut d = -wi;
+    let mut tau = exponential(rng, -mf.lambda(d));
+    let mut throughput = Rgb::ONE;
+    for k in 1..=params.max_bounces() {
+        let (next, fr) = scatter(mf, fresnel, d, rng)?;
+        throughput *= fr;
+        d = next;
+        match flight(rng, tau, d, mf.lambda(d)) {
+            Some(t) => tau = t,
+            None => return upward(d).then_some((d, throughput, k)),
+        }
+    }
+    None
 }
 
 /// Sampling walk: returns `(wo, weight = prod F |Lambda| T / p(exit decisions), bounces)`.

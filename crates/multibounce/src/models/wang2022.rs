@@ -21,7 +21,7 @@
 //! pdf plus `cos(theta_o)`.
 
 use crate::brdf::{Brdf, BrdfSample, Params, upward};
-use crate::models::position_free::{Estimator, PathTerm, eval_bdpt, eval_pt, sample_walk};
+use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::Stream;
 use crate::segment::MAX_BOUNCES;
@@ -102,8 +102,8 @@ impl Brdf for Wang2022 {
         let p = &self.params;
         let small = p.max_bounces() <= 16;
         match (self.estimator, self.correlated) {
-            (Estimator::Pt, true) => eval_pt::<LocalShadowing<true>>(p, wi, wo, rng, orders),
-            (Estimator::Pt, false) => eval_pt::<LocalShadowing<false>>(p, wi, wo, rng, orders),
+            (Estimator::Pt, true) => eval_pt::<LocalShadowing<true>>(p, Sampler::Walk, wi, wo, rng, orders),
+            (Estimator::Pt, false) => eval_pt::<LocalShadowing<false>>(p, Sampler::Walk, wi, wo, rng, orders),
             (Estimator::Bdpt, true) if small => eval_bdpt::<LocalShadowing<true>, 17>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, false) if small => eval_bdpt::<LocalShadowing<false>, 17>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, true) => eval_bdpt::<LocalShadowing<true>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
@@ -129,6 +129,6 @@ impl Brdf for Wang2022 {
         if !upward(wi) || !upward(wo) {
             return 0.0;
         }
-        Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z
+        Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
     }
 }
