@@ -4,7 +4,7 @@
 
 use crate::estimate::{self, Job};
 use glam::Vec3;
-use multibounce::models::{self, Estimator, Options};
+use crate::variants::{self, Variant};
 use multibounce::sampling::{stream, uniform};
 use multibounce::testing::{Estimate, albedo_by_eval};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
@@ -29,28 +29,16 @@ pub struct CompareArgs {
     json: bool,
 }
 
-/// Every (model, estimator) row of the table.
-fn variants() -> Vec<(&'static str, Estimator)> {
-    let mut v = vec![("cui2023", Estimator::Pt), ("cui2023", Estimator::Bdpt)];
-    for name in models::MODEL_NAMES.iter().skip(1) {
-        v.push((name, Estimator::Pt));
-        if *name == "wang2022" {
-            v.push((name, Estimator::Bdpt));
-        }
-    }
+/// Every row of the table: the default `cui2023` first, then the rest of the compared
+/// variants (one list, [`crate::variants`]).
+fn variants() -> Vec<Variant> {
+    let mut v: Vec<Variant> = variants::STOCHASTIC.iter().chain(&variants::DETERMINISTIC).copied().collect();
+    v.swap(0, 1);
     v
 }
 
-fn label(name: &str, e: Estimator) -> String {
-    match (name, e) {
-        ("cui2023" | "wang2022", Estimator::Bdpt) => format!("{name} bdpt"),
-        ("cui2023" | "wang2022", Estimator::Pt) => format!("{name} pt"),
-        _ => name.to_string(),
-    }
-}
-
-fn build(name: &str, params: Params, estimator: Estimator) -> Result<Box<dyn Brdf>, String> {
-    models::build_with(name, params, Options { estimator, ..Options::default() }).map_err(|e| e.to_string())
+fn build(name: &str, params: Params) -> Result<Box<dyn Brdf>, String> {
+    variants::by_label(name).ok_or_else(|| format!("no variant '{name}'"))?.build(params)
 }
 
 pub fn run(a: CompareArgs) -> Result<(), String> {
@@ -66,7 +54,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
     // The reference: the random walk, per order.
     let reference = |p: Params, seed: u64| -> Result<Estimate, String> {
         Ok(estimate::run(
-            build("heitz2016", p, Estimator::Pt)?.as_ref(),
+            build("heitz2016", p)?.as_ref(),
             Job::Albedo { wi },
             a.samples * 4,
             5,
@@ -93,13 +81,14 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
         }
         t.elapsed().as_secs_f64() / a.timed as f64
     };
-    let single_cost = time_eval(build("single", gold, Estimator::Pt)?.as_ref());
+    let single_cost = time_eval(build("single", gold)?.as_ref());
     let mut rows = Vec::new();
-    for (name, est) in variants() {
-        let furnace_model = build(name, furnace, est)?;
+    for v in variants() {
+        let name = v.model;
+        let furnace_model = v.build(furnace)?;
         let (energy, energy_se) = albedo_by_eval(furnace_model.as_ref(), wi, a.samples, &mut stream(a.seed, 77));
         let bias = |p: Params, reference: &Estimate| -> Result<(Vec<f64>, f64, f64), String> {
-            let m = build(name, p, est)?;
+            let m = v.build(p)?;
             let (albedo, se) = albedo_by_eval(m.as_ref(), wi, a.samples, &mut stream(a.seed + 1, 77));
             let orders = estimate::run(m.as_ref(), Job::Albedo { wi }, a.samples, 5, a.seed + 2, &hidden);
             let rel: Vec<f64> = (0..4)
@@ -110,15 +99,15 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
         };
         let (order_bias, total_bias, z_gold) = bias(gold, &ref_gold)?;
         let (_, aniso_bias, z_aniso) = bias(aniso, &ref_aniso)?;
-        let recip = build(name, Params::new(ggx(0.6, 0.6)?, Fresnel::preset("Au").map_err(|e| e.to_string())?), est)?;
+        let recip = v.build(Params::new(ggx(0.6, 0.6)?, Fresnel::preset("Au").map_err(|e| e.to_string())?))?;
         let n = if recip.is_stochastic() { a.samples } else { 1 };
         let x = estimate::run(recip.as_ref(), Job::Eval { wi: ra, wo: rb }, n, 0, a.seed + 3, &hidden);
         let y = estimate::run(recip.as_ref(), Job::Eval { wi: rb, wo: ra }, n, 0, a.seed + 4, &hidden);
         let recip_rel = (x.value - y.value) / x.value.max(1e-12);
         let recip_z = (x.value - y.value) / x.stderr.hypot(y.stderr).max(1e-9 * x.value);
-        let cost = time_eval(build(name, gold, est)?.as_ref()) / single_cost;
+        let cost = time_eval(v.build(gold)?.as_ref()) / single_cost;
         rows.push(json!({
-            "model": label(name, est),
+            "model": v.label,
             "furnace_albedo": energy, "furnace_stderr": energy_se,
             "energy_conserving": (energy - 1.0).abs() <= 5.0 * energy_se + 1e-2,
             "bias_gold": total_bias, "bias_gold_z": z_gold, "bias_aniso": aniso_bias, "bias_aniso_z": z_aniso,

@@ -2,10 +2,18 @@
 //! stochastic model and estimator over a panel of configurations, the efficiency
 //! `1 / (variance * time)` relative to `heitz2016` measured in the same run, and the bias
 //! against a high-sample reference.
+//!
+//! The variants of one configuration are timed interleaved, a chunk of evaluations each in
+//! turn, so that drift of the shared machine affects them alike. Every variance comes with
+//! its relative standard error from the fourth moment; a configuration counts in the
+//! summaries only where it is *trusted*: every variance known to 25 % and at least one
+//! estimator not deterministic to 1e-3 (variance / mean^2 >= 1e-6). Near-deterministic
+//! configurations (low-roughness Beckmann) have rare-event variances that no affordable
+//! sample count measures: 20 000 evaluations put the random walk's variance at 6e-15 where
+//! 2 million put it at 7e-4.
 
 use crate::plot::{Series, line_chart};
 use glam::Vec3;
-use multibounce::models::{Estimator, Options, build_with};
 use multibounce::sampling::stream;
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
 use multibounce_cli::material::parse_count;
@@ -18,7 +26,7 @@ use std::time::Instant;
 #[derive(clap::Args, Debug, Clone)]
 pub struct EfficiencyArgs {
     /// Evaluations per (configuration, model); the reference takes 16 times as many.
-    #[arg(long, short = 'n', default_value = "4000", value_parser = parse_count)]
+    #[arg(long, short = 'n', default_value = "100000", value_parser = parse_count)]
     pub samples: u64,
     /// A small panel and few samples: a smoke test that everything runs.
     #[arg(long)]
@@ -32,14 +40,7 @@ pub struct EfficiencyArgs {
 }
 
 /// The estimators compared, `heitz2016` first (the baseline).
-pub const VARIANTS: [(&str, Estimator, &str); 6] = [
-    ("heitz2016", Estimator::Pt, "heitz2016"),
-    ("cui2023", Estimator::Pt, "cui2023 pt"),
-    ("cui2023", Estimator::Bdpt, "cui2023 bdpt"),
-    ("bitterli2022", Estimator::Pt, "bitterli2022"),
-    ("wang2022", Estimator::Pt, "wang2022 pt"),
-    ("wang2022", Estimator::Bdpt, "wang2022 bdpt"),
-];
+pub use crate::variants::STOCHASTIC as VARIANTS;
 
 /// One configuration of the panel.
 #[derive(Clone, Copy, Debug)]
@@ -85,27 +86,77 @@ fn panel(quick: bool) -> Vec<Config> {
     v
 }
 
-/// Mean, variance of one eval (channel mean), and seconds per eval.
+/// Mean, variance of one eval (channel mean), the variance's relative standard error, and
+/// seconds per eval.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Measure {
     pub mean: f64,
     pub variance: f64,
+    /// Relative standard error of `variance`: `sqrt((m4 / var^2 - (n - 3) / (n - 1)) / n)`.
+    pub variance_rse: f64,
     pub seconds: f64,
 }
 
-fn measure(m: &dyn Brdf, wi: Vec3, wo: Vec3, n: u64, seed: u64) -> Measure {
-    let mut rng = stream(seed, 0);
-    let (mut s, mut s2) = (0.0f64, 0.0f64);
-    let t = Instant::now();
-    for _ in 0..n {
-        let f = m.eval(wi, wo, &mut rng);
-        let v = (f.x + f.y + f.z) as f64 / 3.0;
-        s += v;
-        s2 += v * v;
+/// Running sums of one variant: power sums of the value (shifted by the first value, so
+/// that near-constant estimators keep their digits) and the time spent.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    n: u64,
+    shift: f64,
+    s: [f64; 4],
+    seconds: f64,
+}
+
+impl Sums {
+    fn add(&mut self, v: f64) {
+        if self.n == 0 {
+            self.shift = v;
+        }
+        self.n += 1;
+        let d = v - self.shift;
+        let d2 = d * d;
+        self.s[0] += d;
+        self.s[1] += d2;
+        self.s[2] += d2 * d;
+        self.s[3] += d2 * d2;
     }
-    let seconds = t.elapsed().as_secs_f64() / n as f64;
-    let mean = s / n as f64;
-    Measure { mean, variance: (s2 / n as f64 - mean * mean).max(0.0) * n as f64 / (n as f64 - 1.0), seconds }
+
+    fn measure(&self) -> Measure {
+        let n = self.n.max(2) as f64;
+        let [m1, r2, r3, r4] = self.s.map(|x| x / n);
+        let var_b = (r2 - m1 * m1).max(0.0);
+        // Central fourth moment from the raw (shifted) ones.
+        let m4 = (r4 - 4.0 * m1 * r3 + 6.0 * m1 * m1 * r2 - 3.0 * m1.powi(4)).max(0.0);
+        let variance = var_b * n / (n - 1.0);
+        let variance_rse = if var_b > 0.0 {
+            ((m4 / (var_b * var_b) - (n - 3.0) / (n - 1.0)).max(0.0) / n).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        Measure { mean: self.shift + m1, variance, variance_rse, seconds: self.seconds / n }
+    }
+}
+
+/// Evaluations per timed chunk: long enough for the clock, short enough to interleave.
+const CHUNK: u64 = 1000;
+
+/// Measures `models` at one direction pair, `n` evaluations each, interleaved by chunks.
+fn measure_interleaved(models: &[Box<dyn Brdf>], wi: Vec3, wo: Vec3, n: u64, seeds: &[u64]) -> Vec<Measure> {
+    let mut rngs: Vec<_> = seeds.iter().map(|s| stream(*s, 0)).collect();
+    let mut sums = vec![Sums::default(); models.len()];
+    let mut done = 0;
+    while done < n {
+        let chunk = CHUNK.min(n - done);
+        for ((m, rng), acc) in models.iter().zip(&mut rngs).zip(&mut sums) {
+            let t = Instant::now();
+            for _ in 0..chunk {
+                acc.add(multibounce::spectrum::mean(m.eval(wi, wo, rng)) as f64);
+            }
+            acc.seconds += t.elapsed().as_secs_f64();
+        }
+        done += chunk;
+    }
+    sums.iter().map(Sums::measure).collect()
 }
 
 /// One row: a configuration and every variant's measure, plus the reference.
@@ -130,21 +181,32 @@ pub fn run_panel(args: &EfficiencyArgs) -> Result<Vec<Row>, String> {
             let params = Params::new(mf, fresnel);
             let wi = multibounce::direction_deg(c.theta_i, 0.0);
             let wo = multibounce::direction_deg(c.wo.0, c.wo.1);
-            let build = |name: &str, estimator| {
-                build_with(name, params, Options { estimator, ..Options::default() }).map_err(|e| e.to_string())
-            };
-            let reference =
-                measure(build("heitz2016", Estimator::Pt)?.as_ref(), wi, wo, 16 * n, args.seed ^ 0xfeed ^ i as u64);
-            let variants = VARIANTS
-                .iter()
-                .map(|(name, est, _)| Ok(measure(build(name, *est)?.as_ref(), wi, wo, n, args.seed + i as u64)))
-                .collect::<Result<Vec<_>, String>>()?;
+            let reference = measure_interleaved(
+                &[VARIANTS[0].build(params)?],
+                wi,
+                wo,
+                16 * n,
+                &[args.seed ^ 0xfeed ^ i as u64],
+            )[0];
+            let models = VARIANTS.iter().map(|v| v.build(params)).collect::<Result<Vec<_>, String>>()?;
+            let seeds: Vec<u64> = (0..models.len()).map(|v| args.seed + i as u64 + 1000 * v as u64).collect();
+            let variants = measure_interleaved(&models, wi, wo, n, &seeds);
             bar.inc(1);
             Ok(Row { config: *c, reference, reference_n: 16 * n, variants })
         })
         .collect();
     bar.finish_and_clear();
     rows
+}
+
+/// Largest relative standard error of a variance that a trusted row may have.
+pub const MAX_VARIANCE_RSE: f64 = 0.25;
+
+/// Whether a row's variances are measured well enough to compare (see the module docs).
+pub fn trusted(row: &Row) -> bool {
+    let known = row.variants.iter().all(|m| m.variance_rse <= MAX_VARIANCE_RSE);
+    let random = row.variants.iter().any(|m| m.variance >= 1e-6 * m.mean * m.mean && m.variance > 0.0);
+    known && random
 }
 
 /// Efficiency of variant `v` relative to `heitz2016` (variant 0) in one row.
@@ -161,15 +223,62 @@ pub fn bias_z(row: &Row, v: usize, n: u64) -> f64 {
     if se > 0.0 { (x.mean - row.reference.mean) / se } else { 0.0 }
 }
 
+/// Geometric mean (NaN for none).
+fn geometric_mean(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, count) = values.fold((0.0, 0usize), |(s, c), e| (s + e.ln(), c + 1));
+    if count == 0 { f64::NAN } else { (sum / count as f64).exp() }
+}
+
+/// The configuration groups the goals are stated for: each roughness, each distribution,
+/// normal and grazing incidence, and the whole panel.
+pub fn groups() -> Vec<(String, Box<dyn Fn(&Config) -> bool>)> {
+    let mut g: Vec<(String, Box<dyn Fn(&Config) -> bool>)> = vec![("all".into(), Box::new(|_| true))];
+    for a in [0.1f32, 0.3, 0.6, 1.0] {
+        g.push((format!("alpha {a}"), Box::new(move |c| c.alpha == (a, a))));
+    }
+    g.push(("alpha 0.2 x 0.9".into(), Box::new(|c| c.alpha.0 != c.alpha.1)));
+    g.push(("GGX".into(), Box::new(|c| c.distribution == Distribution::Ggx)));
+    g.push(("Beckmann".into(), Box::new(|c| c.distribution == Distribution::Beckmann)));
+    g.push(("normal incidence".into(), Box::new(|c| c.theta_i == 0.0)));
+    g.push(("grazing (80 degrees)".into(), Box::new(|c| c.theta_i == 80.0)));
+    g
+}
+
+/// Markdown table: geometric-mean efficiency relative to heitz2016 of every variant in
+/// every group, over the trusted configurations, with their count.
+pub fn group_table(rows: &[Row]) -> String {
+    let mut s = String::from("| group | trusted configs |");
+    for v in VARIANTS.iter().skip(1) {
+        let label = v.label;
+        let _ = write!(s, " {label} |");
+    }
+    s.push_str("\n|---|---|");
+    s.push_str(&"---|".repeat(VARIANTS.len() - 1));
+    s.push('\n');
+    for (name, pick) in groups() {
+        let sel: Vec<&Row> = rows.iter().filter(|r| pick(&r.config)).collect();
+        let ok: Vec<&Row> = sel.iter().copied().filter(|r| trusted(r)).collect();
+        if sel.is_empty() {
+            continue;
+        }
+        let _ = write!(s, "| {name} | {} of {} |", ok.len(), sel.len());
+        for v in 1..VARIANTS.len() {
+            let _ = write!(s, " {:.2}x |", geometric_mean(ok.iter().filter_map(|r| relative_efficiency(r, v))));
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// Summary per variant: geometric-mean efficiency relative to heitz2016, the largest
 /// |bias z|, the mean relative bias, and how many configurations had |z| > 5.
 pub fn summarise(rows: &[Row], n: u64) -> Vec<(String, f64, f64, f64, usize)> {
     VARIANTS
         .iter()
         .enumerate()
-        .map(|(v, (_, _, label))| {
-            let effs: Vec<f64> = rows.iter().filter_map(|r| relative_efficiency(r, v)).collect();
-            let geo = (effs.iter().map(|e| e.ln()).sum::<f64>() / effs.len().max(1) as f64).exp();
+        .map(|(v, variant)| {
+            let label = variant.label;
+            let geo = geometric_mean(rows.iter().filter(|r| trusted(r)).filter_map(|r| relative_efficiency(r, v)));
             let zs: Vec<f64> = rows.iter().map(|r| bias_z(r, v, n)).collect();
             let max_z = zs.iter().fold(0.0f64, |a, z| a.max(z.abs()));
             let rel: Vec<f64> = rows
@@ -186,7 +295,7 @@ pub fn summarise(rows: &[Row], n: u64) -> Vec<(String, f64, f64, f64, usize)> {
 /// The Markdown summary table.
 pub fn summary_table(rows: &[Row], n: u64) -> String {
     let mut s = String::from(
-        "| model | efficiency vs heitz2016 (geometric mean) | mean relative bias | configs with abs(z) > 5 | max abs(z) |\n|---|---|---|---|---|\n",
+        "| model | efficiency vs heitz2016 (geometric mean, trusted configs) | mean relative bias | configs with abs(z) > 5 | max abs(z) |\n|---|---|---|---|---|\n",
     );
     for (label, geo, max_z, mean_rel, over) in summarise(rows, n) {
         let _ = writeln!(s, "| {label} | {geo:.2}x | {mean_rel:+.4} | {over} of {} | {max_z:.1} |", rows.len());
@@ -197,18 +306,19 @@ pub fn summary_table(rows: &[Row], n: u64) -> String {
 pub fn write_outputs(args: &EfficiencyArgs, rows: &[Row], n: u64) -> Result<(), String> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let mut csv = String::from(
-        "distribution,alpha_x,alpha_y,theta_i,theta_o,phi_o,fresnel,model,f,variance,seconds_per_eval,efficiency_vs_heitz2016,bias_z,reference_f\n",
+        "distribution,alpha_x,alpha_y,theta_i,theta_o,phi_o,fresnel,model,f,variance,variance_rse,seconds_per_eval,efficiency_vs_heitz2016,trusted,bias_z,reference_f\n",
     );
     let mut js = Vec::new();
     for r in rows {
         let c = &r.config;
-        for (v, (_, _, label)) in VARIANTS.iter().enumerate() {
+        for (v, variant) in VARIANTS.iter().enumerate() {
+            let label = variant.label;
             let x = &r.variants[v];
             let eff = relative_efficiency(r, v).unwrap_or(f64::NAN);
             let z = bias_z(r, v, n);
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{},{label},{:.6e},{:.6e},{:.6e},{eff:.4},{z:.2},{:.6e}",
+                "{},{},{},{},{},{},{},{label},{:.6e},{:.6e},{:.3},{:.6e},{eff:.4},{},{z:.2},{:.6e}",
                 c.distribution.name(),
                 c.alpha.0,
                 c.alpha.1,
@@ -218,12 +328,14 @@ pub fn write_outputs(args: &EfficiencyArgs, rows: &[Row], n: u64) -> Result<(), 
                 c.fresnel,
                 x.mean,
                 x.variance,
+                x.variance_rse,
                 x.seconds,
+                trusted(r),
                 r.reference.mean
             );
             js.push(json!({"distribution": c.distribution.name(), "alpha": [c.alpha.0, c.alpha.1], "theta_i": c.theta_i, "wo": [c.wo.0, c.wo.1],
-                "fresnel": c.fresnel, "model": label, "f": x.mean, "variance": x.variance, "seconds_per_eval": x.seconds,
-                "efficiency_vs_heitz2016": eff, "bias_z": z, "reference_f": r.reference.mean}));
+                "fresnel": c.fresnel, "model": label, "f": x.mean, "variance": x.variance, "variance_rse": x.variance_rse,
+                "seconds_per_eval": x.seconds, "efficiency_vs_heitz2016": eff, "trusted": trusted(r), "bias_z": z, "reference_f": r.reference.mean}));
         }
     }
     crate::atomic_write(&args.out.join("efficiency.csv"), csv.as_bytes())?;
@@ -245,8 +357,8 @@ pub fn write_outputs(args: &EfficiencyArgs, rows: &[Row], n: u64) -> Result<(), 
         VARIANTS
             .iter()
             .enumerate()
-            .map(|(v, (_, _, label))| Series {
-                name: label.to_string(),
+            .map(|(v, variant)| Series {
+                name: variant.label.to_string(),
                 points: sel.iter().map(|r| (x(r), y(r, v) as f32)).collect(),
             })
             .collect()
@@ -287,14 +399,17 @@ pub fn run(args: EfficiencyArgs) -> Result<(), String> {
     let rows = run_panel(&args)?;
     write_outputs(&args, &rows, n)?;
     print!("{}", summary_table(&rows, n));
+    println!();
+    print!("{}", group_table(&rows));
     println!(
         "\n{} configurations, {n} evals each (reference: heitz2016, {} evals); wrote {}",
         rows.len(),
         16 * n,
         args.out.display()
     );
+    let any_trusted = rows.iter().any(trusted);
     for (label, geo, ..) in summarise(&rows, n) {
-        if !geo.is_finite() {
+        if any_trusted && !geo.is_finite() {
             return Err(format!("{label}: efficiency is not finite"));
         }
     }

@@ -11,6 +11,7 @@ mod render;
 mod report;
 mod state;
 mod tables;
+mod variants;
 
 use clap::{Parser, Subcommand};
 use estimate::Job;

@@ -6,12 +6,13 @@
 
 use crate::efficiency::{self, EfficiencyArgs};
 use glam::Vec3;
-use multibounce::models::{self, Estimator, MisPdf, Options};
+use crate::variants::{self, Variant};
+use multibounce::models::{MisPdf, Options};
 use multibounce::sampling::{stream, uniform};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
-use multibounce_render::{RenderSettings, render};
+use multibounce_render::{RenderSettings, luminance, render};
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -26,7 +27,7 @@ pub struct ReportArgs {
     /// Folder for RESULTS.md and its images.
     #[arg(long, default_value = "docs")]
     out: PathBuf,
-    /// Wall-clock budget of each equal-time render, seconds (default 15; quick 0.3).
+    /// Wall-clock budget of each equal-time render, seconds (default 8; quick 0.2).
     #[arg(long)]
     budget: Option<f64>,
     /// Seed.
@@ -38,6 +39,7 @@ struct Sizes {
     resolution: (u32, u32),
     reference_spp: u32,
     budget: f64,
+    repeats: usize,
     samples: u64,
     timed: u64,
 }
@@ -55,13 +57,8 @@ fn machine() -> String {
     format!("{cpu}, {} threads, {} {}", rayon::current_num_threads(), std::env::consts::OS, std::env::consts::ARCH)
 }
 
-fn choice(model: &str, estimator: Estimator, mis_pdf: MisPdf) -> ModelChoice {
-    ModelChoice {
-        model: model.into(),
-        options: Options { estimator, mis_pdf, ..Options::default() },
-        max_bounces: 10,
-        distribution: Distribution::Ggx,
-    }
+fn choice(v: &Variant) -> ModelChoice {
+    ModelChoice { model: v.model.into(), options: v.options, max_bounces: 10, distribution: Distribution::Ggx }
 }
 
 /// Renders `scene` with `c` for `spp` passes or `budget` seconds.
@@ -80,7 +77,37 @@ fn shoot(
     Ok((Image { width: res.0, height: res.1, pixels: acc.image() }, acc.passes, stats.wall_seconds))
 }
 
-/// The equal-time study of one scene: reference, then each variant at the same budget.
+/// Pixels whose luminance is off the reference by more than `max(0.5, 2 x reference)`:
+/// isolated outliers an equal-time image should not have.
+fn fireflies(img: &Image, reference: &Image) -> usize {
+    img.pixels
+        .iter()
+        .zip(&reference.pixels)
+        .filter(|(p, q)| {
+            let (a, b) = (luminance(**p), luminance(**q));
+            (a - b).abs() > (2.0 * b).max(0.5)
+        })
+        .count()
+}
+
+/// Mean, smallest and largest of a few numbers.
+fn spread(v: &[f64]) -> (f64, f64, f64) {
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    (mean, v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// One variant's equal-time result: mean MSE over the repeats, its range, spp reached,
+/// and fireflies (summed over the repeats).
+struct EqualTime {
+    label: String,
+    mse: (f64, f64, f64),
+    spp: f64,
+    fireflies: usize,
+}
+
+/// The equal-time study of one scene: a converged reference, then each variant at the same
+/// budget, `z.repeats` times with different seeds (interleaved: repeat 1 of every
+/// variant, then repeat 2, ...).
 #[allow(clippy::too_many_arguments)]
 fn equal_time(
     scene: &str,
@@ -91,43 +118,74 @@ fn equal_time(
     out: &Path,
     stem: &str,
     md: &mut String,
-) -> Result<Vec<(String, f64)>, String> {
+) -> Result<Vec<EqualTime>, String> {
     let (refimg, ref_spp, ref_time) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed)?;
     let _ = writeln!(
         md,
-        "Reference: `{}` at {ref_spp} spp ({ref_time:.0} s); {}x{} pixels; every other image gets {:.1} s of wall-clock time.\n",
-        reference.model, z.resolution.0, z.resolution.1, z.budget
+        "Reference: `{}` at {ref_spp} spp ({ref_time:.0} s); {}x{} pixels; every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats.\n",
+        reference.model, z.resolution.0, z.resolution.1, z.budget, z.repeats
     );
-    let _ = writeln!(md, "| model | spp reached | MSE | relative MSE | MSE x time |\n|---|---|---|---|---|");
     let (w, h) = z.resolution;
     let mut crops = vec![image_io::crop(&refimg, w / 4, h / 4, w / 2, h / 2)];
-    let mut results = Vec::new();
-    for (label, c) in variants {
-        let (img, spp, secs) = shoot(scene, c, z.resolution, 1_000_000, Some(z.budget), seed)?;
-        let (mse, _, rel) = image_io::metrics(&img, &refimg)?;
-        if !mse.is_finite() {
-            return Err(format!("{label}: MSE is not finite"));
+    let mut mses = vec![Vec::new(); variants.len()];
+    let mut spps = vec![0u32; variants.len()];
+    let mut flies = vec![0usize; variants.len()];
+    for r in 0..z.repeats {
+        for (i, (label, c)) in variants.iter().enumerate() {
+            let (img, spp, _) = shoot(scene, c, z.resolution, 1_000_000, Some(z.budget), seed + 101 * r as u64)?;
+            let (mse, _, _) = image_io::metrics(&img, &refimg)?;
+            if !mse.is_finite() {
+                return Err(format!("{label}: MSE is not finite"));
+            }
+            mses[i].push(mse);
+            spps[i] += spp;
+            flies[i] += fireflies(&img, &refimg);
+            if r == 0 {
+                crops.push(image_io::crop(&img, w / 4, h / 4, w / 2, h / 2));
+            }
         }
-        let _ = writeln!(md, "| {label} | {spp} | {mse:.3e} | {rel:.3e} | {:.3e} |", mse * secs);
-        crops.push(image_io::crop(&img, w / 4, h / 4, w / 2, h / 2));
-        results.push((label.clone(), mse));
+    }
+    let results: Vec<EqualTime> = variants
+        .iter()
+        .enumerate()
+        .map(|(i, (label, _))| EqualTime {
+            label: label.clone(),
+            mse: spread(&mses[i]),
+            spp: spps[i] as f64 / z.repeats as f64,
+            fireflies: flies[i],
+        })
+        .collect();
+    let base = results.first().map_or(f64::NAN, |r| r.mse.0);
+    let _ = writeln!(md, "| model | spp reached | MSE [range] | MSE / heitz2016's | fireflies |\n|---|---|---|---|---|");
+    for r in &results {
+        let _ = writeln!(
+            md,
+            "| {} | {:.0} | {:.3e} [{:.3e}, {:.3e}] | {:.2} | {} |",
+            r.label,
+            r.spp,
+            r.mse.0,
+            r.mse.1,
+            r.mse.2,
+            r.mse.0 / base,
+            r.fireflies
+        );
     }
     let strip = out.join(format!("{stem}_crops.png"));
     image_io::write(&image_io::side_by_side(&crops), &strip, 0.0, &[])?;
     let names: Vec<&str> = std::iter::once("reference").chain(variants.iter().map(|v| v.0.as_str())).collect();
     let _ = writeln!(
         md,
-        "\n![crops]({})\n\nCrops, left to right: {}.\n",
+        "\n![crops]({})\n\nCrops of the first repeat, left to right: {}.\n",
         strip.file_name().map(|f| format!("results/{}", f.to_string_lossy())).unwrap_or_default(),
         names.join(", ")
     );
     Ok(results)
 }
 
-/// Seconds per eval and per sample of every model (gold, GGX alpha 0.5, K = 10) over fixed
-/// direction pairs, in one run.
-fn costs(timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
-    let mf = Microfacet::isotropic(Distribution::Ggx, 0.5).map_err(|e| e.to_string())?;
+/// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
+/// direction pairs, in one run, for `distribution`.
+fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
+    let mf = Microfacet::isotropic(distribution, 0.5).map_err(|e| e.to_string())?;
     let params = Params::new(mf, Fresnel::preset("Au").map_err(|e| e.to_string())?);
     let mut rng = stream(seed, 3);
     let pairs: Vec<(Vec3, Vec3)> = (0..1024)
@@ -137,13 +195,14 @@ fn costs(timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
         })
         .collect();
     let mut out = Vec::new();
-    for (name, est, label) in [("single", Estimator::Pt, "single")]
-        .into_iter()
-        .chain(efficiency::VARIANTS.iter().copied())
-        .chain([("kulla-conty", Estimator::Pt, "kulla-conty"), ("turquin", Estimator::Pt, "turquin")])
-    {
-        let m: Box<dyn Brdf> = models::build_with(name, params, Options { estimator: est, ..Options::default() })
-            .map_err(|e| e.to_string())?;
+    let list: Vec<Variant> = variants::DETERMINISTIC[..1]
+        .iter()
+        .chain(&variants::STOCHASTIC)
+        .chain(&variants::DETERMINISTIC[1..])
+        .copied()
+        .collect();
+    for v in list {
+        let m: Box<dyn Brdf> = v.build(params)?;
         let mut rng = stream(seed, 4);
         let t = Instant::now();
         for i in 0..timed as usize {
@@ -156,21 +215,39 @@ fn costs(timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
             black_box(m.sample(black_box(pairs[i % pairs.len()].0), &mut rng));
         }
         let sample = t.elapsed().as_secs_f64() / timed as f64;
-        out.push((label.to_string(), eval, sample));
+        out.push((v.label.to_string(), eval, sample));
     }
     Ok(out)
+}
+
+/// The render variants: the baseline first.
+fn render_variants() -> Result<Vec<(String, ModelChoice)>, String> {
+    ["heitz2016", "cui2023 pt", "cui2023 paper", "cui2023 bdpt", "bitterli2022"]
+        .iter()
+        .map(|l| {
+            variants::by_label(l).map(|v| (l.to_string(), choice(&v))).ok_or_else(|| format!("no variant '{l}'"))
+        })
+        .collect()
 }
 
 pub fn run(a: ReportArgs) -> Result<(), String> {
     let started = Instant::now();
     let z = if a.quick {
-        Sizes { resolution: (40, 30), reference_spp: 32, budget: a.budget.unwrap_or(0.3), samples: 200, timed: 2_000 }
+        Sizes {
+            resolution: (40, 30),
+            reference_spp: 32,
+            budget: a.budget.unwrap_or(0.2),
+            repeats: 1,
+            samples: 200,
+            timed: 2_000,
+        }
     } else {
         Sizes {
             resolution: (200, 150),
             reference_spp: 2048,
-            budget: a.budget.unwrap_or(15.0),
-            samples: 4000,
+            budget: a.budget.unwrap_or(8.0),
+            repeats: 3,
+            samples: 100_000,
             timed: 400_000,
         }
     };
@@ -196,95 +273,90 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let rows = efficiency::run_panel(&eff_args)?;
     let n = if a.quick { z.samples.min(400) } else { z.samples };
     efficiency::write_outputs(&eff_args, &rows, n)?;
+    let trusted = rows.iter().filter(|r| efficiency::trusted(r)).count();
     let _ = writeln!(
         md,
-        "## Efficiency of one BRDF evaluation\n\n`multibounce efficiency`: {} configurations (alpha 0.1, 0.3, 0.6, 1.0; theta_i 0, 30, 60, 80; three wo each; GGX and Beckmann; anisotropic GGX 0.2 x 0.9; F = 1 and gold), {n} evaluations each. Efficiency is `1 / (variance x time)` relative to `heitz2016` in the same run (geometric mean over the panel); bias is against `heitz2016` with 16x the evaluations (z = difference / combined standard error). Data: `results/efficiency.csv`.\n",
-        rows.len()
+        "## Efficiency of one BRDF evaluation\n\n`multibounce efficiency`: {} configurations (alpha 0.1, 0.3, 0.6, 1.0; theta_i 0, 30, 60, 80; three wo each; GGX and Beckmann; anisotropic GGX 0.2 x 0.9; F = 1 and gold), {n} evaluations each, the variants of a configuration timed interleaved in chunks of 1000. Efficiency is `1 / (variance x time)` relative to `heitz2016` in the same run (geometric mean); bias is against `heitz2016` with 16x the evaluations (z = difference / combined standard error). Every variance has its relative standard error from the fourth moment (`variance_rse` in `results/efficiency.csv`); the efficiencies below use the {trusted} configurations where every variant's variance is known to {:.0} % and at least one variant is not deterministic to 1e-3. The rest are near-deterministic (low-roughness Beckmann above all): their variance is made of rare events that no affordable count measures (at one of them 20 000 evaluations put the random walk's variance at 6e-15, 2 million at 7e-4). `cui2023 paper` is the released depth roulette instead of the exit roulette.\n",
+        rows.len(),
+        100.0 * efficiency::MAX_VARIANCE_RSE
     );
     md.push_str(&efficiency::summary_table(&rows, n));
+    md.push_str("\nBy group (geometric mean over the trusted configurations of the group):\n\n");
+    md.push_str(&efficiency::group_table(&rows));
     md.push_str("\n![value](results/value_vs_alpha.png)\n![inverse efficiency vs alpha](results/inverse_efficiency_vs_alpha.png)\n![inverse efficiency vs theta](results/inverse_efficiency_vs_theta.png)\n\n");
     let summary = efficiency::summarise(&rows, n);
     let eff_of = |label: &str| summary.iter().find(|s| s.0 == label).map_or(f64::NAN, |s| s.1);
-    let best_cui = eff_of("cui2023 pt").max(eff_of("cui2023 bdpt"));
     let _ = writeln!(
         md,
-        "Goal: `cui2023` (best estimator) at least 2x `heitz2016` and 1.5x `bitterli2022`. Measured: {best_cui:.2}x `heitz2016` and {:.2}x `bitterli2022`.\n",
-        best_cui / eff_of("bitterli2022")
+        "Goal: `cui2023` (default settings) at least 2.5x `heitz2016` over the panel, at least 1x in every group and at least `bitterli2022` in every group. Measured: {:.2}x `heitz2016`, {:.2}x `bitterli2022` over the panel.\n",
+        eff_of("cui2023 pt"),
+        eff_of("cui2023 pt") / eff_of("bitterli2022")
     );
 
-    // 2. Equal-time renders of the paper scene.
-    eprintln!("report: equal-time renders");
-    md.push_str("## Equal-time renders: silver, GGX alpha 1 (`paper` scene)\n\n");
-    let variants: Vec<(String, ModelChoice)> = [
-        ("heitz2016", "heitz2016", Estimator::Pt),
-        ("cui2023 pt", "cui2023", Estimator::Pt),
-        ("cui2023 bdpt", "cui2023", Estimator::Bdpt),
-        ("bitterli2022", "bitterli2022", Estimator::Pt),
-        ("wang2022 pt", "wang2022", Estimator::Pt),
-    ]
-    .iter()
-    .map(|(l, m, e)| (l.to_string(), choice(m, *e, MisPdf::HFunction)))
-    .collect();
-    let paper = equal_time(
-        "paper",
-        &choice("heitz2016", Estimator::Pt, MisPdf::HFunction),
-        &variants,
-        &z,
-        a.seed,
-        &results,
-        "paper",
-        &mut md,
-    )?;
-    let mse_of = |l: &str| paper.iter().find(|p| p.0 == l).map_or(f64::NAN, |p| p.1);
-    let best = mse_of("cui2023 pt").min(mse_of("cui2023 bdpt"));
-    let _ = writeln!(
-        md,
-        "Goal: `cui2023` below `heitz2016` and `bitterli2022`. Measured MSE ratios: cui2023 / heitz2016 = {:.3}, cui2023 / bitterli2022 = {:.3}. The published equal-time figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz) and 1.62e-4 (Bitterli).\n",
-        best / mse_of("heitz2016"),
-        best / mse_of("bitterli2022")
-    );
+    // 2. Equal-time renders.
+    let variants = render_variants()?;
+    let heitz = variants.first().map(|v| v.1.clone()).ok_or("no render variants")?;
+    let mut ratios = Vec::new();
+    for (scene, title) in [
+        ("paper", "silver, GGX alpha 1 (`paper` scene, the setting of the paper's equal-time figure)"),
+        ("spheres", "gold spheres alpha 0.1 to 1.5 (`spheres`, the default scene)"),
+    ] {
+        eprintln!("report: equal-time renders of {scene}");
+        let _ = writeln!(md, "## Equal-time renders: {title}\n");
+        let r = equal_time(scene, &heitz, &variants, &z, a.seed, &results, scene, &mut md)?;
+        let mse_of = |l: &str| r.iter().find(|p| p.label == l).map_or(f64::NAN, |p| p.mse.0);
+        let _ = writeln!(
+            md,
+            "MSE ratios: cui2023 / heitz2016 = {:.3}, cui2023 / bitterli2022 = {:.3}, cui2023 with the paper's sampler / heitz2016 = {:.3}.\n",
+            mse_of("cui2023 pt") / mse_of("heitz2016"),
+            mse_of("cui2023 pt") / mse_of("bitterli2022"),
+            mse_of("cui2023 paper") / mse_of("heitz2016"),
+        );
+        ratios.push((scene, mse_of("cui2023 pt") / mse_of("heitz2016")));
+    }
+    md.push_str("Goal: `cui2023` at most 0.7x the equal-time MSE of `heitz2016` and of `bitterli2022`. The published figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz, 0.80x) and 1.62e-4 (Bitterli, 0.94x).\n\n");
 
     // 3. MIS pdf comparison.
     eprintln!("report: MIS pdf comparison");
     md.push_str("## MIS pdf: H-function lobe against single + Lambert (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
+    let cui = variants::by_label("cui2023 pt").ok_or("no cui2023 variant")?;
+    let lambert = Variant { options: Options { mis_pdf: MisPdf::Lambert, ..cui.options }, ..cui };
     let mis_variants = vec![
-        ("cui2023, H-function pdf".to_string(), choice("cui2023", Estimator::Pt, MisPdf::HFunction)),
-        ("cui2023, single + Lambert pdf".to_string(), choice("cui2023", Estimator::Pt, MisPdf::Lambert)),
+        ("cui2023, H-function pdf".to_string(), choice(&cui)),
+        ("cui2023, single + Lambert pdf".to_string(), choice(&lambert)),
     ];
-    let mis = equal_time(
-        "mis",
-        &choice("cui2023", Estimator::Pt, MisPdf::HFunction),
-        &mis_variants,
-        &z,
-        a.seed + 7,
-        &results,
-        "mis",
-        &mut md,
-    )?;
+    let mis = equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
     let _ = writeln!(
         md,
         "MSE ratio H-function / Lambert: {:.3} (below 1: the paper's pdf lowers the noise).\n",
-        mis[0].1 / mis[1].1
+        mis[0].mse.0 / mis[1].mse.0
     );
 
     // 4. Costs.
     eprintln!("report: costs");
-    let c = costs(z.timed, a.seed)?;
-    let single = c.first().map_or(1.0, |s| s.1);
-    md.push_str("## Cost of eval and sample (gold, GGX alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s eval. `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | eval | sample |\n|---|---|---|\n");
-    for (label, e, s) in &c {
-        if !(e.is_finite() && s.is_finite()) {
+    let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
+    let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;
+    let single = ggx.first().map_or(1.0, |s| s.1);
+    md.push_str("## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval. `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n");
+    for ((label, e, s), (_, be, bs)) in ggx.iter().zip(&beckmann) {
+        if ![e, s, be, bs].iter().all(|x| x.is_finite()) {
             return Err(format!("{label}: cost is not finite"));
         }
         let _ = writeln!(
             md,
-            "| {label} | {:.1}x ({:.0} ns) | {:.1}x ({:.0} ns) |",
+            "| {label} | {:.1}x ({:.0} ns) | {:.1}x ({:.0} ns) | {:.1}x ({:.0} ns) | {:.1}x ({:.0} ns) | {:.2} |",
             e / single,
             e * 1e9,
             s / single,
-            s * 1e9
+            s * 1e9,
+            be / single,
+            be * 1e9,
+            bs / single,
+            bs * 1e9,
+            be / e
         );
     }
+    md.push_str("\nGoal: `single` eval at most 40 ns, `cui2023` eval at most 2.5x `single`'s, a Beckmann eval within 1.5x of the same GGX eval.\n");
     let _ = writeln!(md, "\nThis page took {:.0} s to generate.", started.elapsed().as_secs_f64());
     let path = a.out.join("RESULTS.md");
     crate::atomic_write(&path, md.as_bytes())?;

@@ -12,5 +12,5 @@ pub mod integrator;
 pub mod pbrt;
 pub mod scene;
 
-pub use integrator::{Accumulation, RenderSettings, Stats, render, render_into};
+pub use integrator::{Accumulation, RenderSettings, Stats, luminance, render, render_into};
 pub use scene::{Camera, Conductor, Environment, Light, Material, Object, Scene};

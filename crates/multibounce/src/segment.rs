@@ -34,6 +34,8 @@ pub struct SegmentTerm<const CAP: usize> {
     has_up: bool,
     broken: bool,
     product: f32,
+    /// `S` after the last upward push (the g-loop computes it on the way).
+    value: f32,
     e: [f32; CAP],
     g: [f32; CAP],
     l: [f32; CAP],
@@ -45,7 +47,17 @@ impl<const CAP: usize> SegmentTerm<CAP> {
     #[inline]
     pub fn new(lambda_o: f32) -> Self {
         debug_assert!(lambda_o >= 0.0, "the exit direction must point up");
-        Self { lambda_o, n: 0, has_up: false, broken: false, product: 1.0, e: [0.0; CAP], g: [0.0; CAP], l: [0.0; CAP] }
+        Self {
+            lambda_o,
+            n: 0,
+            has_up: false,
+            broken: false,
+            product: 1.0,
+            value: 0.0,
+            e: [0.0; CAP],
+            g: [0.0; CAP],
+            l: [0.0; CAP],
+        }
     }
 
     /// Appends a travel direction by its *signed* Lambda (negative: downward).
@@ -72,13 +84,19 @@ impl<const CAP: usize> SegmentTerm<CAP> {
                 self.broken = true;
                 return;
             }
-            // The last downward segment gains one more upward continuation.
+            // The last downward segment gains one more upward continuation. The same
+            // top-down pass accumulates S = e_1 (g_1 + e_2 (g_2 + ... e_N g_N)).
             let top = n - 1;
-            self.g[top] = if self.has_up { self.g[top] } else { 1.0 } / (lambda + self.l[top]);
+            let mut g = if self.has_up { self.g[top] } else { 1.0 } / (lambda + self.l[top]);
+            self.g[top] = g;
+            let mut s = self.e[top] * g;
             self.has_up = true;
             for i in (0..top).rev() {
-                self.g[i] = (self.g[i] + self.g[i + 1]) / (lambda + self.l[i]);
+                g = (self.g[i] + g) / (lambda + self.l[i]);
+                self.g[i] = g;
+                s = self.e[i] * (s + g);
             }
+            self.value = s;
         }
     }
 
@@ -89,14 +107,7 @@ impl<const CAP: usize> SegmentTerm<CAP> {
         if self.broken || self.n == 0 {
             return 0.0;
         }
-        if !self.has_up {
-            return self.product;
-        }
-        let mut s = 0.0;
-        for i in (0..self.n).rev() {
-            s = self.e[i] * (s + self.g[i]);
-        }
-        s
+        if self.has_up { self.value } else { self.product }
     }
 }
 

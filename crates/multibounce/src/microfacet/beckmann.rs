@@ -36,29 +36,37 @@ pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
     l.max(0.0) as f32
 }
 
-/// Inverts a monotone CDF on `[lo, hi]` by Newton steps from `x0`, kept inside a shrinking
-/// bracket (a step that would leave it bisects instead). Stops once a step is below
-/// `1e-7 (1 + |x|)`: Newton converges quadratically, so the returned point (after that
-/// step) is good to about 1e-13, far below the f32 the normal is returned in.
+/// Inverts a monotone CDF on `[lo, hi]` by Newton steps on `ln C(x) = ln target` from
+/// `x0`, kept inside a shrinking bracket (a step that would leave it bisects instead).
+/// The logarithm makes the Gaussian-like tails (views from below the horizon, whose
+/// visible slopes all lie in the CDF's far tail) nearly quadratic, where Newton on `C`
+/// itself crawls. Stops once a step is below `1e-7 (1 + |x|)`: Newton converges
+/// quadratically, so the point after that step is good to far below the f32 the normal
+/// is returned in.
 fn invert_cdf(cdf: impl Fn(f64) -> f64, pdf: impl Fn(f64) -> f64, target: f64, x0: f64, lo: f64, hi: f64) -> f64 {
     let (mut lo, mut hi) = (lo, hi);
+    let ln_target = target.ln();
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
     for _ in 0..100 {
-        let f = cdf(x) - target;
-        if f > 0.0 {
+        let c = cdf(x);
+        let g = c.ln() - ln_target;
+        if g > 0.0 {
             hi = x;
         } else {
             lo = x;
         }
-        let d = pdf(x);
-        let mut next = x - f / d;
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
+        let step = g * c / pdf(x);
+        if step.abs() <= 1e-7 * (1.0 + x.abs()) {
+            return x - step;
         }
-        if (next - x).abs() <= 1e-7 * (1.0 + x.abs()) {
-            return next;
+        let next = x - step;
+        x = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        // Deep in the tail (views from nearly straight below at low roughness) the CDF's
+        // two terms cancel to a few digits and Newton can wander within its noise: the
+        // bracket still shrinks every step, so stop once it is as narrow as the tolerance.
+        if hi - lo <= 1e-7 * (1.0 + x.abs()) {
+            return 0.5 * (lo + hi);
         }
-        x = next;
     }
     x
 }

@@ -108,14 +108,18 @@ pub(crate) fn released_roulette(rng: &mut Stream, throughput: &mut Rgb, term: f3
 
 /// Exit roulette: going on from an upward direction multiplies the throughput by its
 /// Lambda, small for steep directions, so continue with probability
-/// `max(1 - G1(d), 0.1) = max(Lambda / (1 + Lambda), 0.1)`, as the random walk escapes.
-/// Downward directions always go on. Returns whether to go on.
+/// `1 - G1(d) = Lambda / (1 + Lambda)`, the random walk's escape probability averaged over
+/// depth; the throughput then gains `F (1 + Lambda)`, bounded. (A floor of 0.1 on the
+/// probability, as before, made the walk reflect steep upward directions whose
+/// contribution is nearly zero; for Beckmann those views from below are the slowest to
+/// sample.) Downward directions (signed Lambda `<= -1`) always go on; an upward Lambda
+/// that underflowed to 0 stops. Returns whether to go on.
 #[inline]
 pub(crate) fn exit_roulette(rng: &mut Stream, throughput: &mut Rgb, lambda: f32) -> bool {
-    if lambda <= 0.0 {
+    if lambda < 0.0 {
         return true;
     }
-    let q = (lambda / (1.0 + lambda)).max(0.1);
+    let q = lambda / (1.0 + lambda);
     if uniform(rng) >= q {
         return false;
     }
