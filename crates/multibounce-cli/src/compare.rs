@@ -3,8 +3,8 @@
 //! anisotropy, and cost per eval relative to `single`.
 
 use crate::estimate::{self, Job};
-use glam::Vec3;
 use crate::variants::{self, Variant};
+use glam::Vec3;
 use multibounce::sampling::{stream, uniform};
 use multibounce::testing::{Estimate, albedo_by_eval};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
@@ -53,14 +53,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
     let hidden = indicatif::ProgressBar::hidden();
     // The reference: the random walk, per order.
     let reference = |p: Params, seed: u64| -> Result<Estimate, String> {
-        Ok(estimate::run(
-            build("heitz2016", p)?.as_ref(),
-            Job::Albedo { wi },
-            a.samples * 4,
-            5,
-            seed,
-            &hidden,
-        ))
+        Ok(estimate::run(build("heitz2016", p)?.as_ref(), Job::Albedo { wi }, a.samples * 4, 5, seed, &hidden))
     };
     let ref_gold = reference(gold, a.seed ^ 0xabc)?;
     let ref_aniso = reference(aniso, a.seed ^ 0xdef)?;

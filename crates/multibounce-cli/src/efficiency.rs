@@ -181,13 +181,8 @@ pub fn run_panel(args: &EfficiencyArgs) -> Result<Vec<Row>, String> {
             let params = Params::new(mf, fresnel);
             let wi = multibounce::direction_deg(c.theta_i, 0.0);
             let wo = multibounce::direction_deg(c.wo.0, c.wo.1);
-            let reference = measure_interleaved(
-                &[VARIANTS[0].build(params)?],
-                wi,
-                wo,
-                16 * n,
-                &[args.seed ^ 0xfeed ^ i as u64],
-            )[0];
+            let reference =
+                measure_interleaved(&[VARIANTS[0].build(params)?], wi, wo, 16 * n, &[args.seed ^ 0xfeed ^ i as u64])[0];
             let models = VARIANTS.iter().map(|v| v.build(params)).collect::<Result<Vec<_>, String>>()?;
             let seeds: Vec<u64> = (0..models.len()).map(|v| args.seed + i as u64 + 1000 * v as u64).collect();
             let variants = measure_interleaved(&models, wi, wo, n, &seeds);

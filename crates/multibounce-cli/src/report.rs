@@ -5,8 +5,8 @@
 //! every number is finite, at sizes too small to mean anything.
 
 use crate::efficiency::{self, EfficiencyArgs};
-use glam::Vec3;
 use crate::variants::{self, Variant};
+use glam::Vec3;
 use multibounce::models::{MisPdf, Options};
 use multibounce::sampling::{stream, uniform};
 use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
@@ -156,7 +156,8 @@ fn equal_time(
         })
         .collect();
     let base = results.first().map_or(f64::NAN, |r| r.mse.0);
-    let _ = writeln!(md, "| model | spp reached | MSE [range] | MSE / heitz2016's | fireflies |\n|---|---|---|---|---|");
+    let _ =
+        writeln!(md, "| model | spp reached | MSE [range] | MSE / heitz2016's | fireflies |\n|---|---|---|---|---|");
     for r in &results {
         let _ = writeln!(
             md,
@@ -224,9 +225,7 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
 fn render_variants() -> Result<Vec<(String, ModelChoice)>, String> {
     ["heitz2016", "cui2023 pt", "cui2023 paper", "cui2023 bdpt", "bitterli2022"]
         .iter()
-        .map(|l| {
-            variants::by_label(l).map(|v| (l.to_string(), choice(&v))).ok_or_else(|| format!("no variant '{l}'"))
-        })
+        .map(|l| variants::by_label(l).map(|v| (l.to_string(), choice(&v))).ok_or_else(|| format!("no variant '{l}'")))
         .collect()
 }
 

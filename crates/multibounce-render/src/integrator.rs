@@ -240,6 +240,13 @@ fn sample_area(p: &Primitive, u1: f32, u2: f32) -> (Vec3, Vec3) {
     }
 }
 
+/// Density with which next-event estimation samples the environment from a vertex with
+/// shading normal `ns`: cosine-distributed about `ns` (before the choice of light).
+#[inline]
+fn env_pdf(ns: Vec3, d: Vec3) -> f32 {
+    ns.dot(d).max(0.0) * FRAC_1_PI
+}
+
 /// Solid-angle pdf of choosing `light` (among `n` lights) and reaching `q` (normal `nq`)
 /// from `p`, for an area light.
 fn area_pdf(scene: &Scene, object: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
@@ -271,13 +278,17 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     // MIS pdf of the BRDF sample that produced `ray`; None for camera rays and specular
     // bounces, whose emission is counted in full.
     let mut prev_pdf: Option<f32> = None;
+    // Shading normal of the vertex `ray` left (for the environment's light pdf).
+    let mut prev_ns = Vec3::Z;
     let mut calls = pixel as u32;
     let n_lights = scene.lights.len() as f32;
     let max_depth = s.max_depth.min(scene.max_depth.max(1)).max(1);
     for depth in 0..max_depth {
         let Some(hit) = scene.intersect(&ray) else {
             if let Some(env) = &scene.environment {
-                let w = prev_pdf.map_or(1.0, |p| mis(p, 1.0 / (4.0 * PI) / n_lights));
+                // The light strategy's density for this direction: cosine about the shading
+                // normal of the vertex the ray left (what next-event estimation samples).
+                let w = prev_pdf.map_or(1.0, |p| mis(p, env_pdf(prev_ns, ray.d) / n_lights));
                 radiance += beta * env.radiance(ray.d) * w;
             }
             break;
@@ -346,8 +357,10 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
                     }
                 }
                 Light::Infinite => scene.environment.as_ref().map(|env| {
-                    let dir = sample_sphere(u1, u2);
-                    let pdf = 1.0 / (4.0 * PI) / n_lights;
+                    // Cosine-distributed about the shading normal: no sample is spent below
+                    // the surface, and the density follows the cosine of every BRDF.
+                    let dir = frame.to_world(sample_cosine(u1, u2));
+                    let pdf = env_pdf(ns, dir) / n_lights;
                     (dir, f32::INFINITY, env.radiance(dir) / pdf, Some(pdf))
                 }),
             };
@@ -386,6 +399,7 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         }
         beta *= weight;
         prev_pdf = Some(pdf);
+        prev_ns = ns;
         ray = Ray { o: origin, d: dir };
         if depth >= 3 {
             let q = beta.max_element().min(0.95);

@@ -64,6 +64,26 @@ fn furnace_sphere_vanishes_for_cui2023_and_is_darker_for_single() {
 }
 
 #[test]
+fn diffuse_sphere_in_a_white_furnace_has_its_albedo() {
+    // Next-event estimation of the environment (cosine about the shading normal) and BRDF
+    // sampling, combined by MIS: a convex Lambertian sphere of albedo 0.5 under a uniform
+    // white sky reflects exactly 0.5 wherever its environment pdfs are consistent.
+    let choice = ModelChoice::default();
+    let mut scene = builtin::scene("furnace", &choice, None).unwrap();
+    (scene.width, scene.height) = (48, 48);
+    for m in &mut scene.materials {
+        *m = multibounce_render::Material::Diffuse(Vec3::splat(0.5));
+    }
+    let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth: 4 };
+    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let (img, var) = (acc.image(), acc.variance());
+    let px = interior(&scene);
+    let mean = px.iter().map(|&i| img[i].y as f64).sum::<f64>() / px.len() as f64;
+    let se = px.iter().map(|&i| var[i]).sum::<f64>().sqrt() / px.len() as f64;
+    assert!((mean - 0.5).abs() <= 5.0 * se + 1e-4, "mean {mean} +- {se}");
+}
+
+#[test]
 fn images_are_identical_on_one_and_two_threads() {
     let choice = ModelChoice::default();
     let mut scene = builtin::scene("spheres", &choice, None).unwrap();

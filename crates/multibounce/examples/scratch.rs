@@ -17,8 +17,19 @@ fn main() {
         let mut rng = stream(1, 0);
         let t = Instant::now();
         let (mut acc, mut acc2, mut mx) = (0.0, 0.0, 0.0f64);
-        for _ in 0..n { let v = m.eval(black_box(wi), black_box(wo), &mut rng).x as f64; acc += v; acc2 += v*v; mx = mx.max(v); }
+        for _ in 0..n {
+            let v = m.eval(black_box(wi), black_box(wo), &mut rng).x as f64;
+            acc += v;
+            acc2 += v * v;
+            mx = mx.max(v);
+        }
         let mean = acc / n as f64;
-        println!("{name}: {:.0} ns mean {} var {:.3e} max {:.3e}", t.elapsed().as_secs_f64() / n as f64 * 1e9, mean, acc2 / n as f64 - mean*mean, mx);
+        println!(
+            "{name}: {:.0} ns mean {} var {:.3e} max {:.3e}",
+            t.elapsed().as_secs_f64() / n as f64 * 1e9,
+            mean,
+            acc2 / n as f64 - mean * mean,
+            mx
+        );
     }
 }
