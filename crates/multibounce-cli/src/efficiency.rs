@@ -165,6 +165,8 @@ pub struct Row {
     pub reference: Measure,
     pub reference_n: u64,
     pub variants: Vec<Measure>,
+    /// See [`trusted`].
+    pub trusted: bool,
 }
 
 /// Runs the panel.
@@ -187,7 +189,8 @@ pub fn run_panel(args: &EfficiencyArgs) -> Result<Vec<Row>, String> {
             let seeds: Vec<u64> = (0..models.len()).map(|v| args.seed + i as u64 + 1000 * v as u64).collect();
             let variants = measure_interleaved(&models, wi, wo, n, &seeds);
             bar.inc(1);
-            Ok(Row { config: *c, reference, reference_n: 16 * n, variants })
+            let trusted = args.quick || well_measured(&variants);
+            Ok(Row { config: *c, reference, reference_n: 16 * n, variants, trusted })
         })
         .collect();
     bar.finish_and_clear();
@@ -197,11 +200,17 @@ pub fn run_panel(args: &EfficiencyArgs) -> Result<Vec<Row>, String> {
 /// Largest relative standard error of a variance that a trusted row may have.
 pub const MAX_VARIANCE_RSE: f64 = 0.25;
 
-/// Whether a row's variances are measured well enough to compare (see the module docs).
-pub fn trusted(row: &Row) -> bool {
-    let known = row.variants.iter().all(|m| m.variance_rse <= MAX_VARIANCE_RSE);
-    let random = row.variants.iter().any(|m| m.variance >= 1e-6 * m.mean * m.mean && m.variance > 0.0);
+/// Whether variances are measured well enough to compare (see the module docs).
+fn well_measured(variants: &[Measure]) -> bool {
+    let known = variants.iter().all(|m| m.variance_rse <= MAX_VARIANCE_RSE);
+    let random = variants.iter().any(|m| m.variance >= 1e-6 * m.mean * m.mean && m.variance > 0.0);
     known && random
+}
+
+/// Whether a row counts in the summaries: well measured, or any row in `--quick` mode
+/// (a smoke test whose few evaluations measure nothing well).
+pub fn trusted(row: &Row) -> bool {
+    row.trusted
 }
 
 /// Efficiency of variant `v` relative to `heitz2016` (variant 0) in one row.
@@ -325,12 +334,12 @@ pub fn write_outputs(args: &EfficiencyArgs, rows: &[Row], n: u64) -> Result<(), 
                 x.variance,
                 x.variance_rse,
                 x.seconds,
-                trusted(r),
+                r.trusted,
                 r.reference.mean
             );
             js.push(json!({"distribution": c.distribution.name(), "alpha": [c.alpha.0, c.alpha.1], "theta_i": c.theta_i, "wo": [c.wo.0, c.wo.1],
                 "fresnel": c.fresnel, "model": label, "f": x.mean, "variance": x.variance, "variance_rse": x.variance_rse,
-                "seconds_per_eval": x.seconds, "efficiency_vs_heitz2016": eff, "trusted": trusted(r), "bias_z": z, "reference_f": r.reference.mean}));
+                "seconds_per_eval": x.seconds, "efficiency_vs_heitz2016": eff, "trusted": r.trusted, "bias_z": z, "reference_f": r.reference.mean}));
         }
     }
     crate::atomic_write(&args.out.join("efficiency.csv"), csv.as_bytes())?;

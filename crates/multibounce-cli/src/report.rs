@@ -24,8 +24,9 @@ pub struct ReportArgs {
     /// Tiny sizes and budgets: checks that everything runs (CI), not the results.
     #[arg(long)]
     quick: bool,
-    /// Folder for RESULTS.md and its images.
-    #[arg(long, default_value = "docs")]
+    /// Folder for RESULTS.md and its images (`scripts/results.sh` passes `docs`, the
+    /// repository's copy; the default never overwrites tracked files).
+    #[arg(long, default_value = "multibounce-report")]
     out: PathBuf,
     /// Wall-clock budget of each equal-time render, seconds (default 8; quick 0.2).
     #[arg(long)]
@@ -119,11 +120,26 @@ fn equal_time(
     stem: &str,
     md: &mut String,
 ) -> Result<Vec<EqualTime>, String> {
-    let (refimg, ref_spp, ref_time) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed)?;
+    // Two independent references: their mean is the reference, and a quarter of their MSE
+    // to each other is its own variance, subtracted from every MSE below (the expected
+    // squared error of an image against a noisy reference is the sum of both variances).
+    let (r1, ref_spp, t1) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed)?;
+    let (r2, _, t2) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed ^ 0xa11)?;
+    let reference_noise = image_io::metrics(&r1, &r2)?.0 / 4.0;
+    let refimg = Image {
+        width: r1.width,
+        height: r1.height,
+        pixels: r1.pixels.iter().zip(&r2.pixels).map(|(a, b)| 0.5 * (*a + *b)).collect(),
+    };
     let _ = writeln!(
         md,
-        "Reference: `{}` at {ref_spp} spp ({ref_time:.0} s); {}x{} pixels; every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats.\n",
-        reference.model, z.resolution.0, z.resolution.1, z.budget, z.repeats
+        "Reference: the mean of two independent `{}` renders of {ref_spp} spp ({:.0} s); {}x{} pixels; its own noise ({reference_noise:.2e}, a quarter of the two renders' MSE to each other) is subtracted from every MSE. Every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats.\n",
+        reference.model,
+        t1 + t2,
+        z.resolution.0,
+        z.resolution.1,
+        z.budget,
+        z.repeats
     );
     let (w, h) = z.resolution;
     let mut crops = vec![image_io::crop(&refimg, w / 4, h / 4, w / 2, h / 2)];
@@ -133,7 +149,7 @@ fn equal_time(
     for r in 0..z.repeats {
         for (i, (label, c)) in variants.iter().enumerate() {
             let (img, spp, _) = shoot(scene, c, z.resolution, 1_000_000, Some(z.budget), seed + 101 * r as u64)?;
-            let (mse, _, _) = image_io::metrics(&img, &refimg)?;
+            let mse = image_io::metrics(&img, &refimg)?.0 - reference_noise;
             if !mse.is_finite() {
                 return Err(format!("{label}: MSE is not finite"));
             }

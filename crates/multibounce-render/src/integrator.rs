@@ -247,10 +247,45 @@ fn env_pdf(ns: Vec3, d: Vec3) -> f32 {
     ns.dot(d).max(0.0) * FRAC_1_PI
 }
 
+/// The cosine of the half-angle of the cone a sphere subtends from `p`, for a sphere seen
+/// from outside (and not so far away that the cone is numerically empty); `None` for
+/// triangles and points inside.
+#[inline]
+fn sphere_cone(prim: &Primitive, p: Vec3) -> Option<f32> {
+    let Primitive::Sphere { center, radius } = prim else {
+        return None;
+    };
+    let sin2 = radius * radius / (*center - p).length_squared();
+    // 1 - cos as sin^2 / (1 + cos): no cancellation for small cones.
+    (sin2 < 1.0 && sin2 > 1e-12).then(|| (1.0 - sin2).sqrt())
+}
+
+/// A point of a light's primitive for next-event estimation from `p`: uniform in the cone
+/// a sphere subtends (only its visible cap, as pbrt-v4 does), else uniform by area.
+fn sample_light_point(prim: &Primitive, p: Vec3, u1: f32, u2: f32) -> (Vec3, Vec3) {
+    let (Some(cos_max), Primitive::Sphere { center, radius }) = (sphere_cone(prim, p), prim) else {
+        return sample_area(prim, u1, u2);
+    };
+    let axis = (*center - p).normalize();
+    let cos = 1.0 - u1 * (1.0 - cos_max);
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    let phi = 2.0 * PI * u2;
+    let d = Frame::new(axis).to_world(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos));
+    // The nearer intersection with the sphere (a grazing direction: the tangent point).
+    let oc = p - *center;
+    let b = oc.dot(d);
+    let disc = (b * b - (oc.length_squared() - radius * radius)).max(0.0);
+    let q = p + (-b - disc.sqrt()) * d;
+    (q, (q - *center).normalize())
+}
+
 /// Solid-angle pdf of choosing `light` (among `n` lights) and reaching `q` (normal `nq`)
 /// from `p`, for an area light.
 fn area_pdf(scene: &Scene, object: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
     let prim = &scene.primitives[object as usize];
+    if let Some(cos_max) = sphere_cone(prim, p) {
+        return 1.0 / (2.0 * PI * (1.0 - cos_max)) / scene.lights.len() as f32;
+    }
     let d = q - p;
     let dist2 = d.length_squared();
     let cos = (d.normalize().dot(nq)).abs();
@@ -345,7 +380,7 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
                 }
                 Light::Distant { to_light, radiance } => Some((*to_light, f32::INFINITY, *radiance * n_lights, None)),
                 Light::Area { object } => {
-                    let (q, nq) = sample_area(&scene.primitives[*object as usize], u1, u2);
+                    let (q, nq) = sample_light_point(&scene.primitives[*object as usize], origin, u1, u2);
                     let d = q - origin;
                     let dist = d.length();
                     let dir = d / dist;
@@ -410,4 +445,36 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         }
     }
     radiance
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Irradiance at a point below a sphere light by cone sampling against the closed
+    /// form `pi L sin^2(theta_max)`, and every sampled point on the sphere's visible cap.
+    #[test]
+    fn sphere_cone_sampling_gives_the_closed_form_irradiance() {
+        let (center, radius) = (Vec3::new(0.0, 0.0, 3.0), 1.2);
+        let prim = Primitive::Sphere { center, radius };
+        let p = Vec3::ZERO;
+        let cos_max = sphere_cone(&prim, p).unwrap();
+        let pdf = 1.0 / (2.0 * PI * (1.0 - cos_max));
+        let mut rng = stream(1, 2);
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let (q, nq) = sample_light_point(&prim, p, uniform(&mut rng), uniform(&mut rng));
+            assert!(((q - center).length() - radius).abs() < 1e-4);
+            let d = (q - p).normalize();
+            assert!(d.dot(nq) < 1e-3, "a point on the far side of the sphere");
+            let e = (d.z / pdf) as f64;
+            s += e;
+            s2 += e * e;
+        }
+        let mean = s / n as f64;
+        let se = ((s2 / n as f64 - mean * mean) / n as f64).sqrt();
+        let exact = std::f64::consts::PI * (radius as f64 / 3.0).powi(2);
+        assert!((mean - exact).abs() <= 5.0 * se + 1e-6, "{mean} +- {se} vs {exact}");
+    }
 }
