@@ -5,9 +5,10 @@
 use crate::estimate::{self, Job};
 use crate::variants::{self, Variant};
 use glam::Vec3;
+use multibounce::ModelKind;
 use multibounce::sampling::{stream, uniform};
 use multibounce::testing::{Estimate, albedo_by_eval};
-use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 use multibounce_cli::material::parse_count;
 use serde_json::json;
 use std::hint::black_box;
@@ -37,7 +38,7 @@ fn variants() -> Vec<Variant> {
     v
 }
 
-fn build(name: &str, params: Params) -> Result<Box<dyn Brdf>, String> {
+fn build(name: &str, params: Params) -> Result<Box<dyn Bsdf>, String> {
     variants::by_label(name).ok_or_else(|| format!("no variant '{name}'"))?.build(params)
 }
 
@@ -65,7 +66,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             (d(), d())
         })
         .collect();
-    let time_eval = |m: &dyn Brdf| {
+    let time_eval = |m: &dyn Bsdf| {
         let mut rng = stream(a.seed, 9);
         let t = Instant::now();
         for i in 0..a.timed as usize {
@@ -107,7 +108,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             "order_bias_gold": order_bias,
             "unbiased": z_gold.abs() < 5.0 && z_aniso.abs() < 5.0,
             "reciprocity_rel": recip_rel, "reciprocity_z": recip_z, "reciprocal": recip_z.abs() < 5.0,
-            "anisotropic": if name == "kulla-conty" || name == "turquin" { "tables by sqrt(ax ay)" } else { "yes" },
+            "anisotropic": if matches!(name, ModelKind::KullaConty | ModelKind::Turquin) { "tables by sqrt(ax ay)" } else { "yes" },
             "cost_vs_single": cost,
         }));
         bar.inc(1);

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
-use multibounce::Brdf;
+use multibounce::Bsdf;
 use multibounce::sampling::stream;
 use multibounce::testing::{Accumulator, Estimate, albedo_into, eval_into};
 use rayon::prelude::*;
@@ -18,7 +18,7 @@ pub enum Job {
 }
 
 /// Runs `samples` samples of `job` for `brdf`, split by `orders` bounce counts.
-pub fn run(brdf: &dyn Brdf, job: Job, samples: u64, orders: usize, seed: u64, progress: &ProgressBar) -> Estimate {
+pub fn run(brdf: &dyn Bsdf, job: Job, samples: u64, orders: usize, seed: u64, progress: &ProgressBar) -> Estimate {
     let chunks = samples.div_ceil(CHUNK);
     let parts: Vec<Accumulator> = (0..chunks)
         .into_par_iter()

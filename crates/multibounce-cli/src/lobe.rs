@@ -2,6 +2,7 @@
 
 use crate::estimate::{self, Job};
 use crate::plot::{Series, line_chart};
+use multibounce::ModelKind;
 use multibounce_cli::material::{MaterialArgs, parse_count, parse_theta};
 use std::path::PathBuf;
 
@@ -28,9 +29,9 @@ pub struct LobeArgs {
 
 pub fn run(a: LobeArgs) -> Result<(), String> {
     let mut material = a.material.clone();
-    if material.model.0 == ["cui2023"] {
+    if material.model.0 == [ModelKind::Cui2023] {
         // One curve says little: by default compare against single scattering and the walk.
-        material.model.0 = vec!["single".into(), "cui2023".into(), "heitz2016".into()];
+        material.model.0 = vec![ModelKind::Single, ModelKind::Cui2023, ModelKind::Heitz2016];
     }
     let models = material.models()?;
     let wi = multibounce::direction_deg(a.theta, 0.0);

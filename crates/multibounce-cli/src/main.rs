@@ -141,16 +141,7 @@ fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename.
-pub fn atomic_write(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("cannot write {}: {e}", path.display())
-    })
-}
+pub use multibounce_render::image_io::atomic_write;
 
 fn albedo(a: AlbedoArgs) -> Result<(), String> {
     let models = a.material.models()?;
@@ -186,7 +177,7 @@ fn eval(a: EvalArgs) -> Result<(), String> {
     let (wi, wo) = (a.wi.vector(), a.wo.vector());
     let orders = a.material.max_order as usize;
     // Deterministic models need one evaluation.
-    let count = |m: &dyn multibounce::Brdf| if m.is_stochastic() { a.samples } else { 1 };
+    let count = |m: &dyn multibounce::Bsdf| if m.is_stochastic() { a.samples } else { 1 };
     let bar = estimate::progress(models.iter().map(|m| count(m.as_ref())).sum(), "eval");
     let results: Vec<_> = models
         .iter()
@@ -228,7 +219,7 @@ fn eval(a: EvalArgs) -> Result<(), String> {
 fn print_table(
     m: &MaterialArgs,
     title: &str,
-    models: &[Box<dyn multibounce::Brdf>],
+    models: &[Box<dyn multibounce::Bsdf>],
     results: &[multibounce::testing::Estimate],
     samples: u64,
 ) {

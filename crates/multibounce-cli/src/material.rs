@@ -2,14 +2,15 @@
 
 use clap::Args;
 use glam::Vec3;
-use multibounce::models::{self, Estimator, MisPdf, Options, Sampler};
-use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
+use multibounce::bsdf::{DEFAULT_MAX_BOUNCES, DEFAULT_RR_DEPTH};
+use multibounce::models::{self, Estimator, MisPdf, ModelKind, Options, Sampler};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 
 /// The material: model, microsurface, Fresnel and bounce limits.
 #[derive(Args, Clone, Debug)]
 pub struct MaterialArgs {
-    /// BRDF model(s), comma-separated: cui2023, heitz2016, bitterli2022, wang2022, single,
-    /// kulla-conty, turquin.
+    /// BRDF model(s), comma-separated: cui2023 (default), heitz2016, bitterli2022,
+    /// wang2022, single, kulla-conty, turquin.
     #[arg(long, short, default_value = "cui2023", value_parser = parse_models)]
     pub model: ModelList,
     /// Roughness alpha (alpha_x when --alpha-y is given), in [1e-4, 4].
@@ -26,30 +27,52 @@ pub struct MaterialArgs {
     #[arg(long, short, default_value = "one", value_parser = parse_fresnel)]
     pub fresnel: Fresnel,
     /// Maximum bounce count K of a path, 1..=256.
-    #[arg(long, default_value_t = 10, value_parser = parse_max_order)]
+    #[arg(long, default_value_t = DEFAULT_MAX_BOUNCES, value_parser = parse_max_order)]
     pub max_order: u32,
-    /// Bounce count from which Russian roulette may end an eval walk (>= 1).
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    /// Bounce count from which the paper sampler's depth roulette may end an eval walk (>= 1).
+    #[arg(long, default_value_t = DEFAULT_RR_DEPTH, value_parser = clap::value_parser!(u32).range(1..))]
     pub rr_depth: u32,
-    /// MIS pdf of cui2023: h-function (the paper's) or lambert (single + cos/pi).
-    #[arg(long, default_value = "h-function", value_parser = parse_mis_pdf)]
-    pub mis_pdf: MisPdf,
-    /// Eval estimator of cui2023 and wang2022: pt (unidirectional) or bdpt (bidirectional).
-    #[arg(long, default_value = "pt", value_parser = parse_estimator)]
-    pub estimator: Estimator,
-    /// Sampler and roulette of cui2023 and bitterli2022: walk (the random walk's sampler
-    /// with the model's MIS pdf, exit roulette; the default, faster at equal time) or paper
-    /// (the paper's Algorithm 2 sampler and the released depth roulette).
-    #[arg(long, default_value = "walk", value_parser = parse_sampler)]
-    pub sampler: Sampler,
-    /// Uncorrelated masking-shadowing (single: G1 G1, wang2022: products of G1).
+    #[command(flatten)]
+    pub options: ModelOptions,
+}
+
+/// The options some models take; giving one to a model that does not take it is an error.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ModelOptions {
+    /// MIS pdf of cui2023: h-function (the paper's, default) or lambert (single + cos/pi).
+    #[arg(long, value_parser = parse_mis_pdf)]
+    pub mis_pdf: Option<MisPdf>,
+    /// Eval estimator of cui2023 and wang2022: pt (unidirectional, default) or bdpt
+    /// (bidirectional).
+    #[arg(long, value_parser = parse_estimator)]
+    pub estimator: Option<Estimator>,
+    /// Sampler and roulette of cui2023 and bitterli2022: walk (default: the random walk's
+    /// sampler with the model's MIS pdf and the exit roulette, which wins at equal time) or
+    /// paper (the paper's Algorithm 2 sampler and the released depth roulette).
+    #[arg(long, value_parser = parse_sampler)]
+    pub sampler: Option<Sampler>,
+    /// Uncorrelated masking-shadowing (single: G1 G1, Mitsuba's form; wang2022: products
+    /// of G1).
     #[arg(long)]
     pub uncorrelated: bool,
 }
 
-/// A non-empty list of model names, validated.
+impl ModelOptions {
+    /// The library's options.
+    #[must_use]
+    pub fn options(&self) -> Options {
+        Options {
+            estimator: self.estimator,
+            mis_pdf: self.mis_pdf,
+            sampler: self.sampler,
+            uncorrelated: self.uncorrelated,
+        }
+    }
+}
+
+/// A non-empty list of models.
 #[derive(Clone, Debug)]
-pub struct ModelList(pub Vec<String>);
+pub struct ModelList(pub Vec<ModelKind>);
 
 impl MaterialArgs {
     /// The shared parameters.
@@ -63,31 +86,35 @@ impl MaterialArgs {
     }
 
     /// Every requested model, built.
-    pub fn models(&self) -> Result<Vec<Box<dyn Brdf>>, String> {
+    pub fn models(&self) -> Result<Vec<Box<dyn Bsdf>>, String> {
         let params = self.params()?;
-        self.model.0.iter().map(|name| build(name, params, self)).collect()
+        self.model.0.iter().map(|kind| build(*kind, params, self)).collect()
     }
 }
 
-/// Builds one model by name with the command line's options.
-pub fn build(name: &str, params: Params, m: &MaterialArgs) -> Result<Box<dyn Brdf>, String> {
-    let options =
-        Options { estimator: m.estimator, mis_pdf: m.mis_pdf, sampler: m.sampler, uncorrelated: m.uncorrelated };
-    models::build_with(name, params, options).map_err(|e| e.to_string())
+/// Builds one model with the command line's options (an option it does not take is an
+/// error naming the model and what it takes).
+pub fn build(kind: ModelKind, params: Params, m: &MaterialArgs) -> Result<Box<dyn Bsdf>, String> {
+    models::build(kind, params, m.options.options()).map_err(|e| e.to_string())
 }
 
 /// A clap value parser.
 pub fn parse_models(s: &str) -> Result<ModelList, String> {
-    let names: Vec<String> = s.split(',').map(|t| t.trim().to_ascii_lowercase()).filter(|t| !t.is_empty()).collect();
-    if names.is_empty() {
+    let kinds: Vec<ModelKind> = s
+        .split(',')
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse::<ModelKind>().map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    if kinds.is_empty() {
         return Err(format!("expected one or more of {}", models::MODEL_LIST));
     }
-    for n in &names {
-        if !models::MODEL_NAMES.contains(&n.as_str()) {
-            return Err(format!("unknown model '{n}': expected one of {}", models::MODEL_LIST));
-        }
-    }
-    Ok(ModelList(names))
+    Ok(ModelList(kinds))
+}
+
+/// A clap value parser: one model name.
+pub fn parse_model(s: &str) -> Result<ModelKind, String> {
+    s.parse().map_err(|e: multibounce::ParamError| e.to_string())
 }
 
 /// A clap value parser.

@@ -2,9 +2,12 @@
 
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
-use multibounce::models::{self, Estimator, MisPdf, Options, Sampler};
+use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
+use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Microfacet};
-use multibounce_cli::material::{parse_count, parse_estimator, parse_mis_pdf, parse_sampler};
+use multibounce_cli::material::{
+    ModelList, ModelOptions, parse_count, parse_distribution, parse_max_order, parse_model, parse_models,
+};
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{Conductor, RenderSettings, Scene, Stats, pbrt};
@@ -19,31 +22,25 @@ pub struct RenderArgs {
     /// A built-in scene (spheres, furnace, paper) or a pbrt-v4 file.
     #[arg(long, default_value = "spheres")]
     pub scene: String,
-    /// Conductor model for every metal (overrides the scene's choice).
-    #[arg(long, short)]
-    pub model: Option<String>,
+    /// Conductor model for every metal (overrides the scene's choice): cui2023, heitz2016,
+    /// bitterli2022, wang2022, single, kulla-conty, turquin.
+    #[arg(long, short, value_parser = parse_model)]
+    pub model: Option<ModelKind>,
     /// Render these models side by side in one image, e.g. single,cui2023.
-    #[arg(long)]
-    pub compare: Option<String>,
+    #[arg(long, value_parser = parse_models)]
+    pub compare: Option<ModelList>,
     /// Roughness for every metal (overrides the scene's).
     #[arg(long, short)]
     pub alpha: Option<f32>,
     /// Distribution of the built-in scenes' metals: ggx or beckmann.
-    #[arg(long, default_value = "ggx")]
-    pub distribution: String,
-    /// Bounce limit of the multiple-bounce models, 1..=256.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=256))]
-    pub max_order: u32,
-    /// Eval estimator of cui2023 and wang2022: pt or bdpt.
-    #[arg(long, default_value = "pt", value_parser = parse_estimator)]
-    pub estimator: Estimator,
-    /// MIS pdf of cui2023: h-function or lambert.
-    #[arg(long, default_value = "h-function", value_parser = parse_mis_pdf)]
-    pub mis_pdf: MisPdf,
-    /// Sampler of cui2023 and bitterli2022: walk (default) or paper (Algorithm 2 and the
-    /// released roulette, to reproduce the paper).
-    #[arg(long, default_value = "walk", value_parser = parse_sampler)]
-    pub sampler: Sampler,
+    #[arg(long, default_value = "ggx", value_parser = parse_distribution)]
+    pub distribution: Distribution,
+    /// Bounce limit of the multiple-bounce models, 1..=256 (default: the scene file's
+    /// `maxbounces`, else 10).
+    #[arg(long, value_parser = parse_max_order)]
+    pub max_order: Option<u32>,
+    #[command(flatten)]
+    pub options: ModelOptions,
     /// Samples per pixel (default: the scene's; in --time mode, a cap).
     #[arg(long, value_parser = parse_count)]
     pub spp: Option<u64>,
@@ -85,17 +82,20 @@ pub struct RenderArgs {
 pub const INTERRUPTED: &str = "interrupted";
 
 /// The settings a saved state must share to be resumed.
-fn description(a: &RenderArgs, scene: &Scene, model: Option<&str>) -> String {
+fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> String {
+    let o = &a.options;
+    let show = |v: Option<String>| v.unwrap_or_else(|| "default".into());
     format!(
-        "scene={} model={} alpha={:?} distribution={} max_order={} estimator={:?} mis_pdf={:?} sampler={} resolution={}x{} max_depth={} seed={}",
+        "scene={} model={} alpha={} distribution={} max_order={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} seed={}",
         a.scene,
-        model.unwrap_or("(scene)"),
-        a.alpha,
-        a.distribution,
-        a.max_order,
-        a.estimator,
-        a.mis_pdf,
-        a.sampler,
+        model.map_or_else(|| "(scene)".to_string(), |m| m.to_string()),
+        show(a.alpha.map(|x| x.to_string())),
+        a.distribution.name(),
+        show(a.max_order.map(|x| x.to_string())),
+        show(o.estimator.map(|x| x.to_string())),
+        show(o.mis_pdf.map(|x| x.to_string())),
+        show(o.sampler.map(|x| x.to_string())),
+        o.uncorrelated,
         scene.width,
         scene.height,
         scene.max_depth,
@@ -104,14 +104,8 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<&str>) -> String {
 }
 
 /// Loads the scene and applies the command line's overrides.
-pub fn load_scene(a: &RenderArgs, model: Option<&str>) -> Result<Scene, String> {
-    let distribution: Distribution = a.distribution.parse().map_err(|e: multibounce::ParamError| e.to_string())?;
-    let options = Options { estimator: a.estimator, mis_pdf: a.mis_pdf, sampler: a.sampler, uncorrelated: false };
-    if let Some(m) = model
-        && !models::MODEL_NAMES.contains(&m)
-    {
-        return Err(format!("unknown model '{m}': expected one of {}", models::MODEL_LIST));
-    }
+pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>) -> Result<Scene, String> {
+    let options = a.options.options();
     if let Some(al) = a.alpha {
         Microfacet::isotropic(Distribution::Ggx, al).map_err(|e| format!("--alpha: {e}"))?;
     }
@@ -123,25 +117,25 @@ pub fn load_scene(a: &RenderArgs, model: Option<&str>) -> Result<Scene, String> 
         loaded.scene
     } else {
         let choice = ModelChoice {
-            model: model.unwrap_or("cui2023").to_string(),
+            model: model.unwrap_or_default(),
             options,
-            max_bounces: a.max_order,
-            distribution,
+            max_bounces: a.max_order.unwrap_or(DEFAULT_MAX_BOUNCES),
+            distribution: a.distribution,
         };
         builtin::scene(&a.scene, &choice, a.alpha)?
     };
     // Overrides for scene files (built-in scenes took them at construction).
-    if model.is_some() || a.alpha.is_some() || a.max_order != 10 || options != Options::default() {
+    if model.is_some() || a.alpha.is_some() || a.max_order.is_some() || options != Options::default() {
         scene
             .override_conductors(&|c: &Conductor| {
                 let mut params = c.params;
                 if let Some(al) = a.alpha {
                     params.microfacet = Microfacet::isotropic(params.microfacet.distribution(), al)?;
                 }
-                if a.max_order != 10 {
-                    params = params.with_max_bounces(a.max_order)?;
+                if let Some(k) = a.max_order {
+                    params = params.with_max_bounces(k)?;
                 }
-                Conductor::new(model.unwrap_or(&c.model), params, options)
+                Conductor::new(model.unwrap_or(c.model), params, options)
             })
             .map_err(|e| e.to_string())?;
     }
@@ -228,9 +222,9 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
             eprintln!("warning: Ctrl-C will not save a partial image ({e})");
         }
     }
-    let models: Vec<Option<String>> = match &a.compare {
-        Some(list) => list.split(',').map(|m| Some(m.trim().to_ascii_lowercase())).collect(),
-        None => vec![a.model.clone()],
+    let models: Vec<Option<ModelKind>> = match &a.compare {
+        Some(list) => list.0.iter().map(|m| Some(*m)).collect(),
+        None => vec![a.model],
     };
     if models.len() > 1 && (a.state.is_some() || a.resume.is_some()) {
         return Err("--state and --resume work on one model at a time, not with --compare".into());
@@ -240,10 +234,10 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     let mut filename = None;
     let mut saved_state = None;
     for m in &models {
-        let scene = load_scene(&a, m.as_deref())?;
+        let scene = load_scene(&a, *m)?;
         filename = filename.or(scene.filename.clone());
-        let label = m.clone().unwrap_or_else(|| "render".into());
-        let desc = description(&a, &scene, m.as_deref());
+        let label = m.map_or_else(|| "render".to_string(), |m| m.to_string());
+        let desc = description(&a, &scene, *m);
         let mut acc = match &a.resume {
             Some(path) => crate::state::load(path, &desc)?,
             None => multibounce_render::Accumulation::new(scene.width, scene.height),

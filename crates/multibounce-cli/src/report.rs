@@ -9,7 +9,7 @@ use crate::variants::{self, Variant};
 use glam::Vec3;
 use multibounce::models::{MisPdf, Options};
 use multibounce::sampling::{stream, uniform};
-use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{RenderSettings, luminance, render};
@@ -59,7 +59,7 @@ fn machine() -> String {
 }
 
 fn choice(v: &Variant) -> ModelChoice {
-    ModelChoice { model: v.model.into(), options: v.options, max_bounces: 10, distribution: Distribution::Ggx }
+    ModelChoice { model: v.model, options: v.options, ..ModelChoice::default() }
 }
 
 /// Renders `scene` with `c` for `spp` passes or `budget` seconds.
@@ -219,7 +219,7 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
         .copied()
         .collect();
     for v in list {
-        let m: Box<dyn Brdf> = v.build(params)?;
+        let m: Box<dyn Bsdf> = v.build(params)?;
         let mut rng = stream(seed, 4);
         let t = Instant::now();
         for i in 0..timed as usize {
@@ -229,7 +229,7 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
         let eval = t.elapsed().as_secs_f64() / timed as f64;
         let t = Instant::now();
         for i in 0..timed as usize {
-            black_box(m.sample(black_box(pairs[i % pairs.len()].0), &mut rng));
+            black_box(m.sample_stream(black_box(pairs[i % pairs.len()].0), &mut rng));
         }
         let sample = t.elapsed().as_secs_f64() / timed as f64;
         out.push((v.label.to_string(), eval, sample));
@@ -335,7 +335,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     eprintln!("report: MIS pdf comparison");
     md.push_str("## MIS pdf: H-function lobe against single + Lambert (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
     let cui = variants::by_label("cui2023 pt").ok_or("no cui2023 variant")?;
-    let lambert = Variant { options: Options { mis_pdf: MisPdf::Lambert, ..cui.options }, ..cui };
+    let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..cui };
     let mis_variants = vec![
         ("cui2023, H-function pdf".to_string(), choice(&cui)),
         ("cui2023, single + Lambert pdf".to_string(), choice(&lambert)),

@@ -1,4 +1,4 @@
-//! Built-in scenes (no files needed): `spheres`, `furnace`, `paper`.
+//! Built-in scenes (no files needed): `spheres`, `furnace`, `paper`, `mis`.
 //!
 //! World space is z-up. Every conductor uses the model chosen on the command line; each
 //! scene picks its own metal and roughness (overridden by `--alpha`).
@@ -6,7 +6,8 @@
 use crate::geometry::Primitive;
 use crate::scene::{Camera, Conductor, Environment, Material, Object, Scene};
 use glam::{Mat3, Vec3};
-use multibounce::models::Options;
+use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
+use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
 
 /// Names of the built-in scenes, default first.
@@ -15,7 +16,7 @@ pub const BUILTIN_SCENES: [&str; 4] = ["spheres", "furnace", "paper", "mis"];
 /// The conductor model every metal of a scene uses.
 #[derive(Clone, Debug)]
 pub struct ModelChoice {
-    pub model: String,
+    pub model: ModelKind,
     pub options: Options,
     pub max_bounces: u32,
     pub distribution: Distribution,
@@ -23,7 +24,12 @@ pub struct ModelChoice {
 
 impl Default for ModelChoice {
     fn default() -> Self {
-        Self { model: "cui2023".into(), options: Options::default(), max_bounces: 10, distribution: Distribution::Ggx }
+        Self {
+            model: ModelKind::default(),
+            options: Options::default(),
+            max_bounces: DEFAULT_MAX_BOUNCES,
+            distribution: Distribution::Ggx,
+        }
     }
 }
 
@@ -32,7 +38,7 @@ impl ModelChoice {
     pub fn conductor(&self, fresnel: Fresnel, alpha: f32) -> Result<Material, String> {
         let mf = Microfacet::isotropic(self.distribution, alpha).map_err(|e| e.to_string())?;
         let params = Params::new(mf, fresnel).with_max_bounces(self.max_bounces).map_err(|e| e.to_string())?;
-        Conductor::new(&self.model, params, self.options).map(Material::Conductor).map_err(|e| e.to_string())
+        Conductor::new(self.model, params, self.options).map(Material::Conductor).map_err(|e| e.to_string())
     }
 }
 
@@ -106,13 +112,13 @@ pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Sce
     let mut b = Builder::default();
     match name {
         "spheres" => {
-            b.floor(Material::Diffuse(Rgb::splat(0.4)));
+            b.floor(Material::diffuse(Rgb::splat(0.4)));
             let gold = Fresnel::preset("Au").map_err(|e| e.to_string())?;
             for (i, a) in [0.1f32, 0.3, 0.6, 1.0, 1.5].into_iter().enumerate() {
                 let m = b.material(choice.conductor(gold, alpha.unwrap_or(a))?);
                 b.add(Primitive::Sphere { center: Vec3::new(-2.4 + 1.2 * i as f32, 0.0, 0.5), radius: 0.5 }, m, None);
             }
-            let lamp = b.material(Material::Diffuse(Rgb::ZERO));
+            let lamp = b.material(Material::diffuse(Rgb::ZERO));
             b.add(
                 Primitive::Sphere { center: Vec3::new(3.0, -4.0, 5.0), radius: 0.4 },
                 lamp,
@@ -138,7 +144,7 @@ pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Sce
             ))
         }
         "paper" => {
-            b.floor(Material::Diffuse(Rgb::splat(0.35)));
+            b.floor(Material::diffuse(Rgb::splat(0.35)));
             let silver =
                 b.material(choice.conductor(Fresnel::preset("Ag").map_err(|e| e.to_string())?, alpha.unwrap_or(1.0))?);
             let rot = Mat3::from_rotation_x(1.1) * Mat3::from_rotation_z(0.4);
@@ -152,14 +158,14 @@ pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Sce
         "mis" => {
             // The MIS pdf comparison: a low-roughness aluminium torus under a sky and a
             // small bright light, where BRDF sampling and light sampling both matter.
-            b.floor(Material::Diffuse(Rgb::splat(0.3)));
+            b.floor(Material::diffuse(Rgb::splat(0.3)));
             let al =
                 b.material(choice.conductor(Fresnel::preset("Al").map_err(|e| e.to_string())?, alpha.unwrap_or(0.15))?);
             let rot = Mat3::from_rotation_x(1.2);
             for p in torus(1.0, 0.4, 96, 48, rot, Vec3::new(0.0, 0.0, 1.4)) {
                 b.add(p, al, None);
             }
-            let lamp = b.material(Material::Diffuse(Rgb::ZERO));
+            let lamp = b.material(Material::diffuse(Rgb::ZERO));
             b.add(
                 Primitive::Sphere { center: Vec3::new(-2.5, -3.0, 4.0), radius: 0.15 },
                 lamp,

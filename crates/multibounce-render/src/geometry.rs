@@ -41,6 +41,44 @@ pub struct Hit {
     pub prim: u32,
 }
 
+/// An orthonormal frame around a unit normal (Duff et al. 2017, "Building an Orthonormal
+/// Basis, Revisited"): the local shading frame, `n` its +z.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub t: Vec3,
+    pub b: Vec3,
+    pub n: Vec3,
+}
+
+impl Frame {
+    /// The frame around the unit vector `n`.
+    #[must_use]
+    pub fn new(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        Self {
+            t: Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+            b: Vec3::new(b, sign + n.y * n.y * a, -n.y),
+            n,
+        }
+    }
+
+    /// World to local coordinates.
+    #[must_use]
+    #[inline]
+    pub fn to_local(self, w: Vec3) -> Vec3 {
+        Vec3::new(w.dot(self.t), w.dot(self.b), w.dot(self.n))
+    }
+
+    /// Local to world coordinates.
+    #[must_use]
+    #[inline]
+    pub fn to_world(self, w: Vec3) -> Vec3 {
+        w.x * self.t + w.y * self.b + w.z * self.n
+    }
+}
+
 /// Axis-aligned box.
 #[derive(Clone, Copy, Debug)]
 pub struct Aabb {
@@ -182,6 +220,11 @@ pub struct Bvh {
 
 const BINS: usize = 12;
 const LEAF: usize = 4;
+/// Deepest node the build makes (deeper subtrees become one leaf): the traversal stack
+/// holds at most depth + 1 entries, so [`STACK`] can never overflow.
+const MAX_DEPTH: usize = 62;
+/// Traversal stack size.
+const STACK: usize = MAX_DEPTH + 2;
 
 impl Bvh {
     /// Builds the hierarchy (binned surface-area heuristic).
@@ -192,17 +235,24 @@ impl Bvh {
         let mut order: Vec<u32> = (0..prims.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * prims.len().max(1));
         if !prims.is_empty() {
-            Self::split(&mut nodes, &mut order, 0, prims.len(), &bounds, &centres);
+            Self::split(&mut nodes, &mut order, (0, prims.len()), 0, &bounds, &centres);
         }
         Self { nodes, order }
     }
 
-    fn split(nodes: &mut Vec<Node>, order: &mut [u32], start: usize, end: usize, b: &[Aabb], c: &[Vec3]) -> usize {
+    fn split(
+        nodes: &mut Vec<Node>,
+        order: &mut [u32],
+        (start, end): (usize, usize),
+        depth: usize,
+        b: &[Aabb],
+        c: &[Vec3],
+    ) -> usize {
         let me = nodes.len();
         let bounds = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.union(b[i as usize]));
         nodes.push(Node { bounds, offset: start as u32, count: (end - start) as u32 });
         let n = end - start;
-        if n <= LEAF {
+        if n <= LEAF || depth >= MAX_DEPTH {
             return me;
         }
         let cb = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.grow(c[i as usize]));
@@ -247,8 +297,8 @@ impl Bvh {
         slice.sort_by_key(|&i| usize::from(bin_of(i) >= best));
         let mid = start + slice.iter().filter(|&&i| bin_of(i) < best).count();
         nodes[me].count = 0;
-        Self::split(nodes, order, start, mid, b, c);
-        let right = Self::split(nodes, order, mid, end, b, c);
+        Self::split(nodes, order, (start, mid), depth + 1, b, c);
+        let right = Self::split(nodes, order, (mid, end), depth + 1, b, c);
         nodes[me].offset = right as u32;
         me
     }
@@ -271,7 +321,7 @@ impl Bvh {
             return None;
         }
         let inv_d = Vec3::ONE / ray.d;
-        let mut stack = [0u32; 64];
+        let mut stack = [0u32; STACK];
         let mut top = 1usize;
         let mut best: Option<Hit> = None;
         let mut t_max = t_max;
@@ -292,8 +342,10 @@ impl Bvh {
                         best = Some(h);
                     }
                 }
-            } else if top + 2 <= stack.len() {
+            } else {
                 // Right child below, left child (stored right after its parent) on top.
+                // The depth bound of the build keeps `top + 2 <= STACK`.
+                debug_assert!(top + 2 <= STACK);
                 stack[top] = node.offset;
                 stack[top + 1] = idx + 1;
                 top += 2;
@@ -315,4 +367,63 @@ pub fn intersect_all(prims: &[Primitive], ray: &Ray, t_max: f32) -> Option<Hit> 
         }
     }
     best
+}
+
+#[cfg(test)]
+mod bvh_tests {
+    use super::*;
+
+    /// Spheres at exponentially growing distances: binned SAH peels one off per level, a
+    /// chain of 200 levels without the depth bound (the 64-entry stack used to drop
+    /// children there). Every ray must find what brute force finds.
+    #[test]
+    fn a_degenerate_deep_hierarchy_loses_no_hit() {
+        let prims: Vec<Primitive> = (0..200)
+            .map(|i| {
+                let x = 1.3f32.powi(i);
+                Primitive::Sphere { center: Vec3::new(x, 0.0, 0.0), radius: 0.2 * x }
+            })
+            .collect();
+        let bvh = Bvh::build(&prims);
+        let mut found = 0;
+        for i in 0..200 {
+            let x = 1.3f32.powi(i);
+            let ray = Ray { o: Vec3::new(x, -3.0 * x, 0.05 * x), d: Vec3::Y };
+            let (a, b) = (bvh.intersect(&prims, &ray, f32::INFINITY), intersect_all(&prims, &ray, f32::INFINITY));
+            assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "ray {i}");
+            assert_eq!(bvh.occluded(&prims, &ray, f32::INFINITY), b.is_some());
+            found += usize::from(a.is_some());
+        }
+        assert_eq!(found, 200);
+    }
+}
+
+#[cfg(test)]
+mod frame_tests {
+    use super::Frame;
+    use glam::Vec3;
+
+    /// Orthonormal and right-handed for normals all over the sphere, including the poles
+    /// and the `n.z = -1` branch, and the two transforms inverse to each other.
+    #[test]
+    fn frames_are_orthonormal_and_invert() {
+        let mut normals = vec![Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.0, -1.0, 1e-7).normalize()];
+        for i in 0..200 {
+            let (t, p) = (i as f32 * 0.0157, i as f32 * 0.731);
+            normals.push(Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()));
+        }
+        for n in normals {
+            let f = Frame::new(n);
+            for (a, b) in [(f.t, f.b), (f.b, f.n), (f.n, f.t)] {
+                assert!(a.dot(b).abs() < 1e-5, "{n}: not orthogonal");
+            }
+            for v in [f.t, f.b, f.n] {
+                assert!((v.length() - 1.0).abs() < 1e-5, "{n}: not unit");
+            }
+            assert!(f.t.cross(f.b).dot(f.n) > 0.999, "{n}: not right-handed");
+            let w = Vec3::new(0.3, -0.5, 0.81).normalize();
+            assert!((f.to_world(f.to_local(w)) - w).length() < 1e-5);
+            assert!((f.to_local(n) - Vec3::Z).length() < 1e-5);
+        }
+    }
 }

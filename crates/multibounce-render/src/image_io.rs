@@ -42,6 +42,14 @@ fn temp_beside(path: &Path) -> PathBuf {
     path.with_file_name(format!(".tmp-{}-{name}", std::process::id()))
 }
 
+/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so that
+/// a reader never sees a half-written file (the one atomic write of the workspace).
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let tmp = temp_beside(path);
+    let written = std::fs::write(&tmp, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()));
+    commit(&tmp, path, written)
+}
+
 fn commit(tmp: &Path, path: &Path, result: Result<(), String>) -> Result<(), String> {
     if let Err(e) = result {
         let _ = std::fs::remove_file(tmp);

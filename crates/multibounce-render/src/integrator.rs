@@ -1,20 +1,27 @@
 //! Unidirectional path tracing with next-event estimation and BRDF sampling combined by
 //! the balance heuristic (using each model's `pdf()`), and Russian roulette.
 //!
-//! Determinism: pass `p` of pixel `i` draws its path decisions from stream
-//! `(seed ^ mix(p), i)`, and the BRDF calls at depth `k` from their own stream
-//! `(seed ^ mix(p) ^ BRDF, i * 64 + k)`, so a stochastic BRDF consuming a variable number of
-//! random numbers never shifts the path's decisions. Pixels are independent and each
-//! accumulates its passes in order: the image depends on the seed and the pass count,
-//! never on the thread count or scheduling.
+//! Every material is a [`multibounce::Bsdf`]: the integrator asks its flags (specular
+//! lobes skip next-event estimation; transmissive ones keep the geometric orientation of
+//! the frame), calls `eval_pdf` for next-event estimation and `sample` for the next
+//! direction, and never matches on a material kind. Light sampling is
+//! [`sample_ld`], with each light's sampling and density in [`crate::light`].
+//!
+//! Determinism: pass `p` of pixel `i` draws its path decisions (pixel position, light
+//! choice, light and BSDF sample values) from stream `(seed ^ mix(p), i)`, and the
+//! stochastic BSDF walks at depth `k` from their own stream `(seed ^ mix(p) ^ BSDF ^
+//! mix(k + 1), i)`, so a stochastic BSDF consuming a variable number of random numbers
+//! never shifts the path's decisions, and no two (pixel, depth) pairs share a stream at
+//! any depth. Pixels are independent and each accumulates its passes in order: the image
+//! depends on the seed and the pass count, never on the thread count or scheduling.
 
-use crate::geometry::{Primitive, Ray};
-use crate::scene::{Light, Material, Scene};
+use crate::geometry::{Frame, Ray};
+use crate::light::{area_pdf, emitted, environment_pdf};
+use crate::scene::Scene;
 use glam::{DVec3, Vec3};
-use multibounce::Rgb;
-use multibounce::sampling::{splitmix, stream, uniform};
+use multibounce::sampling::{Stream, splitmix, stream, uniform};
+use multibounce::{Bsdf, BsdfFlags, Rgb, SampleValues};
 use rayon::prelude::*;
-use std::f32::consts::{FRAC_1_PI, PI};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -162,34 +169,14 @@ pub fn render(
     (acc, stats)
 }
 
-const BRDF_STREAM: u64 = 0x5bd1_e995_7f4a_7c15;
+/// Sets the BSDF streams apart from the path streams.
+const BSDF_STREAM: u64 = 0x5bd1_e995_7f4a_7c15;
 
-/// An orthonormal frame around a unit normal (Duff et al. 2017).
-#[derive(Clone, Copy)]
-struct Frame {
-    t: Vec3,
-    b: Vec3,
-    n: Vec3,
-}
+/// Depth from which Russian roulette may end a path.
+const ROULETTE_DEPTH: u32 = 3;
 
-impl Frame {
-    fn new(n: Vec3) -> Self {
-        let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        Self {
-            t: Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
-            b: Vec3::new(b, sign + n.y * n.y * a, -n.y),
-            n,
-        }
-    }
-    fn to_local(self, w: Vec3) -> Vec3 {
-        Vec3::new(w.dot(self.t), w.dot(self.b), w.dot(self.n))
-    }
-    fn to_world(self, w: Vec3) -> Vec3 {
-        w.x * self.t + w.y * self.b + w.z * self.n
-    }
-}
+/// Largest continue probability of the path roulette.
+const ROULETTE_MAX: f32 = 0.95;
 
 /// Balance heuristic.
 #[inline]
@@ -197,7 +184,7 @@ fn mis(a: f32, b: f32) -> f32 {
     if a + b > 0.0 { a / (a + b) } else { 0.0 }
 }
 
-/// Times one BRDF call in 16 (scaled by 16) into `timed`.
+/// Times one BSDF call in 16 (scaled by 16) into `timed`.
 #[inline]
 fn timed_call<T>(counter: &mut u32, timed: &mut u64, f: impl FnOnce() -> T) -> T {
     *counter += 1;
@@ -211,95 +198,55 @@ fn timed_call<T>(counter: &mut u32, timed: &mut u64, f: impl FnOnce() -> T) -> T
     }
 }
 
-fn sample_sphere(u1: f32, u2: f32) -> Vec3 {
-    let z = 1.0 - 2.0 * u1;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u2;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+/// The shading point of one path vertex.
+struct Vertex<'a> {
+    bsdf: &'a dyn Bsdf,
+    frame: Frame,
+    /// Geometric normal on the side of the shading frame.
+    ng: Vec3,
+    p: Vec3,
+    eps: f32,
+    /// The direction back along the arriving ray, in the shading frame.
+    view: Vec3,
 }
 
-fn sample_cosine(u1: f32, u2: f32) -> Vec3 {
-    let r = u1.sqrt();
-    let phi = 2.0 * PI * u2;
-    Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt())
-}
-
-/// A point on a primitive, uniform by area: `(point, normal)`.
-fn sample_area(p: &Primitive, u1: f32, u2: f32) -> (Vec3, Vec3) {
-    match p {
-        Primitive::Sphere { center, radius } => {
-            let n = sample_sphere(u1, u2);
-            (*center + *radius * n, n)
-        }
-        Primitive::Triangle { p, .. } => {
-            let su = u1.sqrt();
-            let (b0, b1) = (1.0 - su, u2 * su);
-            let q = p[0] * b0 + p[1] * b1 + p[2] * (1.0 - b0 - b1);
-            (q, (p[1] - p[0]).cross(p[2] - p[0]).normalize())
-        }
+impl Vertex<'_> {
+    /// A ray origin off the surface on the side `dir` leaves by.
+    fn origin(&self, dir: Vec3) -> Vec3 {
+        self.p + self.eps * if dir.dot(self.ng) > 0.0 { self.ng } else { -self.ng }
     }
 }
 
-/// Density with which next-event estimation samples the environment from a vertex with
-/// shading normal `ns`: cosine-distributed about `ns` (before the choice of light).
-#[inline]
-fn env_pdf(ns: Vec3, d: Vec3) -> f32 {
-    ns.dot(d).max(0.0) * FRAC_1_PI
-}
-
-/// The cosine of the half-angle of the cone a sphere subtends from `p`, for a sphere seen
-/// from outside (and not so far away that the cone is numerically empty); `None` for
-/// triangles and points inside.
-#[inline]
-fn sphere_cone(prim: &Primitive, p: Vec3) -> Option<f32> {
-    let Primitive::Sphere { center, radius } = prim else {
-        return None;
+/// Next-event estimation at a vertex (pbrt-v4's `SampleLd`): one light chosen uniformly,
+/// sampled with the uniforms of `rng`, the BSDF evaluated with `bsdf_rng`, and the two
+/// strategies combined by the balance heuristic. Returns the contribution without the
+/// path throughput.
+fn sample_ld(
+    scene: &Scene,
+    v: &Vertex,
+    rng: &mut Stream,
+    bsdf_rng: &mut Stream,
+    calls: &mut u32,
+    timed: &mut u64,
+) -> Rgb {
+    let n = scene.lights.len();
+    let li = ((uniform(rng) * n as f32) as usize).min(n - 1);
+    let u = [uniform(rng), uniform(rng)];
+    let origin = v.origin(v.frame.n);
+    let Some(ls) = scene.lights[li].sample_li(scene, origin, &v.frame, u) else {
+        return Rgb::ZERO;
     };
-    let sin2 = radius * radius / (*center - p).length_squared();
-    // 1 - cos as sin^2 / (1 + cos): no cancellation for small cones.
-    (sin2 < 1.0 && sin2 > 1e-12).then(|| (1.0 - sin2).sqrt())
-}
-
-/// A point of a light's primitive for next-event estimation from `p`: uniform in the cone
-/// a sphere subtends (only its visible cap, as pbrt-v4 does), else uniform by area.
-fn sample_light_point(prim: &Primitive, p: Vec3, u1: f32, u2: f32) -> (Vec3, Vec3) {
-    let (Some(cos_max), Primitive::Sphere { center, radius }) = (sphere_cone(prim, p), prim) else {
-        return sample_area(prim, u1, u2);
-    };
-    let axis = (*center - p).normalize();
-    let cos = 1.0 - u1 * (1.0 - cos_max);
-    let sin = (1.0 - cos * cos).max(0.0).sqrt();
-    let phi = 2.0 * PI * u2;
-    let d = Frame::new(axis).to_world(Vec3::new(sin * phi.cos(), sin * phi.sin(), cos));
-    // The nearer intersection with the sphere (a grazing direction: the tangent point).
-    let oc = p - *center;
-    let b = oc.dot(d);
-    let disc = (b * b - (oc.length_squared() - radius * radius)).max(0.0);
-    let q = p + (-b - disc.sqrt()) * d;
-    (q, (q - *center).normalize())
-}
-
-/// Solid-angle pdf of choosing `light` (among `n` lights) and reaching `q` (normal `nq`)
-/// from `p`, for an area light.
-fn area_pdf(scene: &Scene, object: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
-    let prim = &scene.primitives[object as usize];
-    if let Some(cos_max) = sphere_cone(prim, p) {
-        return 1.0 / (2.0 * PI * (1.0 - cos_max)) / scene.lights.len() as f32;
+    let l = v.frame.to_local(ls.dir);
+    let transmits = v.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
+    if !(transmits || (l.z > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
+        return Rgb::ZERO;
     }
-    let d = q - p;
-    let dist2 = d.length_squared();
-    let cos = (d.normalize().dot(nq)).abs();
-    if cos <= 1e-6 {
-        return 0.0;
+    let (f, bsdf_pdf) = timed_call(calls, timed, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
+    if f.max_element() <= 0.0 || scene.occluded(&Ray { o: v.origin(ls.dir), d: ls.dir }, ls.dist) {
+        return Rgb::ZERO;
     }
-    dist2 / (cos * prim.area()) / scene.lights.len() as f32
-}
-
-/// Emitted radiance of an area light towards a ray travelling along `d` that hits it.
-fn emitted(scene: &Scene, object: u32, ng: Vec3, d: Vec3) -> Option<Rgb> {
-    let o = &scene.objects[object as usize];
-    let e = o.emission?;
-    (o.two_sided || d.dot(ng) < 0.0).then_some(e)
+    let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
+    f * ls.li_over_pdf * (l.z.abs() * w)
 }
 
 /// One path through pixel `(x, y)`, pass `pass`.
@@ -310,20 +257,17 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         scene.camera.ray(scene.width, scene.height, x as f32 + uniform(&mut rng), y as f32 + uniform(&mut rng));
     let mut beta = Rgb::ONE;
     let mut radiance = Rgb::ZERO;
-    // MIS pdf of the BRDF sample that produced `ray`; None for camera rays and specular
+    // MIS pdf of the BSDF sample that produced `ray`; None for camera rays and specular
     // bounces, whose emission is counted in full.
     let mut prev_pdf: Option<f32> = None;
     // Shading normal of the vertex `ray` left (for the environment's light pdf).
     let mut prev_ns = Vec3::Z;
     let mut calls = pixel as u32;
-    let n_lights = scene.lights.len() as f32;
     let max_depth = s.max_depth.min(scene.max_depth.max(1)).max(1);
     for depth in 0..max_depth {
         let Some(hit) = scene.intersect(&ray) else {
             if let Some(env) = &scene.environment {
-                // The light strategy's density for this direction: cosine about the shading
-                // normal of the vertex the ray left (what next-event estimation samples).
-                let w = prev_pdf.map_or(1.0, |p| mis(p, env_pdf(prev_ns, ray.d) / n_lights));
+                let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
                 radiance += beta * env.radiance(ray.d) * w;
             }
             break;
@@ -332,112 +276,36 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
             let w = prev_pdf.map_or(1.0, |p| mis(p, area_pdf(scene, hit.prim, ray.o, hit.p, hit.ng)));
             radiance += beta * e * w;
         }
-        let material = &scene.materials[scene.objects[hit.prim as usize].material as usize];
-        let mut brdf_rng = stream(pass_seed ^ BRDF_STREAM, pixel * 64 + depth as u64);
-        // Shading frame on the side the ray arrives from.
-        let (ng, ns) = if ray.d.dot(hit.ng) < 0.0 { (hit.ng, hit.ns) } else { (-hit.ng, -hit.ns) };
-        let eps = 1e-4 * (1.0 + hit.p.abs().max_element());
-        if let Material::Dielectric { eta } = material {
-            let entering = ray.d.dot(hit.ng) < 0.0;
-            let eta_rel = if entering { 1.0 / *eta } else { *eta };
-            let cos_i = -ray.d.dot(ng);
-            let sin2_t = eta_rel * eta_rel * (1.0 - cos_i * cos_i);
-            let fresnel = if sin2_t >= 1.0 {
-                1.0
-            } else {
-                let cos_t = (1.0 - sin2_t).sqrt();
-                let rs = (eta_rel * cos_i - cos_t) / (eta_rel * cos_i + cos_t);
-                let rp = (cos_i - eta_rel * cos_t) / (cos_i + eta_rel * cos_t);
-                0.5 * (rs * rs + rp * rp)
-            };
-            let d = if uniform(&mut rng) < fresnel {
-                ray.d + 2.0 * cos_i * ng
-            } else {
-                let cos_t = (1.0 - sin2_t).sqrt();
-                eta_rel * ray.d + (eta_rel * cos_i - cos_t) * ng
-            }
-            .normalize();
-            let side = if d.dot(ng) > 0.0 { ng } else { -ng };
-            ray = Ray { o: hit.p + eps * side, d };
-            prev_pdf = None;
-            continue;
-        }
+        let bsdf = scene.material_of(hit.prim).bsdf();
+        let flags = bsdf.flags();
+        let transmits = flags.contains(BsdfFlags::TRANSMISSION);
+        // Opaque surfaces are two-sided: the shading frame faces the arriving ray.
+        // Transmissive ones keep the geometric orientation (+z outside).
+        let (ng, ns) = if !transmits && ray.d.dot(hit.ng) > 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
         let frame = Frame::new(ns);
         let view = frame.to_local(-ray.d);
-        if view.z <= 0.0 {
+        if !transmits && view.z <= 0.0 {
             break; // shading normal facing away: a black fringe rather than a light leak
         }
-        let origin = hit.p + eps * ng;
-        // Next-event estimation: one light chosen uniformly.
-        if !scene.lights.is_empty() {
-            let li = ((uniform(&mut rng) * n_lights) as usize).min(scene.lights.len() - 1);
-            let (u1, u2) = (uniform(&mut rng), uniform(&mut rng));
-            let sampled = match &scene.lights[li] {
-                Light::Point { position, intensity } => {
-                    let d = *position - origin;
-                    let dist = d.length();
-                    Some((d / dist, dist * 0.999, *intensity / (dist * dist) * n_lights, None))
-                }
-                Light::Distant { to_light, radiance } => Some((*to_light, f32::INFINITY, *radiance * n_lights, None)),
-                Light::Area { object } => {
-                    let (q, nq) = sample_light_point(&scene.primitives[*object as usize], origin, u1, u2);
-                    let d = q - origin;
-                    let dist = d.length();
-                    let dir = d / dist;
-                    let pdf = area_pdf(scene, *object, origin, q, nq);
-                    let e = emitted(scene, *object, nq, dir);
-                    match e {
-                        Some(e) if pdf > 0.0 => Some((dir, dist * 0.999, e / pdf, Some(pdf))),
-                        _ => None,
-                    }
-                }
-                Light::Infinite => scene.environment.as_ref().map(|env| {
-                    // Cosine-distributed about the shading normal: no sample is spent below
-                    // the surface, and the density follows the cosine of every BRDF.
-                    let dir = frame.to_world(sample_cosine(u1, u2));
-                    let pdf = env_pdf(ns, dir) / n_lights;
-                    (dir, f32::INFINITY, env.radiance(dir) / pdf, Some(pdf))
-                }),
-            };
-            if let Some((dir, dist, li_over_p, light_pdf)) = sampled {
-                let l = frame.to_local(dir);
-                if l.z > 0.0 && dir.dot(ng) > 0.0 && li_over_p.max_element() > 0.0 {
-                    let (f, brdf_pdf) = match material {
-                        Material::Diffuse(c) => (*c * FRAC_1_PI, l.z * FRAC_1_PI),
-                        Material::Conductor(c) => {
-                            timed_call(&mut calls, timed, || (c.brdf.eval(view, l, &mut brdf_rng), c.brdf.pdf(view, l)))
-                        }
-                        Material::Dielectric { .. } => (Rgb::ZERO, 0.0),
-                    };
-                    if f.max_element() > 0.0 && !scene.occluded(&Ray { o: origin, d: dir }, dist) {
-                        let w = light_pdf.map_or(1.0, |p| mis(p, brdf_pdf));
-                        radiance += beta * f * li_over_p * (l.z * w);
-                    }
-                }
-            }
+        let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
+        let mut bsdf_rng = stream(pass_seed ^ BSDF_STREAM ^ splitmix(depth as u64 + 1), pixel);
+        if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
+            radiance += beta * sample_ld(scene, &v, &mut rng, &mut bsdf_rng, &mut calls, timed);
         }
-        // BRDF sampling.
-        let (l, weight, pdf) = match material {
-            Material::Diffuse(c) => {
-                let l = sample_cosine(uniform(&mut rng), uniform(&mut rng));
-                (l, *c, l.z * FRAC_1_PI)
-            }
-            Material::Conductor(c) => match timed_call(&mut calls, timed, || c.brdf.sample(view, &mut brdf_rng)) {
-                Some(smp) => (smp.wo, smp.weight, smp.pdf),
-                None => break,
-            },
-            Material::Dielectric { .. } => break,
+        let u = SampleValues::draw(&mut rng);
+        let Some(smp) = timed_call(&mut calls, timed, || bsdf.sample(view, u, &mut bsdf_rng)) else {
+            break;
         };
-        let dir = frame.to_world(l);
-        if dir.dot(ng) <= 0.0 {
+        let dir = frame.to_world(smp.wo);
+        if !transmits && dir.dot(ng) <= 0.0 {
             break;
         }
-        beta *= weight;
-        prev_pdf = Some(pdf);
+        beta *= smp.weight;
+        prev_pdf = (!smp.lobe.contains(BsdfFlags::SPECULAR)).then_some(smp.pdf);
         prev_ns = ns;
-        ray = Ray { o: origin, d: dir };
-        if depth >= 3 {
-            let q = beta.max_element().min(0.95);
+        ray = Ray { o: v.origin(dir), d: dir };
+        if depth >= ROULETTE_DEPTH {
+            let q = beta.max_element().min(ROULETTE_MAX);
             if !(uniform(&mut rng) < q) {
                 break;
             }
@@ -445,36 +313,4 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         }
     }
     radiance
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Irradiance at a point below a sphere light by cone sampling against the closed
-    /// form `pi L sin^2(theta_max)`, and every sampled point on the sphere's visible cap.
-    #[test]
-    fn sphere_cone_sampling_gives_the_closed_form_irradiance() {
-        let (center, radius) = (Vec3::new(0.0, 0.0, 3.0), 1.2);
-        let prim = Primitive::Sphere { center, radius };
-        let p = Vec3::ZERO;
-        let cos_max = sphere_cone(&prim, p).unwrap();
-        let pdf = 1.0 / (2.0 * PI * (1.0 - cos_max));
-        let mut rng = stream(1, 2);
-        let n = 200_000;
-        let (mut s, mut s2) = (0.0f64, 0.0f64);
-        for _ in 0..n {
-            let (q, nq) = sample_light_point(&prim, p, uniform(&mut rng), uniform(&mut rng));
-            assert!(((q - center).length() - radius).abs() < 1e-4);
-            let d = (q - p).normalize();
-            assert!(d.dot(nq) < 1e-3, "a point on the far side of the sphere");
-            let e = (d.z / pdf) as f64;
-            s += e;
-            s2 += e * e;
-        }
-        let mean = s / n as f64;
-        let se = ((s2 / n as f64 - mean * mean) / n as f64).sqrt();
-        let exact = std::f64::consts::PI * (radius as f64 / 3.0).powi(2);
-        assert!((mean - exact).abs() <= 5.0 * se + 1e-6, "{mean} +- {se} vs {exact}");
-    }
 }

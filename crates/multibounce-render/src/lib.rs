@@ -9,6 +9,7 @@ pub mod builtin;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
+pub mod light;
 pub mod pbrt;
 pub mod scene;
 

@@ -21,8 +21,9 @@ use crate::geometry::Primitive;
 use crate::image_io;
 use crate::scene::{Camera, Conductor, Environment, Light, Material, Object, Scene};
 use glam::{Mat4, Vec3};
-use multibounce::models::Options;
-use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
+use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
+use multibounce::models::{ModelKind, Options};
+use multibounce::{Distribution, Fresnel, Microfacet, ParamError, Params, Rgb};
 use std::collections::HashMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -255,7 +256,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None },
         stack: Vec::new(),
         named: HashMap::new(),
-        materials: vec![Material::Diffuse(Rgb::splat(0.5))],
+        materials: vec![Material::diffuse(Rgb::splat(0.5))],
         prims: Vec::new(),
         objects: Vec::new(),
         lights: Vec::new(),
@@ -494,16 +495,21 @@ fn make_material(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut Sta
                 ay = ay.max(1e-3);
             }
             let mf = Microfacet::new(Distribution::Ggx, ax, ay).map_err(|e| ctx.err(line, e.to_string()))?;
-            let model = p.string("multibounce").map_or_else(|| "cui2023".to_string(), |s| s.0);
-            let bounces = p.int("maxbounces", 10, ctx)?;
+            let model: ModelKind = match p.string("multibounce") {
+                Some(s) => {
+                    s.0.parse().map_err(|e: ParamError| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?
+                }
+                None => ModelKind::default(),
+            };
+            let bounces = p.int("maxbounces", i64::from(DEFAULT_MAX_BOUNCES), ctx)?;
             let params = Params::new(mf, fresnel)
                 .with_max_bounces(u32::try_from(bounces).unwrap_or(0))
                 .map_err(|e| ctx.err(p.line_of("maxbounces"), e.to_string()))?;
-            let c = Conductor::new(&model, params, Options::default())
+            let c = Conductor::new(model, params, Options::default())
                 .map_err(|e| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?;
             Ok(Material::Conductor(c))
         }
-        "diffuse" => Ok(Material::Diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
+        "diffuse" => Ok(Material::diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
         "dielectric" => {
             let eta = p.float("eta", 1.5, ctx)?;
             let r = p.float("roughness", 0.0, ctx)?.max(p.float("uroughness", 0.0, ctx)?).max(p.float(
@@ -518,14 +524,14 @@ fn make_material(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut Sta
             if !(eta > 0.0 && eta < 10.0) {
                 return Err(ctx.err(line, format!("dielectric eta {eta}: expected a value in (0, 10)")));
             }
-            Ok(Material::Dielectric { eta: eta as f32 })
+            Ok(Material::dielectric(eta as f32))
         }
         other => {
             st.warnings.push(format!("{}:{line}: material \"{other}\" is not supported; using diffuse 0.5", ctx.file));
             for q in &p.0 {
                 q.used.set(true);
             }
-            Ok(Material::Diffuse(Rgb::splat(0.5)))
+            Ok(Material::diffuse(Rgb::splat(0.5)))
         }
     }
 }

@@ -2,8 +2,9 @@
 
 use crate::geometry::{Bvh, Hit, Primitive, Ray};
 use glam::{Mat4, Vec3};
-use multibounce::models::{Options, build_with};
-use multibounce::{Brdf, ParamError, Params, Rgb};
+use multibounce::materials::{Lambertian, SmoothDielectric};
+use multibounce::models::{ModelKind, Options, build};
+use multibounce::{Bsdf, ParamError, Params, Rgb};
 use std::sync::Arc;
 
 /// A pinhole perspective camera. Camera space as in pbrt: +z forward, +y up, +x towards
@@ -46,40 +47,67 @@ impl Camera {
     }
 }
 
-/// A rough conductor: the model's name and parameters, and the model built from them.
+/// A rough conductor: the model, its parameters and options, and the model built from them.
 #[derive(Clone)]
 pub struct Conductor {
-    pub model: String,
+    pub model: ModelKind,
     pub params: Params,
     pub options: Options,
-    pub brdf: Arc<dyn Brdf>,
+    pub brdf: Arc<dyn Bsdf>,
 }
 
 impl Conductor {
-    /// Builds the model `model` (a name of `multibounce::models::MODEL_NAMES`).
-    pub fn new(model: &str, params: Params, options: Options) -> Result<Self, ParamError> {
-        let brdf: Arc<dyn Brdf> = Arc::from(build_with(model, params, options)?);
-        Ok(Self { model: model.to_string(), params, options, brdf })
+    /// Builds `model` with `params` and `options` (an option the model does not take is an
+    /// error).
+    pub fn new(model: ModelKind, params: Params, options: Options) -> Result<Self, ParamError> {
+        let brdf: Arc<dyn Bsdf> = Arc::from(build(model, params, options)?);
+        Ok(Self { model, params, options, brdf })
     }
 }
 
-/// How a surface scatters.
+/// How a surface scatters. Every kind is a [`Bsdf`] ([`Material::bsdf`]): the integrator
+/// never looks at the kind.
 #[derive(Clone)]
 pub enum Material {
     /// A rough conductor with one of the library's models.
     Conductor(Conductor),
     /// Lambertian reflector.
-    Diffuse(Rgb),
-    /// A smooth dielectric interface (glass) with relative IOR `eta`.
-    Dielectric { eta: f32 },
+    Diffuse(Lambertian),
+    /// A smooth dielectric interface (glass).
+    Dielectric(SmoothDielectric),
+}
+
+impl Material {
+    /// A Lambertian reflector.
+    #[must_use]
+    pub fn diffuse(albedo: Rgb) -> Self {
+        Self::Diffuse(Lambertian { albedo })
+    }
+
+    /// A smooth dielectric of relative index `eta`.
+    #[must_use]
+    pub fn dielectric(eta: f32) -> Self {
+        Self::Dielectric(SmoothDielectric { eta })
+    }
+
+    /// The material's BSDF.
+    #[must_use]
+    #[inline]
+    pub fn bsdf(&self) -> &dyn Bsdf {
+        match self {
+            Self::Conductor(c) => c.brdf.as_ref(),
+            Self::Diffuse(d) => d,
+            Self::Dielectric(d) => d,
+        }
+    }
 }
 
 impl std::fmt::Debug for Material {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Conductor(c) => write!(f, "Conductor({}, {:?})", c.model, c.params.microfacet.alpha()),
-            Self::Diffuse(c) => write!(f, "Diffuse({c})"),
-            Self::Dielectric { eta } => write!(f, "Dielectric({eta})"),
+            Self::Diffuse(d) => write!(f, "Diffuse({})", d.albedo),
+            Self::Dielectric(d) => write!(f, "Dielectric({})", d.eta),
         }
     }
 }
@@ -222,6 +250,13 @@ impl Scene {
     #[must_use]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.bvh.intersect(&self.primitives, ray, f32::INFINITY)
+    }
+
+    /// The material of primitive `prim`.
+    #[must_use]
+    #[inline]
+    pub fn material_of(&self, prim: u32) -> &Material {
+        &self.materials[self.objects[prim as usize].material as usize]
     }
 
     /// Whether the segment from `ray.o` to distance `t_max` is blocked.

@@ -10,8 +10,13 @@ use multibounce_render::{RenderSettings, Scene, pbrt, render};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-fn furnace(model: &str, alpha: f32, size: u32, spp: u32) -> (Scene, multibounce_render::Accumulation) {
-    let choice = ModelChoice { model: model.into(), ..ModelChoice::default() };
+fn furnace(
+    model: multibounce::ModelKind,
+    alpha: f32,
+    size: u32,
+    spp: u32,
+) -> (Scene, multibounce_render::Accumulation) {
+    let choice = ModelChoice { model, ..ModelChoice::default() };
     let mut scene = builtin::scene("furnace", &choice, Some(alpha)).unwrap();
     scene.width = size;
     scene.height = size;
@@ -35,7 +40,7 @@ fn interior(scene: &Scene) -> Vec<usize> {
 #[test]
 fn furnace_sphere_vanishes_for_cui2023_and_is_darker_for_single() {
     for alpha in [0.3f32, 1.0] {
-        let (scene, acc) = furnace("cui2023", alpha, 64, 64);
+        let (scene, acc) = furnace(multibounce::ModelKind::Cui2023, alpha, 64, 64);
         let img = acc.image();
         let var = acc.variance();
         let px = interior(&scene);
@@ -56,7 +61,7 @@ fn furnace_sphere_vanishes_for_cui2023_and_is_darker_for_single() {
             }
         }
     }
-    let (scene, acc) = furnace("single", 1.0, 64, 16);
+    let (scene, acc) = furnace(multibounce::ModelKind::Single, 1.0, 64, 16);
     let img = acc.image();
     let px = interior(&scene);
     let mean: f64 = px.iter().map(|&i| img[i].x as f64).sum::<f64>() / px.len() as f64;
@@ -72,7 +77,7 @@ fn diffuse_sphere_in_a_white_furnace_has_its_albedo() {
     let mut scene = builtin::scene("furnace", &choice, None).unwrap();
     (scene.width, scene.height) = (48, 48);
     for m in &mut scene.materials {
-        *m = multibounce_render::Material::Diffuse(Vec3::splat(0.5));
+        *m = multibounce_render::Material::diffuse(Vec3::splat(0.5));
     }
     let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth: 4 };
     let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));

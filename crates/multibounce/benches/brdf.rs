@@ -28,8 +28,9 @@ fn bench(c: &mut Criterion) {
     for alpha in [0.1f32, 0.5, 1.0] {
         let mf = Microfacet::isotropic(Distribution::Ggx, alpha).unwrap();
         let params = Params::new(mf, Fresnel::preset("Au").unwrap());
-        for name in models::MODEL_NAMES {
-            let brdf = models::build(name, params).unwrap();
+        for kind in multibounce::ModelKind::ALL {
+            let name = kind.name();
+            let brdf = models::build(kind, params, multibounce::Options::default()).unwrap();
             let mut group = c.benchmark_group(format!("alpha_{alpha}"));
             let mut rng = stream(1, 0);
             let mut i = 0usize;
@@ -44,7 +45,7 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| {
                     let (wi, _) = dirs[i % dirs.len()];
                     i += 1;
-                    black_box(brdf.sample(black_box(wi), &mut rng))
+                    black_box(brdf.sample_stream(black_box(wi), &mut rng))
                 })
             });
             group.finish();

@@ -12,6 +12,8 @@ pub enum ParamError {
     Unknown { what: &'static str, value: String, accepted: &'static str },
     /// A value that could not be read.
     Malformed { what: &'static str, value: String, expected: &'static str },
+    /// An option given to a model that does not take it.
+    Unsupported { model: &'static str, option: &'static str, accepted: &'static str },
 }
 
 impl fmt::Display for ParamError {
@@ -26,8 +28,25 @@ impl fmt::Display for ParamError {
             Self::Malformed { what, value, expected } => {
                 write!(f, "malformed {what} '{value}': expected {expected}")
             }
+            Self::Unsupported { model, option, accepted } => {
+                write!(f, "{model} does not take the option {option} (its options: {accepted})")
+            }
         }
     }
 }
 
 impl std::error::Error for ParamError {}
+
+/// Longest user-supplied token a message repeats; longer ones are cut (a scene file can
+/// hold a 50 MB string).
+pub const MAX_TOKEN_IN_MESSAGE: usize = 64;
+
+/// `s` cut to [`MAX_TOKEN_IN_MESSAGE`] characters, with an ellipsis and its length when cut.
+#[must_use]
+pub fn cut(s: &str) -> String {
+    if s.chars().count() <= MAX_TOKEN_IN_MESSAGE {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(MAX_TOKEN_IN_MESSAGE).collect();
+    format!("{head}... ({} characters)", s.chars().count())
+}

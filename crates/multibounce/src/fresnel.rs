@@ -83,7 +83,7 @@ impl Fresnel {
             .map(|(_, eta, k)| Self::Conductor { eta: Rgb::from_array(*eta), k: Rgb::from_array(*k) })
             .ok_or_else(|| ParamError::Unknown {
                 what: "Fresnel preset",
-                value: name.to_string(),
+                value: crate::error::cut(name),
                 accepted: "one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni, schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B",
             })
     }
@@ -186,7 +186,7 @@ impl std::str::FromStr for Fresnel {
             let expected = "conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B";
             let (eta, k) = rest.split_once(':').ok_or_else(|| ParamError::Malformed {
                 what: "Fresnel",
-                value: s.to_string(),
+                value: crate::error::cut(s),
                 expected,
             })?;
             return Self::conductor(parse_rgb(eta, expected)?, parse_rgb(k, expected)?);
@@ -197,7 +197,7 @@ impl std::str::FromStr for Fresnel {
 
 /// Parses `R,G,B` (or a single value for all three channels).
 pub fn parse_rgb(s: &str, expected: &'static str) -> Result<Rgb, ParamError> {
-    let bad = || ParamError::Malformed { what: "RGB triple", value: s.to_string(), expected };
+    let bad = || ParamError::Malformed { what: "RGB triple", value: crate::error::cut(s), expected };
     let v: Vec<f32> = s.split(',').map(|t| t.trim().parse::<f32>().map_err(|_| bad())).collect::<Result<_, _>>()?;
     match v.as_slice() {
         [g] => Ok(Rgb::splat(*g)),

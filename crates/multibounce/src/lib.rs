@@ -1,7 +1,7 @@
 //! # multibounce
 //!
 //! Multiple-bounce Smith microfacet conductor BRDFs: the exact position-free model of Cui
-//! et al. 2023 and the models it is compared with, behind one [`Brdf`] trait.
+//! et al. 2023 and the models it is compared with, behind one [`Bsdf`] trait.
 //!
 //! Pure math: no I/O, no threads, no heap allocation in any per-sample routine (paths live
 //! in fixed-size arrays bounded by [`segment::MAX_BOUNCES`]). Every stochastic routine
@@ -10,18 +10,30 @@
 //! *travel* directions, and the *signed* Smith Lambda.
 //!
 //! ```
-//! use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params, models, sampling};
-//! let mf = Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap();
-//! let brdf = models::build("cui2023", Params::new(mf, Fresnel::preset("Au").unwrap())).unwrap();
+//! use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, ModelKind, Options, Params, SampleValues};
+//! use multibounce::{models, sampling};
+//! # fn main() -> Result<(), multibounce::ParamError> {
+//! let mf = Microfacet::isotropic(Distribution::Ggx, 0.5)?;
+//! let params = Params::new(mf, Fresnel::preset("Au")?);
+//! let bsdf = models::build(ModelKind::Cui2023, params, Options::default())?;
 //! let wi = glam::Vec3::new(0.5, 0.0, 0.75f32.sqrt());
 //! let mut rng = sampling::stream(7, 0);
-//! let f = brdf.eval(wi, glam::Vec3::Z, &mut rng);
-//! assert!(f.is_finite() && f.min_element() >= 0.0);
+//! // f(wi, wo) and the MIS pdf, as next-event estimation needs them.
+//! let (f, pdf) = bsdf.eval_pdf(wi, glam::Vec3::Z, &mut rng);
+//! assert!(f.is_finite() && f.min_element() >= 0.0 && pdf > 0.0);
+//! // A sampled direction from three sample values (a sampler's) and the stream.
+//! let u = SampleValues { uc: 0.3, u: [0.25, 0.75] };
+//! if let Some(s) = bsdf.sample(wi, u, &mut rng) {
+//!     assert!(s.wo.z > 0.0 && !s.pdf_is_density); // the walk's density is not known
+//! }
+//! # Ok(())
+//! # }
 //! ```
 
-pub mod brdf;
+pub mod bsdf;
 pub mod error;
 pub mod fresnel;
+pub mod materials;
 pub mod microfacet;
 pub mod models;
 pub mod sampling;
@@ -29,10 +41,11 @@ pub mod segment;
 pub mod spectrum;
 pub mod testing;
 
-pub use brdf::{Brdf, BrdfSample, Params};
+pub use bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 pub use error::ParamError;
 pub use fresnel::Fresnel;
 pub use microfacet::{Distribution, Microfacet};
+pub use models::{ModelKind, Options};
 pub use sampling::Stream;
 pub use spectrum::Rgb;
 

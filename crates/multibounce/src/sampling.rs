@@ -39,3 +39,13 @@ pub fn uniform(rng: &mut Stream) -> f32 {
 pub fn exponential(rng: &mut Stream, rate: f32) -> f32 {
     -(1.0 - uniform(rng)).ln() / rate
 }
+
+/// A cosine-distributed direction on the upper hemisphere for the uniforms `(u1, u2)`
+/// (density `z / pi`): the one cosine sampler every model and the renderer use.
+#[must_use]
+#[inline]
+pub fn cosine_hemisphere(u1: f32, u2: f32) -> glam::Vec3 {
+    let r = u1.sqrt();
+    let (sin, cos) = (std::f32::consts::TAU * u2).sin_cos();
+    glam::Vec3::new(r * cos, r * sin, (1.0 - u1).max(0.0).sqrt())
+}

@@ -4,7 +4,7 @@
 //!
 //! These allocate (histograms, per-order tables) and are not part of any per-sample path.
 
-use crate::brdf::Brdf;
+use crate::bsdf::Bsdf;
 use crate::sampling::{Stream, uniform};
 use crate::spectrum::{Rgb, mean};
 use glam::{DVec3, Vec3};
@@ -134,9 +134,9 @@ impl Accumulator {
 
 /// Directional albedo `int f cos dwo` by the model's own `sample()` (mean weight), split
 /// by the sampled paths' bounce counts, accumulated into `acc`.
-pub fn albedo_into(brdf: &dyn Brdf, wi: Vec3, samples: u64, rng: &mut Stream, acc: &mut Accumulator) {
+pub fn albedo_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, acc: &mut Accumulator) {
     for _ in 0..samples {
-        match brdf.sample(wi, rng) {
+        match brdf.sample_stream(wi, rng) {
             Some(s) => acc.add_single_order(s.weight, s.bounces),
             None => acc.add_zero(),
         }
@@ -144,7 +144,7 @@ pub fn albedo_into(brdf: &dyn Brdf, wi: Vec3, samples: u64, rng: &mut Stream, ac
 }
 
 /// The mean of `samples` independent evaluations of `f(wi, wo)`, split by bounce count.
-pub fn eval_into(brdf: &dyn Brdf, wi: Vec3, wo: Vec3, samples: u64, rng: &mut Stream, acc: &mut Accumulator) {
+pub fn eval_into(brdf: &dyn Bsdf, wi: Vec3, wo: Vec3, samples: u64, rng: &mut Stream, acc: &mut Accumulator) {
     let mut orders = vec![Rgb::ZERO; acc.order_sum.len()];
     for _ in 0..samples {
         orders.iter_mut().for_each(|o| *o = Rgb::ZERO);
@@ -155,7 +155,7 @@ pub fn eval_into(brdf: &dyn Brdf, wi: Vec3, wo: Vec3, samples: u64, rng: &mut St
 
 /// Convenience: albedo estimate with `orders` bounce counts split.
 #[must_use]
-pub fn albedo(brdf: &dyn Brdf, wi: Vec3, samples: u64, orders: usize, rng: &mut Stream) -> Estimate {
+pub fn albedo(brdf: &dyn Bsdf, wi: Vec3, samples: u64, orders: usize, rng: &mut Stream) -> Estimate {
     let mut acc = Accumulator::new(orders);
     albedo_into(brdf, wi, samples, rng, &mut acc);
     acc.estimate()
@@ -163,7 +163,7 @@ pub fn albedo(brdf: &dyn Brdf, wi: Vec3, samples: u64, orders: usize, rng: &mut 
 
 /// Convenience: eval estimate with `orders` bounce counts split.
 #[must_use]
-pub fn eval_mean(brdf: &dyn Brdf, wi: Vec3, wo: Vec3, samples: u64, orders: usize, rng: &mut Stream) -> Estimate {
+pub fn eval_mean(brdf: &dyn Bsdf, wi: Vec3, wo: Vec3, samples: u64, orders: usize, rng: &mut Stream) -> Estimate {
     let mut acc = Accumulator::new(orders);
     eval_into(brdf, wi, wo, samples, rng, &mut acc);
     acc.estimate()
@@ -253,10 +253,10 @@ fn chi2_result(statistic: f64, dof: usize) -> Chi2 {
 /// (for models that sample their own pdf exactly). Cells with expected count below 5 are
 /// pooled into one.
 #[must_use]
-pub fn chi2_sample_vs_pdf(brdf: &dyn Brdf, wi: Vec3, grid: HemisphereGrid, samples: u64, rng: &mut Stream) -> Chi2 {
+pub fn chi2_sample_vs_pdf(brdf: &dyn Bsdf, wi: Vec3, grid: HemisphereGrid, samples: u64, rng: &mut Stream) -> Chi2 {
     let mut observed = vec![0.0f64; grid.len()];
     for _ in 0..samples {
-        if let Some(cell) = brdf.sample(wi, rng).and_then(|s| grid.cell(s.wo)) {
+        if let Some(cell) = brdf.sample_stream(wi, rng).and_then(|s| grid.cell(s.wo)) {
             observed[cell] += 1.0;
         }
     }
@@ -289,7 +289,7 @@ pub fn chi2_sample_vs_pdf(brdf: &dyn Brdf, wi: Vec3, grid: HemisphereGrid, sampl
 /// sides have (numerically) no variance are skipped.
 #[must_use]
 pub fn chi2_weighted_sample_vs_eval(
-    brdf: &dyn Brdf,
+    brdf: &dyn Bsdf,
     wi: Vec3,
     grid: HemisphereGrid,
     samples: u64,
@@ -299,7 +299,7 @@ pub fn chi2_weighted_sample_vs_eval(
     let cells = grid.len();
     let (mut h, mut h2) = (vec![0.0f64; cells], vec![0.0f64; cells]);
     for _ in 0..samples {
-        if let Some(s) = brdf.sample(wi, rng)
+        if let Some(s) = brdf.sample_stream(wi, rng)
             && let Some(cell) = grid.cell(s.wo)
         {
             let w = mean(s.weight) as f64;
@@ -377,7 +377,7 @@ pub fn segment_term_monte_carlo(lambdas: &[f64], lambda_o: f64, samples: u64, rn
 /// Directional albedo of a deterministic model by a `(cos theta, phi)` midpoint quadrature
 /// with `n x 2n` points (exact in the limit; accurate to ~1e-4 at n = 512 for alpha >= 0.1).
 #[must_use]
-pub fn albedo_quadrature(brdf: &dyn Brdf, wi: Vec3, n: usize, rng: &mut Stream) -> Rgb {
+pub fn albedo_quadrature(brdf: &dyn Bsdf, wi: Vec3, n: usize, rng: &mut Stream) -> Rgb {
     let grid = HemisphereGrid { n_cos: n, n_phi: 2 * n };
     let dw = grid.cell_solid_angle();
     let mut s = DVec3::ZERO;
@@ -393,7 +393,7 @@ pub fn albedo_quadrature(brdf: &dyn Brdf, wi: Vec3, n: usize, rng: &mut Stream) 
 /// Construction may refuse the parameters; whatever is built must return finite,
 /// non-negative values and never panic. Panics (the fuzzer's signal) on a violation.
 pub fn fuzz_brdf(data: &[u8]) {
-    use crate::models::{Estimator, MODEL_NAMES, Options, build_with};
+    use crate::models::{Estimator, ModelKind, Options, build};
     use crate::{Distribution, Fresnel, Microfacet, Params};
     if data.len() < 4 {
         return;
@@ -402,7 +402,7 @@ pub fn fuzz_brdf(data: &[u8]) {
         let b = [0, 1, 2, 3].map(|k| data.get(4 + 4 * i + k).copied().unwrap_or(0));
         f32::from_le_bytes(b)
     };
-    let model = MODEL_NAMES[data[0] as usize % MODEL_NAMES.len()];
+    let model = ModelKind::ALL[data[0] as usize % ModelKind::ALL.len()];
     let distribution = if data[1] % 2 == 0 { Distribution::Ggx } else { Distribution::Beckmann };
     let fresnel = match data[2] % 4 {
         0 => Fresnel::One,
@@ -418,7 +418,8 @@ pub fn fuzz_brdf(data: &[u8]) {
         return;
     };
     let estimator = if data[1] & 2 == 0 { Estimator::Pt } else { Estimator::Bdpt };
-    let Ok(m) = build_with(model, params, Options { estimator, ..Options::default() }) else {
+    let options = Options { estimator: Some(estimator), ..Options::default() }.for_model(model);
+    let Ok(m) = build(model, params, options) else {
         return;
     };
     let (wi, wo) = (Vec3::new(f(2), f(3), f(4)), Vec3::new(f(5), f(6), f(7)));
@@ -429,7 +430,7 @@ pub fn fuzz_brdf(data: &[u8]) {
         assert!(ok(v), "{model} eval({a}, {b}) = {v}");
         let p = m.pdf(a, b);
         assert!(p.is_finite() && p >= 0.0, "{model} pdf({a}, {b}) = {p}");
-        if let Some(s) = m.sample(a, &mut rng) {
+        if let Some(s) = m.sample_stream(a, &mut rng) {
             assert!(
                 ok(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && s.wo.is_finite(),
                 "{model} sample({a}) = {s:?}"
@@ -442,13 +443,10 @@ pub fn fuzz_brdf(data: &[u8]) {
 /// cosine-distributed (mean of channels). Checks eval-side estimators (pt, bdpt) the way
 /// [`albedo`] checks `sample()`. Returns `(mean, stderr)`.
 #[must_use]
-pub fn albedo_by_eval(brdf: &dyn Brdf, wi: Vec3, samples: u64, rng: &mut Stream) -> (f64, f64) {
+pub fn albedo_by_eval(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
     for _ in 0..samples {
-        let (u1, u2) = (uniform(rng), uniform(rng));
-        let r = u1.sqrt();
-        let phi = std::f32::consts::TAU * u2;
-        let wo = Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(1e-7).sqrt());
+        let wo = crate::sampling::cosine_hemisphere(uniform(rng), uniform(rng));
         let v = mean(brdf.eval(wi, wo, rng)) as f64 * std::f64::consts::PI;
         s += v;
         s2 += v * v;

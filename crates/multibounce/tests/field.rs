@@ -5,10 +5,10 @@ mod common;
 use common::*;
 use glam::Vec3;
 use multibounce::models::energy::{self, EnergyTable, alpha_at, compute_albedo, mu_at};
-use multibounce::models::{Bitterli2022, Cui2023, Estimator, Options, Sampler, Single, Wang2022, build_with};
+use multibounce::models::{Bitterli2022, Cui2023, Estimator, ModelKind, Options, Sampler, Single, Wang2022, build};
 use multibounce::sampling::stream;
 use multibounce::testing::{albedo, albedo_by_eval, albedo_quadrature, eval_mean};
-use multibounce::{Brdf, Distribution, Fresnel, Microfacet, Params};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 
 fn cui(p: Params, estimator: Estimator) -> Cui2023 {
     Cui2023 { estimator, ..Cui2023::new(p) }
@@ -24,7 +24,7 @@ fn configs() -> Vec<(Microfacet, Fresnel, f32)> {
 }
 
 /// Per-order eval of two models at a few direction pairs, 5 sigma.
-fn agree_per_order(a: &dyn Brdf, b: &dyn Brdf, theta: f32, samples: u64, seed: u64) {
+fn agree_per_order(a: &dyn Bsdf, b: &dyn Bsdf, theta: f32, samples: u64, seed: u64) {
     for (j, (to, phi)) in [(20.0, 180.0), (60.0, 90.0), (75.0, 0.0)].into_iter().enumerate() {
         let (wi, wo) = (dir(theta, 0.0), dir(to, phi));
         let x = eval_mean(a, wi, wo, samples, 5, &mut stream(seed, j as u64));
@@ -182,9 +182,9 @@ fn energy_table_matches_independent_quadrature_off_grid() {
 fn furnace_energy_compensation_is_one_within_table_accuracy() {
     // Accuracy of the tables (bilinear interpolation on a 32 x 32 grid): 1e-2.
     let mut rng = stream(430, 0);
-    for name in ["kulla-conty", "turquin"] {
+    for name in [ModelKind::KullaConty, ModelKind::Turquin] {
         for mf in [ggx(0.2), ggx(0.7), ggx(1.4), beckmann(0.5), beckmann(1.1)] {
-            let m = build_with(name, params(mf, Fresnel::One, 1), Options::default()).unwrap();
+            let m = build(name, params(mf, Fresnel::One, 1), Options::default()).unwrap();
             for theta in [0.0f32, 40.0, 70.0, 85.0] {
                 let a = albedo_quadrature(m.as_ref(), dir(theta, 0.0), 256, &mut rng).x as f64;
                 assert!((a - 1.0).abs() < 1e-2, "{name} {mf:?} theta {theta}: albedo {a}");
@@ -199,7 +199,8 @@ fn furnace_energy_compensation_is_one_within_table_accuracy() {
 fn kulla_conty_sample_matches_its_pdf() {
     use multibounce::testing::{HemisphereGrid, chi2_sample_vs_pdf};
     let grid = HemisphereGrid { n_cos: 16, n_phi: 32 };
-    let m = build_with("kulla-conty", params(ggx(0.5), Fresnel::preset("Au").unwrap(), 1), Options::default()).unwrap();
+    let m =
+        build(ModelKind::KullaConty, params(ggx(0.5), Fresnel::preset("Au").unwrap(), 1), Options::default()).unwrap();
     let c = chi2_sample_vs_pdf(m.as_ref(), dir(50.0, 0.0), grid, 300_000, &mut stream(440, 0));
     assert!(c.p_value > 1e-4, "{c:?}");
 }
@@ -208,7 +209,7 @@ fn kulla_conty_sample_matches_its_pdf() {
 fn every_model_is_finite_on_a_dense_grid_including_grazing_and_near_specular() {
     let mut rng = stream(500, 0);
     let thetas = [0.0f32, 0.5, 10.0, 30.0, 60.0, 80.0, 89.0, 89.9];
-    for name in multibounce::models::MODEL_NAMES {
+    for name in ModelKind::ALL {
         for estimator in [Estimator::Pt, Estimator::Bdpt] {
             for (d, alpha) in [
                 (Distribution::Ggx, 1e-3f32),
@@ -218,10 +219,10 @@ fn every_model_is_finite_on_a_dense_grid_including_grazing_and_near_specular() {
                 (Distribution::Beckmann, 2.0),
             ] {
                 let mf = Microfacet::isotropic(d, alpha).unwrap();
-                let m = build_with(
+                let m = build(
                     name,
                     params(mf, Fresnel::preset("Cu").unwrap(), 10),
-                    Options { estimator, ..Options::default() },
+                    Options { estimator: Some(estimator), ..Options::default() }.for_model(name),
                 )
                 .unwrap();
                 for ti in thetas {
@@ -239,7 +240,7 @@ fn every_model_is_finite_on_a_dense_grid_including_grazing_and_near_specular() {
                         }
                     }
                     for _ in 0..50 {
-                        if let Some(s) = m.sample(wi, &mut rng) {
+                        if let Some(s) = m.sample_stream(wi, &mut rng) {
                             assert!(
                                 s.weight.is_finite()
                                     && s.weight.min_element() >= 0.0

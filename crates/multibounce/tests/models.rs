@@ -5,18 +5,20 @@
 mod common;
 use common::*;
 use glam::Vec3;
-use multibounce::models::{Cui2023, Heitz2016, Options, Sampler, Single, build, build_with};
+use multibounce::models::{Cui2023, Heitz2016, ModelKind, Options, Sampler, Single, build};
 use multibounce::sampling::stream;
 use multibounce::testing::{
     HemisphereGrid, albedo, albedo_quadrature, chi2_sample_vs_pdf, chi2_weighted_sample_vs_eval, eval_mean,
 };
-use multibounce::{Brdf, Distribution, Fresnel, Microfacet};
+use multibounce::{
+    Bsdf, BsdfFlags, BsdfSample, Distribution, Fresnel, Microfacet, SampleValues, Stream, TransportMode,
+};
 
-fn furnace(model: &str, mf: Microfacet, theta: f32, samples: u64) {
+fn furnace(model: ModelKind, mf: Microfacet, theta: f32, samples: u64) {
     // cui2023's own Algorithm 2 sampler: its default sampler is the random walk of
     // heitz2016, which that model's furnace covers.
-    let options = Options { sampler: Sampler::Paper, ..Options::default() };
-    let brdf = build_with(model, params(mf, Fresnel::One, 256), options).unwrap();
+    let options = Options { sampler: Some(Sampler::Paper), ..Options::default() }.for_model(model);
+    let brdf = build(model, params(mf, Fresnel::One, 256), options).unwrap();
     let mut rng = stream(17, (theta * 10.0) as u64);
     let e = albedo(brdf.as_ref(), dir(theta, 15.0), samples, 0, &mut rng);
     assert_close(&format!("{model} furnace {mf:?} theta {theta}"), e.value, 1.0, e.stderr, 1e-3);
@@ -39,7 +41,7 @@ const FURNACE_THETAS: [f32; 5] = [0.0, 30.0, 60.0, 80.0, 89.0];
 fn furnace_cui2023_is_one_for_all_alphas_and_angles() {
     for mf in furnace_surfaces() {
         for theta in FURNACE_THETAS {
-            furnace("cui2023", mf, theta, 40_000);
+            furnace(ModelKind::Cui2023, mf, theta, 40_000);
         }
     }
 }
@@ -48,14 +50,14 @@ fn furnace_cui2023_is_one_for_all_alphas_and_angles() {
 fn furnace_heitz2016_is_one_for_all_alphas_and_angles() {
     for mf in furnace_surfaces() {
         for theta in FURNACE_THETAS {
-            furnace("heitz2016", mf, theta, 40_000);
+            furnace(ModelKind::Heitz2016, mf, theta, 40_000);
         }
     }
 }
 
 #[test]
 fn furnace_single_loses_energy_at_high_roughness() {
-    let brdf = build("single", params(ggx(1.0), Fresnel::One, 1)).unwrap();
+    let brdf = build(ModelKind::Single, params(ggx(1.0), Fresnel::One, 1), Options::default()).unwrap();
     let e = albedo(brdf.as_ref(), dir(0.0, 0.0), 100_000, 1, &mut stream(1, 0));
     assert!(e.value < 0.8, "single bounce albedo {}", e.value);
 }
@@ -176,7 +178,7 @@ fn weighted_sample_histogram_matches_integrated_eval() {
         let wi = dir(theta, 0.0);
         // cui2023 samples by the random walk and evaluates position-free (two independent
         // computations); with Algorithm 2 both are position-free; heitz2016 both walks.
-        let models: [Box<dyn Brdf>; 3] =
+        let models: [Box<dyn Bsdf>; 3] =
             [Box::new(Cui2023::new(p)), Box::new(cui_paper(p)), Box::new(Heitz2016::new(p))];
         for m in &models {
             let c = chi2_weighted_sample_vs_eval(m.as_ref(), wi, grid, 400_000, 1024, &mut stream(13, i as u64));
@@ -196,29 +198,29 @@ fn weighted_sample_histogram_matches_integrated_eval() {
 fn weighted_histogram_test_catches_a_wrong_sampler() {
     // A model whose sample() drops the Fresnel colour while eval keeps it must fail.
     struct Wrong(Cui2023);
-    impl Brdf for Wrong {
+    impl Bsdf for Wrong {
         fn name(&self) -> &'static str {
             "wrong"
         }
-        fn is_stochastic(&self) -> bool {
-            true
+        fn flags(&self) -> BsdfFlags {
+            self.0.flags()
         }
         fn max_bounces(&self) -> u32 {
             10
         }
-        fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut multibounce::Stream, o: &mut [Vec3]) -> Vec3 {
-            self.0.eval_orders(wi, wo, rng, o)
+        fn eval_local(&self, wi: Vec3, wo: Vec3, m: TransportMode, rng: &mut Stream, o: &mut [Vec3]) -> Vec3 {
+            self.0.eval_local(wi, wo, m, rng, o)
         }
-        fn sample(&self, wi: Vec3, rng: &mut multibounce::Stream) -> Option<multibounce::BrdfSample> {
-            self.0.sample(wi, rng).map(|mut s| {
+        fn sample_local(&self, wi: Vec3, u: SampleValues, m: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+            self.0.sample_local(wi, u, m, rng).map(|mut s| {
                 if s.bounces > 1 {
                     s.weight *= 1.1;
                 }
                 s
             })
         }
-        fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-            self.0.pdf(wi, wo)
+        fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+            self.0.pdf_local(wi, wo)
         }
     }
     let wrong = Wrong(Cui2023::new(params(ggx(1.0), Fresnel::One, 10)));
@@ -254,9 +256,9 @@ fn cui2023_sample_is_not_distributed_by_its_mis_pdf() {
 #[test]
 fn pdfs_are_finite_and_non_negative_on_the_hemisphere() {
     let fresnel = Fresnel::preset("Ag").unwrap();
-    for name in multibounce::models::MODEL_NAMES {
+    for name in ModelKind::ALL {
         for mf in [ggx(1e-3), ggx(0.5), ggx(2.0), beckmann(1e-3), beckmann(2.0)] {
-            let brdf = build(name, params(mf, fresnel, 10)).unwrap();
+            let brdf = build(name, params(mf, fresnel, 10), Options::default()).unwrap();
             for ti in [0.0f32, 10.0, 45.0, 80.0, 89.9] {
                 for to in [0.0f32, 1.0, 30.0, 60.0, 89.0, 89.9] {
                     for phi in [0.0f32, 90.0, 180.0] {

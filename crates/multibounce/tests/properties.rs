@@ -3,7 +3,7 @@
 
 mod common;
 use glam::Vec3;
-use multibounce::models::{Estimator, MODEL_NAMES, Options, build_with};
+use multibounce::models::{Estimator, ModelKind, Options, build};
 use multibounce::sampling::stream;
 use multibounce::testing::albedo;
 use multibounce::{Distribution, Fresnel, Microfacet, Params};
@@ -51,7 +51,7 @@ proptest! {
 
     #[test]
     fn eval_sample_pdf_are_finite_and_non_negative(
-        model in prop::sample::select(MODEL_NAMES.to_vec()),
+        model in prop::sample::select(ModelKind::ALL.to_vec()),
         bdpt in prop::bool::ANY,
         mf in surface_strategy(),
         fresnel in fresnel_strategy(),
@@ -59,15 +59,15 @@ proptest! {
         wo in direction_strategy(),
         seed in 0u64..1000,
     ) {
-        let options = Options { estimator: if bdpt { Estimator::Bdpt } else { Estimator::Pt }, ..Options::default() };
-        let m = build_with(model, Params::new(mf, fresnel), options).unwrap();
+        let options = Options { estimator: Some(if bdpt { Estimator::Bdpt } else { Estimator::Pt }), ..Options::default() }.for_model(model);
+        let m = build(model, Params::new(mf, fresnel), options).unwrap();
         let mut rng = stream(seed, 0);
         for _ in 0..4 {
             let f = m.eval(wi, wo, &mut rng);
             prop_assert!(valid(f), "{model} eval {wi} {wo}: {f}");
             let p = m.pdf(wi, wo);
             prop_assert!(p.is_finite() && p >= 0.0, "{model} pdf {p}");
-            if let Some(s) = m.sample(wi, &mut rng) {
+            if let Some(s) = m.sample_stream(wi, &mut rng) {
                 prop_assert!(valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0, "{model} sample {s:?}");
                 prop_assert!(s.wo.z > 0.0 && (s.wo.length() - 1.0).abs() < 1e-3, "{model} wo {}", s.wo);
                 prop_assert!(s.bounces >= 1 && s.bounces <= m.max_bounces());
@@ -77,18 +77,18 @@ proptest! {
 
     #[test]
     fn arbitrary_floats_never_poison_the_api(
-        model in prop::sample::select(MODEL_NAMES.to_vec()),
+        model in prop::sample::select(ModelKind::ALL.to_vec()),
         raw in prop::array::uniform6(prop_oneof![
             Just(f32::NAN), Just(f32::INFINITY), Just(f32::NEG_INFINITY), Just(0.0f32), Just(-0.0f32),
             Just(f32::MIN_POSITIVE / 4.0), Just(1e30f32), -2.0f32..2.0,
         ]),
     ) {
-        let m = build_with(model, Params::new(Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap(), Fresnel::One), Options::default()).unwrap();
+        let m = build(model, Params::new(Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap(), Fresnel::One), Options::default()).unwrap();
         let (wi, wo) = (Vec3::new(raw[0], raw[1], raw[2]), Vec3::new(raw[3], raw[4], raw[5]));
         let mut rng = stream(1, 0);
         prop_assert!(valid(m.eval(wi, wo, &mut rng)));
         prop_assert!(m.pdf(wi, wo).is_finite() && m.pdf(wi, wo) >= 0.0);
-        if let Some(s) = m.sample(wi, &mut rng) {
+        if let Some(s) = m.sample_stream(wi, &mut rng) {
             prop_assert!(valid(s.weight));
         }
     }
@@ -99,16 +99,16 @@ proptest! {
 
     #[test]
     fn albedo_never_exceeds_one_beyond_its_noise(
-        model in prop::sample::select(MODEL_NAMES.to_vec()),
+        model in prop::sample::select(ModelKind::ALL.to_vec()),
         mf in surface_strategy(),
         fresnel in fresnel_strategy(),
         theta in 0.0f32..89.9,
         seed in 0u64..1000,
     ) {
-        let m = build_with(model, Params::new(mf, fresnel).with_max_bounces(64).unwrap(), Options::default()).unwrap();
+        let m = build(model, Params::new(mf, fresnel).with_max_bounces(64).unwrap(), Options::default()).unwrap();
         let e = albedo(m.as_ref(), multibounce::direction_deg(theta, 0.0), 20_000, 0, &mut stream(seed, 1));
         // The compensation models are exact only up to their tables (1e-2).
-        let floor = if model == "kulla-conty" || model == "turquin" { 1e-2 } else { 1e-3 };
+        let floor = if matches!(model, ModelKind::KullaConty | ModelKind::Turquin) { 1e-2 } else { 1e-3 };
         for c in e.rgb.to_array().iter().zip(e.rgb_stderr.to_array()) {
             prop_assert!((*c.0 as f64) <= 1.0 + 5.0 * c.1 as f64 + floor, "{model} {mf:?} {fresnel:?} theta {theta}: {e:?}");
         }

@@ -42,7 +42,11 @@ impl std::str::FromStr for Distribution {
         match s.to_ascii_lowercase().as_str() {
             "ggx" | "trowbridge-reitz" => Ok(Self::Ggx),
             "beckmann" => Ok(Self::Beckmann),
-            _ => Err(ParamError::Unknown { what: "distribution", value: s.to_string(), accepted: "ggx, beckmann" }),
+            _ => Err(ParamError::Unknown {
+                what: "distribution",
+                value: crate::error::cut(s),
+                accepted: "ggx, beckmann",
+            }),
         }
     }
 }

@@ -21,7 +21,9 @@
 //! connection at every vertex, as `cui2023`; sample: the random walk in optical depth by
 //! default, or (`Sampler::Paper`) the VNDF walk with G1 exits weighted by `p_exit`.
 
-use crate::brdf::{Brdf, BrdfSample, Params, add_order, scatter, upward, vertex};
+use crate::bsdf::{
+    Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, upward, vertex,
+};
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_lobe;
 use crate::models::position_free::{PathTerm, Sampler, exit_roulette, random_walk_sample, sample_walk};
@@ -188,40 +190,42 @@ impl<const CAP: usize> PathTerm for ExitTerm<CAP> {
     }
 }
 
-impl Brdf for Bitterli2022 {
+impl Bsdf for Bitterli2022 {
     fn name(&self) -> &'static str {
         "bitterli2022"
     }
 
-    fn is_stochastic(&self) -> bool {
-        true
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::STOCHASTIC | BsdfFlags::RECIPROCAL
     }
 
     fn max_bounces(&self) -> u32 {
         self.params.max_bounces()
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+    fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         self.eval_checked(wi, wo, rng, orders).0
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        if !upward(wi) {
-            return None;
-        }
+    fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let p = &self.params;
         let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= 16) {
-            (Sampler::Walk, _) => random_walk_sample(p, wi, rng)?,
-            (Sampler::Paper, true) => sample_walk::<ExitTerm<16>, 16>(p, wi, rng)?,
-            (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, rng)?,
+            (Sampler::Walk, _) => random_walk_sample(p, wi, u.u, rng)?,
+            (Sampler::Paper, true) => sample_walk::<ExitTerm<16>, 16>(p, wi, u.u, rng)?,
+            (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
+        let pdf = self.pdf(wi, wo);
+        Some(BsdfSample {
+            wo,
+            weight,
+            pdf,
+            pdf_is_density: false,
+            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
+            bounces,
+        })
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !upward(wi) || !upward(wo) {
-            return 0.0;
-        }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let mf = &self.params.microfacet;
         Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
     }

@@ -20,12 +20,12 @@
 //!   (the one a renderer passes towards the viewer) is `wi`, so `mu = mu_i` here, which is
 //!   what makes `int f cos dwo = 1` hold for `F = 1`. Not reciprocal. Sampled like `single`.
 
-use crate::brdf::{Brdf, BrdfSample, add_order, upward};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::energy::{EnergyTable, table};
 use crate::models::single::Single;
-use crate::sampling::{Stream, uniform};
+use crate::sampling::{Stream, cosine_hemisphere};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
@@ -33,13 +33,6 @@ use std::f32::consts::FRAC_1_PI;
 fn table_alpha(mf: &Microfacet) -> f32 {
     let (ax, ay) = mf.alpha();
     (ax * ay).sqrt()
-}
-
-/// Cosine-weighted direction on the upper hemisphere.
-fn cosine_direction(u1: f32, u2: f32) -> Vec3 {
-    let r = u1.sqrt();
-    let phi = std::f32::consts::TAU * u2;
-    Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt())
 }
 
 /// The Kulla-Conty compensated conductor.
@@ -86,48 +79,37 @@ impl KullaConty {
     }
 }
 
-impl Brdf for KullaConty {
+impl Bsdf for KullaConty {
     fn name(&self) -> &'static str {
         "kulla-conty"
     }
-    fn is_stochastic(&self) -> bool {
-        false
-    }
-    fn max_bounces(&self) -> u32 {
-        1
+
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::RECIPROCAL
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
-        let f = self.single.eval(wi, wo, rng) + self.lobe(wi, wo);
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let f = self.single.eval_local(wi, wo, mode, rng, &mut []) + self.lobe(wi, wo);
         add_order(orders, 1, f);
         f
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        if !upward(wi) {
-            return None;
-        }
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let p = self.single_probability(wi);
-        let (u0, u1, u2) = (uniform(rng), uniform(rng), uniform(rng));
-        let wo = if u0 < p { self.single.sample_from(wi, u1, u2)?.wo } else { cosine_direction(u1, u2) };
+        let wo =
+            if u.uc < p { self.single.sample_from(wi, u.u[0], u.u[1])?.wo } else { cosine_hemisphere(u.u[0], u.u[1]) };
         if !upward(wo) {
             return None;
         }
-        let pdf = self.pdf(wi, wo);
-        let f = self.eval(wi, wo, rng);
-        let weight = f * (wo.z / pdf);
-        (pdf > 0.0 && weight.is_finite()).then_some(BrdfSample { wo, weight, pdf, bounces: 1 })
+        let pdf = self.pdf_local(wi, wo);
+        let weight = self.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
+        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
+        (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !upward(wi) || !upward(wo) {
-            return 0.0;
-        }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let p = self.single_probability(wi);
-        p * self.single.pdf(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+        p * self.single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
     }
 }
 
@@ -159,33 +141,32 @@ impl Turquin {
     }
 }
 
-impl Brdf for Turquin {
+impl Bsdf for Turquin {
     fn name(&self) -> &'static str {
         "turquin"
     }
-    fn is_stochastic(&self) -> bool {
-        false
-    }
-    fn max_bounces(&self) -> u32 {
-        1
+
+    /// Not reciprocal: the scale depends on the view direction `wi` only. Importance
+    /// transport evaluates the adjoint `f(wo, wi)` (the scale of `wo`) exactly.
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
-        let f = self.single.eval(wi, wo, rng) * self.scale(wi.z);
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let view = if mode == TransportMode::Importance { wo } else { wi };
+        let f = self.single.eval_local(wi, wo, mode, rng, &mut []) * self.scale(view.z);
         add_order(orders, 1, f);
         f
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        let mut s = self.single.sample(wi, rng)?;
-        s.weight *= self.scale(wi.z);
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        let mut s = self.single.sample_local(wi, u, mode, rng)?;
+        let view = if mode == TransportMode::Importance { s.wo } else { wi };
+        s.weight *= self.scale(view.z);
         Some(s)
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        self.single.pdf(wi, wo)
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+        self.single.pdf_local(wi, wo)
     }
 }

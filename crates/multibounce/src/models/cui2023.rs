@@ -32,7 +32,7 @@
 //!
 //! All are unbiased for the Smith multiple-scattering model truncated at K bounces.
 
-use crate::brdf::{Brdf, BrdfSample, Params, upward};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, random_walk_sample, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::Stream;
@@ -49,6 +49,15 @@ pub enum MisPdf {
     HFunction,
     /// Single-bounce VNDF pdf plus `cos(theta_o) / pi`.
     Lambert,
+}
+
+impl std::fmt::Display for MisPdf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::HFunction => "h-function",
+            Self::Lambert => "lambert",
+        })
+    }
 }
 
 /// The Cui et al. 2023 model.
@@ -98,52 +107,51 @@ pub fn h_lobe(alpha: (f32, f32), mu_i: f32, mu_o: f32) -> f32 {
     (a * std::f32::consts::FRAC_1_PI * 0.25 * (hh - 1.0) / (mu_i + mu_o)).max(0.0)
 }
 
-impl Brdf for Cui2023 {
+impl Bsdf for Cui2023 {
     fn name(&self) -> &'static str {
         "cui2023"
     }
 
-    fn is_stochastic(&self) -> bool {
-        true
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::STOCHASTIC | BsdfFlags::RECIPROCAL
     }
 
     fn max_bounces(&self) -> u32 {
         self.params.max_bounces()
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
-        let small = self.params.max_bounces() <= 16;
+    fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let p = &self.params;
+        let small = p.max_bounces() <= 16;
         match (self.estimator, small) {
-            (Estimator::Pt, true) => eval_pt::<SegmentTerm<16>>(&self.params, self.sampler, wi, wo, rng, orders),
-            (Estimator::Pt, false) => {
-                eval_pt::<SegmentTerm<MAX_BOUNCES>>(&self.params, self.sampler, wi, wo, rng, orders)
-            }
-            (Estimator::Bdpt, true) => eval_bdpt::<SegmentTerm<17>, 17>(&self.params, wi, wo, rng, orders),
+            (Estimator::Pt, true) => eval_pt::<SegmentTerm<16>>(p, self.sampler, wi, wo, rng, orders),
+            (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
+            (Estimator::Bdpt, true) => eval_bdpt::<SegmentTerm<17>, 17>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, false) => {
-                eval_bdpt::<SegmentTerm<{ MAX_BOUNCES + 1 }>, { MAX_BOUNCES + 1 }>(&self.params, wi, wo, rng, orders)
+                eval_bdpt::<SegmentTerm<{ MAX_BOUNCES + 1 }>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders)
             }
         }
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        if !upward(wi) {
-            return None;
-        }
-        let (wo, weight, bounces) = match (self.sampler, self.params.max_bounces() <= 16) {
-            (Sampler::Walk, _) => random_walk_sample(&self.params, wi, rng)?,
-            (Sampler::Paper, true) => sample_walk::<SegmentTerm<16>, 16>(&self.params, wi, rng)?,
-            (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(&self.params, wi, rng)?,
+    fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        let p = &self.params;
+        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= 16) {
+            (Sampler::Walk, _) => random_walk_sample(p, wi, u.u, rng)?,
+            (Sampler::Paper, true) => sample_walk::<SegmentTerm<16>, 16>(p, wi, u.u, rng)?,
+            (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
+        let pdf = self.pdf(wi, wo);
+        Some(BsdfSample {
+            wo,
+            weight,
+            pdf,
+            pdf_is_density: false,
+            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
+            bounces,
+        })
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !upward(wi) || !upward(wo) {
-            return 0.0;
-        }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let mf = &self.params.microfacet;
         let single = Single::vndf_pdf(mf, wi, wo);
         let lobe = match self.pdf {

@@ -16,7 +16,7 @@
 //! `exp(-Lambda(wo) tau)` from that depth. Unbiased; the independent cross-check of the
 //! position-free estimators, which never use depths.
 
-use crate::brdf::{Brdf, BrdfSample, Params, add_order, scatter, upward, vertex};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, vertex};
 use crate::models::cui2023::h_lobe;
 use crate::models::position_free::random_walk_sample;
 use crate::models::single::Single;
@@ -53,23 +53,20 @@ pub(crate) fn flight(rng: &mut Stream, tau: f32, d: Vec3, lambda: f32) -> Option
     }
 }
 
-impl Brdf for Heitz2016 {
+impl Bsdf for Heitz2016 {
     fn name(&self) -> &'static str {
         "heitz2016"
     }
 
-    fn is_stochastic(&self) -> bool {
-        true
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::STOCHASTIC | BsdfFlags::RECIPROCAL
     }
 
     fn max_bounces(&self) -> u32 {
         self.params.max_bounces()
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
+    fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let Params { microfacet: mf, fresnel, .. } = &self.params;
         let lambda_o = mf.lambda(wo);
         let mut d = -wi;
@@ -103,18 +100,20 @@ impl Brdf for Heitz2016 {
         f * inv_cos_o
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        if !upward(wi) {
-            return None;
-        }
-        let (wo, weight, bounces) = random_walk_sample(&self.params, wi, rng)?;
-        Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
+    fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        let (wo, weight, bounces) = random_walk_sample(&self.params, wi, u.u, rng)?;
+        let pdf = self.pdf(wi, wo);
+        Some(BsdfSample {
+            wo,
+            weight,
+            pdf,
+            pdf_is_density: false,
+            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
+            bounces,
+        })
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !upward(wi) || !upward(wo) {
-            return 0.0;
-        }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let mf = &self.params.microfacet;
         Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
     }

@@ -1,4 +1,4 @@
-//! Every BRDF model, selectable by its paper's name.
+//! Every model, selectable by its paper's name ([`ModelKind`]), with its own options.
 
 pub mod bitterli2022;
 pub mod compensation;
@@ -17,49 +17,158 @@ pub use position_free::{Estimator, Sampler};
 pub use single::Single;
 pub use wang2022::Wang2022;
 
-use crate::brdf::{Brdf, Params};
+use crate::bsdf::{Bsdf, Params};
 use crate::error::ParamError;
 
-/// The models by command-line name, default first.
-pub const MODEL_NAMES: [&str; 7] =
-    ["cui2023", "heitz2016", "bitterli2022", "wang2022", "single", "kulla-conty", "turquin"];
+/// The models, named after their papers; [`ModelKind::Cui2023`] is the default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum ModelKind {
+    /// Cui et al. 2023: the exact position-free model.
+    #[default]
+    Cui2023,
+    /// Heitz et al. 2016: the random walk.
+    Heitz2016,
+    /// Bitterli and d'Eon 2022: the hyperexponential position-free model (f32).
+    Bitterli2022,
+    /// Wang et al. 2022: local shadowing (biased).
+    Wang2022,
+    /// Single scattering.
+    Single,
+    /// Kulla and Conty 2017 energy compensation.
+    KullaConty,
+    /// Turquin 2019 energy compensation.
+    Turquin,
+}
 
-/// Comma-separated list of the accepted names, for error messages.
+/// Comma-separated list of the accepted model names, for messages and `--help`.
 pub const MODEL_LIST: &str = "cui2023, heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin";
 
-/// Model options beyond the shared parameters; each applies where the model has it.
+impl ModelKind {
+    /// Every model, the default first.
+    pub const ALL: [Self; 7] = [
+        Self::Cui2023,
+        Self::Heitz2016,
+        Self::Bitterli2022,
+        Self::Wang2022,
+        Self::Single,
+        Self::KullaConty,
+        Self::Turquin,
+    ];
+
+    /// The command-line name.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Cui2023 => "cui2023",
+            Self::Heitz2016 => "heitz2016",
+            Self::Bitterli2022 => "bitterli2022",
+            Self::Wang2022 => "wang2022",
+            Self::Single => "single",
+            Self::KullaConty => "kulla-conty",
+            Self::Turquin => "turquin",
+        }
+    }
+
+    /// The options this model takes, by their command-line names.
+    #[must_use]
+    pub const fn option_names(self) -> &'static str {
+        match self {
+            Self::Cui2023 => "estimator, mis-pdf, sampler",
+            Self::Bitterli2022 => "sampler",
+            Self::Wang2022 => "estimator, uncorrelated",
+            Self::Single => "uncorrelated",
+            Self::Heitz2016 | Self::KullaConty | Self::Turquin => "none",
+        }
+    }
+
+    /// Whether the model is a Monte Carlo estimator (eval and sample consume random numbers).
+    #[must_use]
+    pub const fn is_stochastic(self) -> bool {
+        matches!(self, Self::Cui2023 | Self::Heitz2016 | Self::Bitterli2022 | Self::Wang2022)
+    }
+}
+
+impl std::str::FromStr for ModelKind {
+    type Err = ParamError;
+    /// A model name, case-insensitive.
+    fn from_str(s: &str) -> Result<Self, ParamError> {
+        let t = s.trim();
+        Self::ALL.into_iter().find(|k| k.name().eq_ignore_ascii_case(t)).ok_or_else(|| ParamError::Unknown {
+            what: "model",
+            value: crate::error::cut(t),
+            accepted: MODEL_LIST,
+        })
+    }
+}
+
+impl std::fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Options beyond the shared parameters; `None` (or `false`) means *not given*: the
+/// model's default. Giving an option to a model that does not take it is an error
+/// ([`ModelKind::option_names`] lists what each takes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Options {
-    /// Eval estimator of `cui2023` and `wang2022`.
-    pub estimator: Estimator,
-    /// MIS pdf of `cui2023`.
-    pub mis_pdf: MisPdf,
-    /// Sampler and roulette of `cui2023` and `bitterli2022`.
-    pub sampler: Sampler,
+    /// Eval estimator of `cui2023` and `wang2022` (default `pt`).
+    pub estimator: Option<Estimator>,
+    /// MIS pdf of `cui2023` (default the H-function lobe).
+    pub mis_pdf: Option<MisPdf>,
+    /// Sampler and roulette of `cui2023` and `bitterli2022` (default the walk).
+    pub sampler: Option<Sampler>,
     /// Uncorrelated masking-shadowing (`single`: G1 G1; `wang2022`: products of G1).
     pub uncorrelated: bool,
 }
 
-/// Builds the model called `name` (case-insensitive) with default options.
-pub fn build(name: &str, params: Params) -> Result<Box<dyn Brdf>, ParamError> {
-    build_with(name, params, Options::default())
+impl Options {
+    /// Checks that `kind` takes every option given.
+    pub fn check(&self, kind: ModelKind) -> Result<(), ParamError> {
+        use ModelKind::*;
+        let given = [
+            ("estimator", self.estimator.is_some(), matches!(kind, Cui2023 | Wang2022)),
+            ("mis-pdf", self.mis_pdf.is_some(), matches!(kind, Cui2023)),
+            ("sampler", self.sampler.is_some(), matches!(kind, Cui2023 | Bitterli2022)),
+            ("uncorrelated", self.uncorrelated, matches!(kind, Wang2022 | Single)),
+        ];
+        match given.iter().find(|(_, is_given, takes)| *is_given && !*takes) {
+            Some((option, ..)) => {
+                Err(ParamError::Unsupported { model: kind.name(), option, accepted: kind.option_names() })
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// The options of `self` that `kind` takes (the rest dropped): for comparisons that
+    /// apply one command line's options to several models on purpose.
+    #[must_use]
+    pub fn for_model(&self, kind: ModelKind) -> Self {
+        use ModelKind::*;
+        Self {
+            estimator: self.estimator.filter(|_| matches!(kind, Cui2023 | Wang2022)),
+            mis_pdf: self.mis_pdf.filter(|_| matches!(kind, Cui2023)),
+            sampler: self.sampler.filter(|_| matches!(kind, Cui2023 | Bitterli2022)),
+            uncorrelated: self.uncorrelated && matches!(kind, Wang2022 | Single),
+        }
+    }
 }
 
-/// Builds the model called `name` (case-insensitive).
-pub fn build_with(name: &str, params: Params, options: Options) -> Result<Box<dyn Brdf>, ParamError> {
+/// Builds `kind`; an option it does not take is an error.
+pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
+    options.check(kind)?;
     let (mf, fresnel) = (params.microfacet, params.fresnel);
-    Ok(match name.to_ascii_lowercase().as_str() {
-        "cui2023" => {
-            Box::new(Cui2023 { params, pdf: options.mis_pdf, estimator: options.estimator, sampler: options.sampler })
+    let estimator = options.estimator.unwrap_or_default();
+    let sampler = options.sampler.unwrap_or_default();
+    Ok(match kind {
+        ModelKind::Cui2023 => {
+            Box::new(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })
         }
-        "heitz2016" => Box::new(Heitz2016::new(params)),
-        "bitterli2022" => Box::new(Bitterli2022 { params, sampler: options.sampler }),
-        "wang2022" => Box::new(Wang2022 { params, estimator: options.estimator, correlated: !options.uncorrelated }),
-        "single" => Box::new(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
-        "kulla-conty" => Box::new(KullaConty::new(mf, fresnel)),
-        "turquin" => Box::new(Turquin::new(mf, fresnel)),
-        _ => {
-            return Err(ParamError::Unknown { what: "model", value: name.to_string(), accepted: MODEL_LIST });
-        }
+        ModelKind::Heitz2016 => Box::new(Heitz2016::new(params)),
+        ModelKind::Bitterli2022 => Box::new(Bitterli2022 { params, sampler }),
+        ModelKind::Wang2022 => Box::new(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
+        ModelKind::Single => Box::new(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
+        ModelKind::KullaConty => Box::new(KullaConty::new(mf, fresnel)),
+        ModelKind::Turquin => Box::new(Turquin::new(mf, fresnel)),
     })
 }

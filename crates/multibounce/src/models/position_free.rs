@@ -1,6 +1,6 @@
 //! Estimators shared by the position-free models (`cui2023`, `wang2022`): the path
 //! contribution is `prod v(d_i, d_{i+1}) * T(d0..dk)` with the vertex terms of
-//! [`crate::brdf::vertex`] and a model-specific *path term* `T` of the signed Lambdas
+//! [`crate::bsdf::vertex`] and a model-specific *path term* `T` of the signed Lambdas
 //! (Cui 2023: the exact segment term; Wang 2022: a product of local shadowing factors).
 //!
 //! - [`eval_pt`]: unidirectional walk from `wi` with a connection to `wo` at every vertex
@@ -10,7 +10,7 @@
 //! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
 //! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
-use crate::brdf::{Params, add_order, scatter, upward, vertex};
+use crate::bsdf::{Params, add_order, reflect, scatter, upward, vertex};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -44,8 +44,19 @@ impl std::str::FromStr for Estimator {
         match s.to_ascii_lowercase().as_str() {
             "pt" => Ok(Self::Pt),
             "bdpt" => Ok(Self::Bdpt),
-            _ => Err(crate::ParamError::Unknown { what: "estimator", value: s.into(), accepted: "pt, bdpt" }),
+            _ => {
+                Err(crate::ParamError::Unknown { what: "estimator", value: crate::error::cut(s), accepted: "pt, bdpt" })
+            }
         }
+    }
+}
+
+impl std::fmt::Display for Estimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Pt => "pt",
+            Self::Bdpt => "bdpt",
+        })
     }
 }
 
@@ -82,7 +93,11 @@ impl std::str::FromStr for Sampler {
         match s.to_ascii_lowercase().as_str() {
             "walk" => Ok(Self::Walk),
             "paper" => Ok(Self::Paper),
-            _ => Err(crate::ParamError::Unknown { what: "sampler", value: s.into(), accepted: "walk, paper" }),
+            _ => Err(crate::ParamError::Unknown {
+                what: "sampler",
+                value: crate::error::cut(s),
+                accepted: "walk, paper",
+            }),
         }
     }
 }
@@ -183,13 +198,14 @@ pub fn eval_pt<T: PathTerm>(
 /// `(wo, prod F, bounces)`, an exact sample of `f cos / prod F` (VNDF reflection samples
 /// the phase function, free flights the depth), or `None` for a path absorbed by the
 /// bounce limit or leaving below the horizon.
-pub fn random_walk_sample(params: &Params, wi: Vec3, rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
+/// The first reflection takes the uniforms `u`, every later decision the stream.
+pub fn random_walk_sample(params: &Params, wi: Vec3, u: [f32; 2], rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
     let Params { microfacet: mf, fresnel, .. } = params;
     let mut d = -wi;
     let mut tau = exponential(rng, -mf.lambda(d));
     let mut throughput = Rgb::ONE;
     for k in 1..=params.max_bounces() {
-        let (next, fr) = scatter(mf, fresnel, d, rng)?;
+        let (next, fr) = if k == 1 { reflect(mf, fresnel, d, u[0], u[1])? } else { scatter(mf, fresnel, d, rng)? };
         throughput *= fr;
         d = next;
         match flight(rng, tau, d, mf.lambda(d)) {
@@ -201,9 +217,11 @@ pub fn random_walk_sample(params: &Params, wi: Vec3, rng: &mut Stream) -> Option
 }
 
 /// Sampling walk: returns `(wo, weight = prod F |Lambda| T / p(exit decisions), bounces)`.
+/// The first reflection takes the uniforms `u`, every later decision the stream.
 pub fn sample_walk<T: PathTerm, const CAP: usize>(
     params: &Params,
     wi: Vec3,
+    u: [f32; 2],
     rng: &mut Stream,
 ) -> Option<(Vec3, Rgb, u32)> {
     let Params { microfacet: mf, fresnel, .. } = params;
@@ -217,7 +235,7 @@ pub fn sample_walk<T: PathTerm, const CAP: usize>(
     let mut k = 0u32;
     loop {
         lambdas[k as usize] = lambda;
-        let (next, fr) = scatter(mf, fresnel, d, rng)?;
+        let (next, fr) = if k == 0 { reflect(mf, fresnel, d, u[0], u[1])? } else { scatter(mf, fresnel, d, rng)? };
         fresnel_product *= fr;
         rates *= lambda.abs() as f64;
         k += 1;

@@ -10,10 +10,10 @@
 //! exact pdf `D(h) G1(wi) / (4 cos_i)`. Unbiased for the single-scattering Smith model; it
 //! loses the energy of every higher order (MODEL.md section 7).
 
-use crate::brdf::{Brdf, BrdfSample, add_order, upward, vertex};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward, vertex};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
-use crate::sampling::{Stream, uniform};
+use crate::sampling::Stream;
 use crate::segment::s1;
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -59,33 +59,26 @@ impl Single {
     }
 }
 
-impl Brdf for Single {
+impl Bsdf for Single {
     fn name(&self) -> &'static str {
         "single"
     }
 
-    fn is_stochastic(&self) -> bool {
-        false
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::RECIPROCAL
     }
 
-    fn max_bounces(&self) -> u32 {
-        1
-    }
-
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, _rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
+    fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, _: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let f = vertex(&self.microfacet, &self.fresnel, -wi, wo) * self.shadowing(wi, wo) / wo.z;
         add_order(orders, 1, f);
         f
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        self.sample_from(wi, uniform(rng), uniform(rng))
+    fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, _: &mut Stream) -> Option<BsdfSample> {
+        self.sample_from(wi, u.u[0], u.u[1])
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         Self::vndf_pdf(&self.microfacet, wi, wo)
     }
 }
@@ -94,7 +87,7 @@ impl Single {
     /// The VNDF sample for the uniforms `(u1, u2)`: `sample()` without the stream, for
     /// deterministic quadratures over the sampling square.
     #[must_use]
-    pub fn sample_from(&self, wi: Vec3, u1: f32, u2: f32) -> Option<BrdfSample> {
+    pub fn sample_from(&self, wi: Vec3, u1: f32, u2: f32) -> Option<BsdfSample> {
         if !upward(wi) {
             return None;
         }
@@ -110,6 +103,7 @@ impl Single {
         if !(weight.is_finite() && weight.min_element() >= 0.0) {
             return None; // grazing wi where G1 underflows: a null set
         }
-        Some(BrdfSample { wo, weight, pdf: Self::vndf_pdf(mf, wi, wo), bounces: 1 })
+        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
+        Some(BsdfSample { wo, weight, pdf: Self::vndf_pdf(mf, wi, wo), pdf_is_density: true, lobe, bounces: 1 })
     }
 }

@@ -20,10 +20,10 @@
 //! heights of consecutive segments are treated as independent. MIS pdf: single-bounce VNDF
 //! pdf plus `cos(theta_o)`.
 
-use crate::brdf::{Brdf, BrdfSample, Params, upward};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, sample_walk};
 use crate::models::single::Single;
-use crate::sampling::Stream;
+use crate::sampling::{Stream, cosine_hemisphere};
 use crate::segment::MAX_BOUNCES;
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -82,23 +82,24 @@ impl<const CORRELATED: bool> PathTerm for LocalShadowing<CORRELATED> {
     }
 }
 
-impl Brdf for Wang2022 {
+impl Bsdf for Wang2022 {
     fn name(&self) -> &'static str {
         "wang2022"
     }
 
-    fn is_stochastic(&self) -> bool {
-        true
+    /// Not reciprocal (its local shadowing depends on which end the walk starts from):
+    /// importance transport evaluates the adjoint `f(wo, wi)`, and samples the mixture of
+    /// its MIS pdf exactly with the adjoint as the weight.
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::STOCHASTIC
     }
 
     fn max_bounces(&self) -> u32 {
         self.params.max_bounces()
     }
 
-    fn eval_orders(&self, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !upward(wi) || !upward(wo) {
-            return Rgb::ZERO;
-        }
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let (wi, wo) = if mode == TransportMode::Importance { (wo, wi) } else { (wi, wo) };
         let p = &self.params;
         let small = p.max_bounces() <= 16;
         match (self.estimator, self.correlated) {
@@ -111,24 +112,33 @@ impl Brdf for Wang2022 {
         }
     }
 
-    fn sample(&self, wi: Vec3, rng: &mut Stream) -> Option<BrdfSample> {
-        if !upward(wi) {
-            return None;
-        }
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let p = &self.params;
+        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
+        if mode == TransportMode::Importance {
+            // Half VNDF, half cosine: an exact density, the adjoint eval as the weight.
+            let wo = if u.uc < 0.5 {
+                Single::new(p.microfacet, p.fresnel).sample_from(wi, u.u[0], u.u[1])?.wo
+            } else {
+                cosine_hemisphere(u.u[0], u.u[1])
+            };
+            let density = 0.5 * self.pdf_local(wi, wo);
+            let f = self.eval_with(wi, wo, mode, rng, &mut []);
+            let weight = f * (wo.z / density);
+            let pdf = self.pdf(wi, wo);
+            return Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces: 1 });
+        }
         let (wo, weight, bounces) = match (p.max_bounces() <= 16, self.correlated) {
-            (true, true) => sample_walk::<LocalShadowing<true>, 16>(p, wi, rng)?,
-            (true, false) => sample_walk::<LocalShadowing<false>, 16>(p, wi, rng)?,
-            (false, true) => sample_walk::<LocalShadowing<true>, MAX_BOUNCES>(p, wi, rng)?,
-            (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, rng)?,
+            (true, true) => sample_walk::<LocalShadowing<true>, 16>(p, wi, u.u, rng)?,
+            (true, false) => sample_walk::<LocalShadowing<false>, 16>(p, wi, u.u, rng)?,
+            (false, true) => sample_walk::<LocalShadowing<true>, MAX_BOUNCES>(p, wi, u.u, rng)?,
+            (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        Some(BrdfSample { wo, weight, pdf: self.pdf(wi, wo), bounces })
+        let pdf = self.pdf(wi, wo);
+        Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces })
     }
 
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !upward(wi) || !upward(wo) {
-            return 0.0;
-        }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
     }
 }
