@@ -278,3 +278,34 @@ fn quick_report_runs_and_writes_finite_numbers() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn max_order_overrides_a_scene_files_maxbounces_even_at_its_default_value() {
+    // The file asks for single scattering; --max-order 10 (the default value) must still
+    // override it: the image then differs from the file's own (same seed, same streams).
+    let dir = temp_dir("maxorder");
+    let scene = dir.join("k1.pbrt");
+    std::fs::write(
+        &scene,
+        "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" [ 30 ]\n\
+         Film \"rgb\" \"integer xresolution\" [ 24 ] \"integer yresolution\" [ 24 ]\nWorldBegin\n\
+         LightSource \"infinite\" \"rgb L\" [ 1 1 1 ]\n\
+         Material \"conductor\" \"spectrum eta\" \"metal-Ag-eta\" \"spectrum k\" \"metal-Ag-k\" \
+         \"float roughness\" 1 \"bool remaproughness\" false \"integer maxbounces\" 1\n\
+         Shape \"sphere\" \"float radius\" 1\n",
+    )
+    .unwrap();
+    let render = |extra: &[&str], out: &str| {
+        let out = dir.join(out);
+        let mut args = vec!["render", "--scene", scene.to_str().unwrap(), "--spp", "4", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = multibounce(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (a, b) = (render(&[], "a.exr"), render(&["--max-order", "10"], "b.exr"));
+    let o = multibounce(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    let mse: f64 = text.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+    assert!(mse > 0.0, "--max-order 10 was ignored: {text}");
+}

@@ -230,12 +230,18 @@ impl Bvh {
     /// Builds the hierarchy (binned surface-area heuristic).
     #[must_use]
     pub fn build(prims: &[Primitive]) -> Self {
+        Self::build_bounded(prims, MAX_DEPTH)
+    }
+
+    /// The build with subtrees below `max_depth` (at most [`MAX_DEPTH`]) made leaves.
+    fn build_bounded(prims: &[Primitive], max_depth: usize) -> Self {
         let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
         let centres: Vec<Vec3> = bounds.iter().map(Aabb::centre).collect();
         let mut order: Vec<u32> = (0..prims.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * prims.len().max(1));
         if !prims.is_empty() {
-            Self::split(&mut nodes, &mut order, (0, prims.len()), 0, &bounds, &centres);
+            let max_depth = max_depth.min(MAX_DEPTH);
+            Self::split(&mut nodes, &mut order, (0, prims.len()), (0, max_depth), &bounds, &centres);
         }
         Self { nodes, order }
     }
@@ -244,7 +250,7 @@ impl Bvh {
         nodes: &mut Vec<Node>,
         order: &mut [u32],
         (start, end): (usize, usize),
-        depth: usize,
+        (depth, max_depth): (usize, usize),
         b: &[Aabb],
         c: &[Vec3],
     ) -> usize {
@@ -252,7 +258,7 @@ impl Bvh {
         let bounds = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.union(b[i as usize]));
         nodes.push(Node { bounds, offset: start as u32, count: (end - start) as u32 });
         let n = end - start;
-        if n <= LEAF || depth >= MAX_DEPTH {
+        if n <= LEAF || depth >= max_depth {
             return me;
         }
         let cb = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.grow(c[i as usize]));
@@ -297,8 +303,8 @@ impl Bvh {
         slice.sort_by_key(|&i| usize::from(bin_of(i) >= best));
         let mid = start + slice.iter().filter(|&&i| bin_of(i) < best).count();
         nodes[me].count = 0;
-        Self::split(nodes, order, (start, mid), depth + 1, b, c);
-        let right = Self::split(nodes, order, (mid, end), depth + 1, b, c);
+        Self::split(nodes, order, (start, mid), (depth + 1, max_depth), b, c);
+        let right = Self::split(nodes, order, (mid, end), (depth + 1, max_depth), b, c);
         nodes[me].offset = right as u32;
         me
     }
@@ -373,28 +379,49 @@ pub fn intersect_all(prims: &[Primitive], ray: &Ray, t_max: f32) -> Option<Hit> 
 mod bvh_tests {
     use super::*;
 
-    /// Spheres at exponentially growing distances: binned SAH peels one off per level, a
-    /// chain of 200 levels without the depth bound (the 64-entry stack used to drop
-    /// children there). Every ray must find what brute force finds.
+    /// The depth bound makes leaves of whatever lies below it (real scenes of a million
+    /// triangles reach depth 30 or so; the bound is there so that no scene can overflow
+    /// the traversal stack, which used to drop children when full). A bounded build must
+    /// still find every hit brute force finds; checked at bounds 1, 3 and 8 on random
+    /// spheres and triangles.
     #[test]
-    fn a_degenerate_deep_hierarchy_loses_no_hit() {
-        let prims: Vec<Primitive> = (0..200)
-            .map(|i| {
-                let x = 1.3f32.powi(i);
-                Primitive::Sphere { center: Vec3::new(x, 0.0, 0.0), radius: 0.2 * x }
-            })
-            .collect();
-        let bvh = Bvh::build(&prims);
-        let mut found = 0;
-        for i in 0..200 {
-            let x = 1.3f32.powi(i);
-            let ray = Ray { o: Vec3::new(x, -3.0 * x, 0.05 * x), d: Vec3::Y };
-            let (a, b) = (bvh.intersect(&prims, &ray, f32::INFINITY), intersect_all(&prims, &ray, f32::INFINITY));
-            assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "ray {i}");
-            assert_eq!(bvh.occluded(&prims, &ray, f32::INFINITY), b.is_some());
-            found += usize::from(a.is_some());
+    fn a_depth_bounded_hierarchy_loses_no_hit() {
+        let mut rng = multibounce::sampling::stream(3, 0);
+        let mut u = || multibounce::sampling::uniform(&mut rng);
+        let mut prims = Vec::new();
+        for _ in 0..600 {
+            let c = Vec3::new(u() * 10.0 - 5.0, u() * 10.0 - 5.0, u() * 10.0 - 5.0);
+            if u() < 0.5 {
+                prims.push(Primitive::Sphere { center: c, radius: 0.05 + 0.2 * u() });
+            } else {
+                let e = |u: &mut dyn FnMut() -> f32| Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5);
+                prims.push(Primitive::Triangle { p: [c, c + e(&mut u), c + e(&mut u)], n: None });
+            }
         }
-        assert_eq!(found, 200);
+        for bound in [1, 3, 8] {
+            let bvh = Bvh::build_bounded(&prims, bound);
+            assert_eq!(bvh.depth(0), bound);
+            let mut found = 0;
+            for _ in 0..2000 {
+                let o = Vec3::new(u() * 12.0 - 6.0, -8.0, u() * 12.0 - 6.0);
+                let d = (Vec3::new(u() * 10.0 - 5.0, 0.0, u() * 10.0 - 5.0) - o).normalize();
+                let ray = Ray { o, d };
+                let (a, b) = (bvh.intersect(&prims, &ray, f32::INFINITY), intersect_all(&prims, &ray, f32::INFINITY));
+                assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "bound {bound}");
+                assert_eq!(bvh.occluded(&prims, &ray, f32::INFINITY), b.is_some());
+                found += usize::from(a.is_some());
+            }
+            assert!(found > 500, "{found} hits");
+        }
+        assert!(Bvh::build(&prims).depth(0) <= MAX_DEPTH);
+    }
+
+    impl Bvh {
+        /// Depth of the subtree at `node` (a leaf: 0).
+        fn depth(&self, node: usize) -> usize {
+            let nd = &self.nodes[node];
+            if nd.count > 0 { 0 } else { 1 + self.depth(node + 1).max(self.depth(nd.offset as usize)) }
+        }
     }
 }
 

@@ -172,6 +172,14 @@ pub fn render(
 /// Sets the BSDF streams apart from the path streams.
 const BSDF_STREAM: u64 = 0x5bd1_e995_7f4a_7c15;
 
+/// The stream of the stochastic BSDF calls of pixel `pixel` at path depth `depth`: a seed
+/// per depth and a sequence per pixel, so no two (pixel, depth) pairs share one at any
+/// depth (the former `pixel * 64 + depth` numbering overlapped past depth 64).
+#[inline]
+fn bsdf_stream(pass_seed: u64, pixel: u64, depth: u32) -> Stream {
+    stream(pass_seed ^ BSDF_STREAM ^ splitmix(u64::from(depth) + 1), pixel)
+}
+
 /// Depth from which Russian roulette may end a path.
 const ROULETTE_DEPTH: u32 = 3;
 
@@ -288,7 +296,7 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
             break; // shading normal facing away: a black fringe rather than a light leak
         }
         let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
-        let mut bsdf_rng = stream(pass_seed ^ BSDF_STREAM ^ splitmix(depth as u64 + 1), pixel);
+        let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
             radiance += beta * sample_ld(scene, &v, &mut rng, &mut bsdf_rng, &mut calls, timed);
         }
@@ -313,4 +321,22 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         }
     }
     radiance
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every (pixel, depth) pair of a pass gets its own stream, far past depth 64.
+    #[test]
+    fn bsdf_streams_are_distinct_for_every_pixel_and_depth() {
+        let mut seen = std::collections::HashSet::new();
+        for pixel in 0..70u64 {
+            for depth in 0..300u32 {
+                let mut s = bsdf_stream(42, pixel, depth);
+                let first: [u32; 3] = std::array::from_fn(|_| (uniform(&mut s) * 16_777_216.0) as u32);
+                assert!(seen.insert(first), "pixel {pixel} depth {depth} repeats a stream");
+            }
+        }
+    }
 }

@@ -120,7 +120,7 @@ fn tokenize(text: &str, file: &str) -> Result<Vec<Token>, SceneError> {
                     let v: f64 = word.parse().map_err(|_| SceneError {
                         file: file.into(),
                         line,
-                        message: format!("malformed number '{word}'"),
+                        message: cut_message(format!("malformed number '{word}'")),
                     })?;
                     out.push(Token { tok: Tok::Num(v), line });
                 } else {
@@ -201,7 +201,7 @@ struct Ctx {
 
 impl Ctx {
     fn err(&self, line: usize, message: String) -> SceneError {
-        SceneError { file: self.file.clone(), line, message }
+        SceneError { file: self.file.clone(), line, message: cut_message(message) }
     }
 }
 
@@ -233,6 +233,20 @@ struct State {
 }
 
 /// Loads a pbrt-v4 file.
+/// Longest message a scene file can make (a message quotes tokens of the file, and a
+/// token can be 50 MB long).
+const MAX_MESSAGE: usize = 300;
+
+/// `message` cut to [`MAX_MESSAGE`] characters, saying how long it was.
+fn cut_message(message: String) -> String {
+    let n = message.chars().count();
+    if n <= MAX_MESSAGE {
+        return message;
+    }
+    let head: String = message.chars().take(MAX_MESSAGE).collect();
+    format!("{head}... (cut; {n} characters)")
+}
+
 pub fn load(path: &Path) -> Result<Loaded, SceneError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| SceneError {
@@ -285,7 +299,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         st.environment,
     );
     scene.filename = st.filename;
-    Ok(Loaded { scene, warnings: st.warnings })
+    Ok(Loaded { scene, warnings: st.warnings.into_iter().map(cut_message).collect() })
 }
 
 fn run(text: &str, ctx: &Ctx, st: &mut State, depth: usize) -> Result<(), SceneError> {

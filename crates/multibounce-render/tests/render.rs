@@ -169,6 +169,19 @@ fn malformed_scene_files_fail_with_their_line() {
 }
 
 #[test]
+fn messages_cut_unbounded_tokens() {
+    let long = "x".repeat(100_000);
+    let warn = format!("WorldBegin\nMaterial \"{long}\"\nShape \"sphere\"\n");
+    let loaded = pbrt::parse(&warn, "t.pbrt", Path::new("tests/data")).unwrap();
+    assert!(!loaded.warnings.is_empty());
+    assert!(loaded.warnings.iter().all(|w| w.len() < 400), "{:?}", loaded.warnings);
+    assert!(loaded.warnings.iter().any(|w| w.contains("100057 characters")), "{:?}", loaded.warnings);
+    let fail = format!("WorldBegin\nShape \"sphere\" \"float radius\" [ 1{long} ]\n");
+    let e = pbrt::parse(&fail, "t.pbrt", Path::new("tests/data")).err().unwrap();
+    assert!(e.to_string().len() < 400, "{} characters", e.to_string().len());
+}
+
+#[test]
 fn image_files_round_trip() {
     let dir = std::env::temp_dir().join(format!("mb-io-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

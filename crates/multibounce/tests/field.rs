@@ -256,3 +256,28 @@ fn every_model_is_finite_on_a_dense_grid_including_grazing_and_near_specular() {
         }
     }
 }
+
+#[test]
+fn wang2022_mis_lobe_is_a_normalised_cosine() {
+    // Its MIS pdf is the single-bounce VNDF pdf plus cos / pi (it used to add a bare cos,
+    // which integrates to pi): the difference integrates to 1 over the hemisphere.
+    let w = Wang2022::new(params(ggx(0.7), Fresnel::One, 10));
+    let mf = ggx(0.7);
+    let wi = dir(40.0, 0.0);
+    let mut rng = stream(450, 0);
+    let n = 200_000;
+    let (mut s, mut s2) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        // Uniform on the hemisphere: density 1 / (2 pi).
+        let (u1, u2) = (multibounce::sampling::uniform(&mut rng), multibounce::sampling::uniform(&mut rng));
+        let z = u1.max(1e-4);
+        let r = (1.0 - z * z).sqrt();
+        let wo = Vec3::new(r * (6.283_185 * u2).cos(), r * (6.283_185 * u2).sin(), z);
+        let lobe = (w.pdf(wi, wo) - Single::vndf_pdf(&mf, wi, wo)) as f64 * std::f64::consts::TAU;
+        s += lobe;
+        s2 += lobe * lobe;
+    }
+    let mean = s / n as f64;
+    let se = ((s2 / n as f64 - mean * mean) / n as f64).sqrt();
+    assert_close("wang2022 MIS lobe integral", mean, 1.0, se, 1e-3);
+}
