@@ -233,10 +233,13 @@ fn geometric_mean(values: impl Iterator<Item = f64>) -> f64 {
     if count == 0 { f64::NAN } else { (sum / count as f64).exp() }
 }
 
+/// Whether a configuration belongs to a group.
+pub type Group = Box<dyn Fn(&Config) -> bool>;
+
 /// The configuration groups the goals are stated for: each roughness, each distribution,
 /// normal and grazing incidence, and the whole panel.
-pub fn groups() -> Vec<(String, Box<dyn Fn(&Config) -> bool>)> {
-    let mut g: Vec<(String, Box<dyn Fn(&Config) -> bool>)> = vec![("all".into(), Box::new(|_| true))];
+pub fn groups() -> Vec<(String, Group)> {
+    let mut g: Vec<(String, Group)> = vec![("all".into(), Box::new(|_| true))];
     for a in [0.1f32, 0.3, 0.6, 1.0] {
         g.push((format!("alpha {a}"), Box::new(move |c| c.alpha == (a, a))));
     }

@@ -5,7 +5,7 @@
 //! lobes skip next-event estimation; transmissive ones keep the geometric orientation of
 //! the frame), calls `eval_pdf` for next-event estimation and `sample` for the next
 //! direction, and never matches on a material kind. Light sampling is
-//! [`sample_ld`], with each light's sampling and density in [`crate::light`].
+//! `sample_ld`, with each light's sampling and density in [`crate::light`].
 //!
 //! Determinism: pass `p` of pixel `i` draws its path decisions (pixel position, light
 //! choice, light and BSDF sample values) from stream `(seed ^ mix(p), i)`, and the
@@ -196,7 +196,7 @@ fn mis(a: f32, b: f32) -> f32 {
 #[inline]
 fn timed_call<T>(counter: &mut u32, timed: &mut u64, f: impl FnOnce() -> T) -> T {
     *counter += 1;
-    if *counter % 16 == 0 {
+    if counter.is_multiple_of(16) {
         let t = Instant::now();
         let r = f();
         *timed += 16 * t.elapsed().as_nanos() as u64;

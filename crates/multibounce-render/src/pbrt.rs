@@ -820,10 +820,10 @@ fn mesh(
     ctx: &Ctx,
     st: &mut State,
 ) -> Result<(), SceneError> {
-    if pos.len() % 3 != 0 || pos.iter().any(|v| !v.is_finite()) {
+    if !pos.len().is_multiple_of(3) || pos.iter().any(|v| !v.is_finite()) {
         return Err(ctx.err(line, "mesh positions must be finite x y z triples".into()));
     }
-    if indices.len() % 3 != 0 {
+    if !indices.len().is_multiple_of(3) {
         return Err(ctx.err(line, format!("mesh indices: {} is not a multiple of 3", indices.len())));
     }
     let n = pos.len() / 3;

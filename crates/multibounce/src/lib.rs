@@ -55,3 +55,8 @@ pub fn direction_deg(theta: f32, phi: f32) -> glam::Vec3 {
     let (t, p) = (theta.to_radians(), phi.to_radians());
     glam::Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
 }
+
+/// The README's code blocks, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;

@@ -403,7 +403,7 @@ pub fn fuzz_brdf(data: &[u8]) {
         f32::from_le_bytes(b)
     };
     let model = ModelKind::ALL[data[0] as usize % ModelKind::ALL.len()];
-    let distribution = if data[1] % 2 == 0 { Distribution::Ggx } else { Distribution::Beckmann };
+    let distribution = if data[1].is_multiple_of(2) { Distribution::Ggx } else { Distribution::Beckmann };
     let fresnel = match data[2] % 4 {
         0 => Fresnel::One,
         1 => Fresnel::preset(["Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"][data[3] as usize % 8])

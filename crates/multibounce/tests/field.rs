@@ -272,7 +272,7 @@ fn wang2022_mis_lobe_is_a_normalised_cosine() {
         let (u1, u2) = (multibounce::sampling::uniform(&mut rng), multibounce::sampling::uniform(&mut rng));
         let z = u1.max(1e-4);
         let r = (1.0 - z * z).sqrt();
-        let wo = Vec3::new(r * (6.283_185 * u2).cos(), r * (6.283_185 * u2).sin(), z);
+        let wo = Vec3::new(r * (std::f32::consts::TAU * u2).cos(), r * (std::f32::consts::TAU * u2).sin(), z);
         let lobe = (w.pdf(wi, wo) - Single::vndf_pdf(&mf, wi, wo)) as f64 * std::f64::consts::TAU;
         s += lobe;
         s2 += lobe * lobe;
