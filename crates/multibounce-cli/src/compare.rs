@@ -7,6 +7,7 @@ use crate::variants::{self, Variant};
 use glam::Vec3;
 use multibounce::ModelKind;
 use multibounce::sampling::{stream, uniform};
+use multibounce::segment::MAX_BOUNCES;
 use multibounce::testing::{Estimate, albedo_by_eval};
 use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 use multibounce_cli::material::parse_count;
@@ -45,7 +46,8 @@ fn build(name: &str, params: Params) -> Result<Box<dyn Bsdf>, String> {
 pub fn run(a: CompareArgs) -> Result<(), String> {
     let started = Instant::now();
     let ggx = |ax: f32, ay: f32| Microfacet::new(Distribution::Ggx, ax, ay).map_err(|e| e.to_string());
-    let furnace = Params::new(ggx(1.0, 1.0)?, Fresnel::One).with_max_bounces(256).map_err(|e| e.to_string())?;
+    let furnace =
+        Params::new(ggx(1.0, 1.0)?, Fresnel::One).with_max_bounces(MAX_BOUNCES as u32).map_err(|e| e.to_string())?;
     let gold = Params::new(ggx(1.0, 1.0)?, Fresnel::preset("Au").map_err(|e| e.to_string())?);
     let aniso = Params::new(ggx(0.2, 0.9)?, Fresnel::preset("Cu").map_err(|e| e.to_string())?);
     let wi = multibounce::direction_deg(60.0, 0.0);

@@ -1,8 +1,10 @@
-//! `multibounce`: directional albedo, BRDF evaluation and lobe plots of multiple-bounce
-//! Smith microfacet conductors.
+//! `multibounce`: renders, evidence (efficiency, report, compare, diagnose), energy
+//! tables, and the directional albedo, evaluation and lobe plots of multiple-bounce Smith
+//! microfacet conductors.
 
 mod compare;
 mod diagnose;
+mod diff;
 mod efficiency;
 mod estimate;
 mod lobe;
@@ -10,6 +12,7 @@ mod plot;
 mod render;
 mod report;
 mod state;
+mod stats;
 mod tables;
 mod variants;
 
@@ -35,7 +38,7 @@ enum Command {
     /// Render a scene (built-in or pbrt-v4) with the models: PNG + EXR by default.
     Render(Box<render::RenderArgs>),
     /// MSE, RMSE and relative MSE between two images (EXR/PFM), and a false-colour map.
-    Diff(render::DiffArgs),
+    Diff(diff::DiffArgs),
     /// Directional albedo by each model's own sample() (mean weight), split by bounce count.
     Albedo(AlbedoArgs),
     /// The mean of N independent evaluations of f(wi, wo) (no cosine), split by bounce count.
@@ -129,7 +132,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Render(a) => render::run(*a),
-        Command::Diff(a) => render::diff(a),
+        Command::Diff(a) => diff::diff(a),
         Command::Albedo(a) => albedo(a),
         Command::Eval(a) => eval(a),
         Command::Lobe(a) => lobe::run(a),

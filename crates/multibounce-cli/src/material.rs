@@ -4,6 +4,7 @@ use clap::Args;
 use glam::Vec3;
 use multibounce::bsdf::{DEFAULT_MAX_BOUNCES, DEFAULT_RR_DEPTH};
 use multibounce::models::{self, Estimator, MisPdf, ModelKind, Options, Sampler};
+use multibounce::segment::MAX_BOUNCES;
 use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 
 /// The material: model, microsurface, Fresnel and bounce limits.
@@ -135,8 +136,12 @@ pub fn parse_fresnel(s: &str) -> Result<Fresnel, String> {
 
 /// A clap value parser.
 pub fn parse_max_order(s: &str) -> Result<u32, String> {
-    let k: u32 = s.trim().parse().map_err(|_| format!("'{s}' is not an integer: expected 1..=256"))?;
-    if (1..=256).contains(&k) { Ok(k) } else { Err(format!("{k} is out of range: expected 1..=256")) }
+    let k: u32 = s.trim().parse().map_err(|_| format!("'{s}' is not an integer: expected 1..={MAX_BOUNCES}"))?;
+    if (1..=MAX_BOUNCES as u32).contains(&k) {
+        Ok(k)
+    } else {
+        Err(format!("{k} is out of range: expected 1..={MAX_BOUNCES}"))
+    }
 }
 
 /// A clap value parser.

@@ -1,6 +1,6 @@
-//! `multibounce render` and `multibounce diff`.
+//! `multibounce render`: loading and overriding the scene, rendering with progress and
+//! Ctrl-C, writing the images (the state file is `state.rs`, the statistics `stats.rs`).
 
-use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
@@ -11,7 +11,6 @@ use multibounce_cli::material::{
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{Conductor, RenderSettings, Scene, Stats, pbrt};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,7 +18,7 @@ use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
-    /// A built-in scene (spheres, furnace, paper) or a pbrt-v4 file.
+    /// A built-in scene (spheres, furnace, paper, mis) or a pbrt-v4 file.
     #[arg(long, default_value = "spheres")]
     pub scene: String,
     /// Conductor model for every metal (overrides the scene's choice): cui2023, heitz2016,
@@ -276,16 +275,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     for out in &outs {
         image_io::write(&image, out, a.exposure, &attributes)?;
     }
-    for (label, w, h, s) in &all_stats {
-        eprintln!(
-            "{label}: {w}x{h}, {} spp in {:.2} s, {:.3} M samples/s on {} threads ({:.0} % of the time in the BRDF)",
-            s.spp,
-            s.wall_seconds,
-            s.samples_per_second * 1e-6,
-            s.threads,
-            100.0 * s.brdf_time_share
-        );
-    }
+    crate::stats::print(&all_stats);
     let written = outs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
     if partial {
         eprintln!("interrupted: wrote the PARTIAL image ({spp} spp) to {written}");
@@ -296,64 +286,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         eprintln!("wrote {written}");
     }
     if let Some(path) = &a.stats {
-        let v: Vec<_> = all_stats
-            .iter()
-            .map(|(label, w, h, s)| {
-                json!({"model": label, "scene": a.scene, "width": w, "height": h, "wall_seconds": s.wall_seconds, "spp": s.spp,
-                       "samples_per_second": s.samples_per_second, "samples_per_second_per_core": s.samples_per_second / s.threads as f64,
-                       "brdf_time_share": s.brdf_time_share, "threads": s.threads, "seed": a.seed, "partial": partial})
-            })
-            .collect();
-        let text = if v.len() == 1 { v[0].to_string() } else { serde_json::Value::Array(v).to_string() };
-        crate::atomic_write(path, text.as_bytes())?;
+        crate::stats::write_json(path, &a.scene, a.seed, partial, &all_stats)?;
     }
     if partial { Err(INTERRUPTED.into()) } else { Ok(()) }
-}
-
-#[derive(clap::Args, Debug)]
-pub struct DiffArgs {
-    /// The image to judge (.exr or .pfm).
-    a: PathBuf,
-    /// The reference (.exr or .pfm).
-    b: PathBuf,
-    /// Write a false-colour image of the per-pixel error (PNG).
-    #[arg(long, short)]
-    out: Option<PathBuf>,
-    /// Print JSON.
-    #[arg(long)]
-    json: bool,
-}
-
-/// A false-colour ramp (black, blue, magenta, red, yellow, white) for `t` in [0, 1].
-fn ramp(t: f32) -> Vec3 {
-    let stops = [
-        Vec3::ZERO,
-        Vec3::new(0.0, 0.0, 1.0),
-        Vec3::new(1.0, 0.0, 1.0),
-        Vec3::new(1.0, 0.0, 0.0),
-        Vec3::new(1.0, 1.0, 0.0),
-        Vec3::ONE,
-    ];
-    let x = t.clamp(0.0, 1.0) * (stops.len() - 1) as f32;
-    let i = (x as usize).min(stops.len() - 2);
-    stops[i].lerp(stops[i + 1], x - i as f32)
-}
-
-pub fn diff(a: DiffArgs) -> Result<(), String> {
-    let (x, y) = (image_io::read(&a.a)?, image_io::read(&a.b)?);
-    let (mse, rmse, rel_mse) = image_io::metrics(&x, &y)?;
-    let errors: Vec<f32> = x.pixels.iter().zip(&y.pixels).map(|(p, q)| (*p - *q).abs().element_sum() / 3.0).collect();
-    if a.json {
-        println!("{}", json!({"mse": mse, "rmse": rmse, "rel_mse": rel_mse, "pixels": x.pixels.len()}));
-    } else {
-        println!("MSE {mse:.6e}  RMSE {rmse:.6e}  relMSE {rel_mse:.6e}  ({} pixels)", x.pixels.len());
-    }
-    if let Some(out) = &a.out {
-        // Log scale over four decades below the largest error.
-        let max = errors.iter().copied().fold(1e-12f32, f32::max);
-        let pixels = errors.iter().map(|e| ramp(((e / max).max(1e-4).log10() + 4.0) / 4.0)).collect();
-        image_io::write(&Image { width: x.width, height: x.height, pixels }, out, 0.0, &[])?;
-        eprintln!("wrote {}", out.display());
-    }
-    Ok(())
 }

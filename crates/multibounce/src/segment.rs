@@ -21,6 +21,10 @@
 /// Largest bounce count any estimator supports: the segment term's fixed-size capacity.
 pub const MAX_BOUNCES: usize = 256;
 
+/// Capacity of the fixed-size path arrays used for bounce limits up to this value (the
+/// default limit is 10): most evaluations never touch the 256-slot arrays.
+pub const SMALL_CAP: usize = 16;
+
 /// Incremental segment term for paths ending in a fixed exit direction `wo`.
 ///
 /// `CAP` bounds the number of *downward* directions (at most the path's bounce count).
@@ -116,8 +120,8 @@ impl<const CAP: usize> SegmentTerm<CAP> {
 #[must_use]
 pub fn segment_term(lambdas: &[f32], lambda_o: f32) -> f32 {
     debug_assert!(lambdas.len() <= MAX_BOUNCES);
-    if lambdas.len() <= 16 {
-        let mut s = SegmentTerm::<16>::new(lambda_o);
+    if lambdas.len() <= SMALL_CAP {
+        let mut s = SegmentTerm::<SMALL_CAP>::new(lambda_o);
         lambdas.iter().for_each(|&l| s.push(l));
         s.value()
     } else {

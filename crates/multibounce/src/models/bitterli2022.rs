@@ -29,7 +29,7 @@ use crate::models::cui2023::h_lobe;
 use crate::models::position_free::{PathTerm, Sampler, exit_roulette, random_walk_sample, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::{Stream, uniform};
-use crate::segment::{MAX_BOUNCES, SegmentTerm};
+use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 
@@ -111,8 +111,8 @@ impl Bitterli2022 {
         if !upward(wi) || !upward(wo) {
             return (Rgb::ZERO, 0);
         }
-        if self.params.max_bounces() <= 16 {
-            self.walk::<16>(wi, wo, rng, orders)
+        if self.params.max_bounces() <= SMALL_CAP as u32 {
+            self.walk::<SMALL_CAP>(wi, wo, rng, orders)
         } else {
             self.walk::<MAX_BOUNCES>(wi, wo, rng, orders)
         }
@@ -209,9 +209,9 @@ impl Bsdf for Bitterli2022 {
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let p = &self.params;
-        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= 16) {
+        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= SMALL_CAP as u32) {
             (Sampler::Walk, _) => random_walk_sample(p, wi, u.u, rng)?,
-            (Sampler::Paper, true) => sample_walk::<ExitTerm<16>, 16>(p, wi, u.u, rng)?,
+            (Sampler::Paper, true) => sample_walk::<ExitTerm<SMALL_CAP>, SMALL_CAP>(p, wi, u.u, rng)?,
             (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         let pdf = self.pdf(wi, wo);

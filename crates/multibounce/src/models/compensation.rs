@@ -30,6 +30,9 @@ use crate::spectrum::Rgb;
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
 
+/// Points of the midpoint rule for the average Fresnel reflectance.
+const F_AVG_POINTS: usize = 256;
+
 fn table_alpha(mf: &Microfacet) -> f32 {
     let (ax, ay) = mf.alpha();
     (ax * ay).sqrt()
@@ -52,8 +55,8 @@ impl KullaConty {
         let table = table(microfacet.distribution());
         let alpha = table_alpha(&microfacet);
         let e_avg = table.e_avg(alpha);
-        // F_avg = 2 int F(mu) mu dmu, by a 256-point midpoint rule.
-        let n = 256;
+        // F_avg = 2 int F(mu) mu dmu, by a midpoint rule.
+        let n = F_AVG_POINTS;
         let f_avg = (0..n)
             .map(|i| {
                 let mu = (i as f32 + 0.5) / n as f32;

@@ -36,7 +36,7 @@ use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMo
 use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, random_walk_sample, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::Stream;
-use crate::segment::{MAX_BOUNCES, SegmentTerm};
+use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 
@@ -122,11 +122,13 @@ impl Bsdf for Cui2023 {
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let p = &self.params;
-        let small = p.max_bounces() <= 16;
+        let small = p.max_bounces() <= SMALL_CAP as u32;
         match (self.estimator, small) {
-            (Estimator::Pt, true) => eval_pt::<SegmentTerm<16>>(p, self.sampler, wi, wo, rng, orders),
+            (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
-            (Estimator::Bdpt, true) => eval_bdpt::<SegmentTerm<17>, 17>(p, wi, wo, rng, orders),
+            (Estimator::Bdpt, true) => {
+                eval_bdpt::<SegmentTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
+            }
             (Estimator::Bdpt, false) => {
                 eval_bdpt::<SegmentTerm<{ MAX_BOUNCES + 1 }>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders)
             }
@@ -135,9 +137,9 @@ impl Bsdf for Cui2023 {
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let p = &self.params;
-        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= 16) {
+        let (wo, weight, bounces) = match (self.sampler, p.max_bounces() <= SMALL_CAP as u32) {
             (Sampler::Walk, _) => random_walk_sample(p, wi, u.u, rng)?,
-            (Sampler::Paper, true) => sample_walk::<SegmentTerm<16>, 16>(p, wi, u.u, rng)?,
+            (Sampler::Paper, true) => sample_walk::<SegmentTerm<SMALL_CAP>, SMALL_CAP>(p, wi, u.u, rng)?,
             (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         let pdf = self.pdf(wi, wo);

@@ -24,7 +24,7 @@ use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMo
 use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::{Stream, cosine_hemisphere};
-use crate::segment::MAX_BOUNCES;
+use crate::segment::{MAX_BOUNCES, SMALL_CAP};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 
@@ -101,12 +101,16 @@ impl Bsdf for Wang2022 {
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let (wi, wo) = if mode == TransportMode::Importance { (wo, wi) } else { (wi, wo) };
         let p = &self.params;
-        let small = p.max_bounces() <= 16;
+        let small = p.max_bounces() <= SMALL_CAP as u32;
         match (self.estimator, self.correlated) {
             (Estimator::Pt, true) => eval_pt::<LocalShadowing<true>>(p, Sampler::Walk, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<LocalShadowing<false>>(p, Sampler::Walk, wi, wo, rng, orders),
-            (Estimator::Bdpt, true) if small => eval_bdpt::<LocalShadowing<true>, 17>(p, wi, wo, rng, orders),
-            (Estimator::Bdpt, false) if small => eval_bdpt::<LocalShadowing<false>, 17>(p, wi, wo, rng, orders),
+            (Estimator::Bdpt, true) if small => {
+                eval_bdpt::<LocalShadowing<true>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
+            }
+            (Estimator::Bdpt, false) if small => {
+                eval_bdpt::<LocalShadowing<false>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
+            }
             (Estimator::Bdpt, true) => eval_bdpt::<LocalShadowing<true>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, false) => eval_bdpt::<LocalShadowing<false>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
         }
@@ -128,9 +132,9 @@ impl Bsdf for Wang2022 {
             let pdf = self.pdf(wi, wo);
             return Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces: 1 });
         }
-        let (wo, weight, bounces) = match (p.max_bounces() <= 16, self.correlated) {
-            (true, true) => sample_walk::<LocalShadowing<true>, 16>(p, wi, u.u, rng)?,
-            (true, false) => sample_walk::<LocalShadowing<false>, 16>(p, wi, u.u, rng)?,
+        let (wo, weight, bounces) = match (p.max_bounces() <= SMALL_CAP as u32, self.correlated) {
+            (true, true) => sample_walk::<LocalShadowing<true>, SMALL_CAP>(p, wi, u.u, rng)?,
+            (true, false) => sample_walk::<LocalShadowing<false>, SMALL_CAP>(p, wi, u.u, rng)?,
             (false, true) => sample_walk::<LocalShadowing<true>, MAX_BOUNCES>(p, wi, u.u, rng)?,
             (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };

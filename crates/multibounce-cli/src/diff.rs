@@ -1,0 +1,55 @@
+//! `multibounce diff`: MSE, RMSE and relative MSE between two images, and a false-colour
+//! map of the error.
+
+use glam::Vec3;
+use multibounce_render::image_io::{self, Image};
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct DiffArgs {
+    /// The image to judge (.exr or .pfm).
+    a: PathBuf,
+    /// The reference (.exr or .pfm).
+    b: PathBuf,
+    /// Write a false-colour image of the per-pixel error (PNG).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A false-colour ramp (black, blue, magenta, red, yellow, white) for `t` in [0, 1].
+fn ramp(t: f32) -> Vec3 {
+    let stops = [
+        Vec3::ZERO,
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::ONE,
+    ];
+    let x = t.clamp(0.0, 1.0) * (stops.len() - 1) as f32;
+    let i = (x as usize).min(stops.len() - 2);
+    stops[i].lerp(stops[i + 1], x - i as f32)
+}
+
+pub fn diff(a: DiffArgs) -> Result<(), String> {
+    let (x, y) = (image_io::read(&a.a)?, image_io::read(&a.b)?);
+    let (mse, rmse, rel_mse) = image_io::metrics(&x, &y)?;
+    let errors: Vec<f32> = x.pixels.iter().zip(&y.pixels).map(|(p, q)| (*p - *q).abs().element_sum() / 3.0).collect();
+    if a.json {
+        println!("{}", json!({"mse": mse, "rmse": rmse, "rel_mse": rel_mse, "pixels": x.pixels.len()}));
+    } else {
+        println!("MSE {mse:.6e}  RMSE {rmse:.6e}  relMSE {rel_mse:.6e}  ({} pixels)", x.pixels.len());
+    }
+    if let Some(out) = &a.out {
+        // Log scale over four decades below the largest error.
+        let max = errors.iter().copied().fold(1e-12f32, f32::max);
+        let pixels = errors.iter().map(|e| ramp(((e / max).max(1e-4).log10() + 4.0) / 4.0)).collect();
+        image_io::write(&Image { width: x.width, height: x.height, pixels }, out, 0.0, &[])?;
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}

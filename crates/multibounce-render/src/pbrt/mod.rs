@@ -1,0 +1,225 @@
+//! pbrt-v4 scene files: the subset a conductor study needs, with the file and line of every
+//! error and warning.
+//!
+//! Written here instead of using the `pbrt4` crate because every diagnostic must carry its
+//! line and unsupported directives must warn rather than fail or pass silently; a tokenizer
+//! that keeps line numbers and a directive table are short.
+//!
+//! Supported: `LookAt`, `Camera "perspective"` (`fov`), `Film` (`xresolution`,
+//! `yresolution`, `filename`), `Sampler` (`pixelsamples`), `Integrator` (`maxdepth`),
+//! `WorldBegin`, `AttributeBegin`/`End`, `Identity`, `Translate`, `Rotate`, `Scale`,
+//! `Transform`, `ConcatTransform`, `Include`, `Material` and `MakeNamedMaterial` /
+//! `NamedMaterial` (`conductor`: `spectrum eta`/`k` named `metal-*-eta`/`-k` or `rgb eta`/`k`,
+//! `roughness`, `uroughness`/`vroughness`, `remaproughness`, and our `string multibounce`
+//! (model name) and `integer maxbounces`; `diffuse`: `rgb reflectance`; `dielectric`:
+//! `float eta`, smooth), `Shape` (`sphere`, `trianglemesh`, `plymesh`), `LightSource`
+//! (`point`, `distant`, `infinite` with `rgb L` or an image `filename`), `AreaLightSource
+//! "diffuse"`. RGB light values are used as RGB radiance (pbrt-v4 would treat them as
+//! illuminant spectra). Anything else warns with its line and is skipped.
+
+mod build;
+mod lexer;
+mod params;
+mod ply;
+
+use build::directive_do;
+use lexer::{Tok, Token, describe, tokenize};
+use params::{parse_params, takes_type};
+
+use crate::geometry::Primitive;
+use crate::scene::{Camera, Environment, Light, Material, Object, Scene};
+use glam::Mat4;
+use multibounce::Rgb;
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// An error in a scene file, with where it is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    pub line: usize,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: {}", self.file, self.line, self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A loaded scene and the warnings about what it skipped.
+#[derive(Debug)]
+pub struct Loaded {
+    pub scene: Scene,
+    pub warnings: Vec<String>,
+}
+
+struct Ctx {
+    file: String,
+    dir: PathBuf,
+}
+
+impl Ctx {
+    fn err(&self, line: usize, message: String) -> SceneError {
+        SceneError { file: self.file.clone(), line, message: cut_message(message) }
+    }
+}
+
+#[derive(Clone)]
+struct Attributes {
+    ctm: Mat4,
+    material: u32,
+    area_light: Option<(Rgb, bool)>,
+}
+
+struct State {
+    warnings: Vec<String>,
+    camera_from_world: Mat4,
+    fov: f32,
+    resolution: (u32, u32),
+    spp: u32,
+    max_depth: u32,
+    filename: Option<String>,
+    attrs: Attributes,
+    stack: Vec<Attributes>,
+    named: HashMap<String, u32>,
+    materials: Vec<Material>,
+    prims: Vec<Primitive>,
+    objects: Vec<Object>,
+    lights: Vec<Light>,
+    environment: Option<Environment>,
+    camera_seen: bool,
+    world: bool,
+}
+
+/// Longest message a scene file can make (a message quotes tokens of the file, and a
+/// token can be 50 MB long).
+const MAX_MESSAGE: usize = 300;
+
+/// `message` cut to [`MAX_MESSAGE`] characters, saying how long it was.
+fn cut_message(message: String) -> String {
+    let n = message.chars().count();
+    if n <= MAX_MESSAGE {
+        return message;
+    }
+    let head: String = message.chars().take(MAX_MESSAGE).collect();
+    format!("{head}... (cut; {n} characters)")
+}
+
+/// Loads a pbrt-v4 file.
+pub fn load(path: &Path) -> Result<Loaded, SceneError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: file.clone(),
+        line: 0,
+        message: format!("cannot read: {e}"),
+    })?;
+    parse(&text, &file, path.parent().unwrap_or(Path::new(".")))
+}
+
+/// Parses pbrt-v4 text; `dir` resolves relative file names.
+pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
+    let mut st = State {
+        warnings: Vec::new(),
+        camera_from_world: Mat4::IDENTITY,
+        fov: 90.0,
+        resolution: (1280, 720),
+        spp: 16,
+        max_depth: 5,
+        filename: None,
+        attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None },
+        stack: Vec::new(),
+        named: HashMap::new(),
+        materials: vec![Material::diffuse(Rgb::splat(0.5))],
+        prims: Vec::new(),
+        objects: Vec::new(),
+        lights: Vec::new(),
+        environment: None,
+        camera_seen: false,
+        world: false,
+    };
+    let ctx = Ctx { file: file.to_string(), dir: dir.to_path_buf() };
+    run(text, &ctx, &mut st, 0)?;
+    if !st.world {
+        return Err(ctx.err(text.lines().count().max(1), "no WorldBegin: the file describes no scene".into()));
+    }
+    if !st.camera_seen {
+        st.warnings.push(format!("{file}: no Camera directive; using a 90-degree perspective camera at the origin"));
+    }
+    let camera = Camera { world_from_camera: st.camera_from_world.inverse(), fov: st.fov };
+    let mut scene = Scene::new(
+        camera,
+        st.resolution,
+        st.spp,
+        st.max_depth,
+        st.prims,
+        st.objects,
+        st.materials,
+        st.lights,
+        st.environment,
+    );
+    scene.filename = st.filename;
+    Ok(Loaded { scene, warnings: st.warnings.into_iter().map(cut_message).collect() })
+}
+
+fn run(text: &str, ctx: &Ctx, st: &mut State, depth: usize) -> Result<(), SceneError> {
+    let toks = tokenize(text, &ctx.file)?;
+    let mut i = 0;
+    while i < toks.len() {
+        let Token { tok, line } = toks[i].clone();
+        let Tok::Word(directive) = tok else {
+            return Err(ctx.err(line, format!("expected a directive, found {}", describe(&toks[i].tok))));
+        };
+        i += 1;
+        // Positional numbers.
+        let mut nums = Vec::new();
+        let bracketed = matches!(toks.get(i).map(|t| &t.tok), Some(Tok::Open))
+            && matches!(directive.as_str(), "Transform" | "ConcatTransform");
+        if bracketed {
+            i += 1;
+        }
+        while let Some(Token { tok: Tok::Num(v), .. }) = toks.get(i) {
+            nums.push(*v);
+            i += 1;
+        }
+        if bracketed {
+            match toks.get(i) {
+                Some(Token { tok: Tok::Close, .. }) => i += 1,
+                _ => return Err(ctx.err(line, format!("{directive}: missing ']'"))),
+            }
+        }
+        // A type string for directives that take one.
+        let mut kind = None;
+        if takes_type(&directive) {
+            match toks.get(i) {
+                Some(Token { tok: Tok::Str(s), .. }) => {
+                    kind = Some(s.clone());
+                    i += 1;
+                }
+                _ => return Err(ctx.err(line, format!("{directive}: expected a quoted type name"))),
+            }
+        }
+        let (params, next) = parse_params(&toks, i, ctx)?;
+        i = next;
+        directive_do(&directive, kind.as_deref(), &nums, &params, line, ctx, st, depth)?;
+        for p in params.unused() {
+            st.warnings.push(format!(
+                "{}:{}: parameter \"{} {}\" of {directive} is not supported; ignored",
+                ctx.file, p.line, p.ty, p.name
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Fuzz body for the scene parser: any bytes must give a scene or an error with a line,
+/// never a panic. Included files and meshes resolve in a folder that does not exist.
+pub fn fuzz_parse(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    if let Err(e) = parse(&text, "fuzz.pbrt", Path::new("/nonexistent-multibounce-fuzz")) {
+        let _ = e.to_string();
+    }
+}
