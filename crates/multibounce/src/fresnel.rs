@@ -135,9 +135,9 @@ fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
     let s2 = (1.0 - c) * (1.0 + c);
     let re = eta * eta - k * k - Vec3A::splat(s2);
     let im = 2.0 * eta * k;
-    let t = (re * re + im * im).map(f32::sqrt);
-    let a_plus = (0.5 * (t + re)).max(Vec3A::ZERO).map(f32::sqrt);
-    let b_minus = (0.5 * (t - re)).max(Vec3A::ZERO).map(f32::sqrt);
+    let t = sqrt3(re * re + im * im);
+    let a_plus = sqrt3((0.5 * (t + re)).max(Vec3A::ZERO));
+    let b_minus = sqrt3((0.5 * (t - re)).max(Vec3A::ZERO));
     let a_minus = Vec3A::select(b_minus.cmpgt(Vec3A::ZERO), 0.5 * im / b_minus, Vec3A::ZERO);
     let a = Vec3A::select(re.cmpge(Vec3A::ZERO), a_plus, a_minus);
     let two_ac = 2.0 * c * a;
@@ -147,6 +147,21 @@ fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
     let r = 0.5 * (rs + rp);
     // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
     Rgb::from(Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE))
+}
+
+/// Lane-wise square root: one SSE instruction on x86-64 (glam 0.30 has no `Vec3A::sqrt`),
+/// three scalar ones elsewhere.
+#[inline]
+fn sqrt3(v: Vec3A) -> Vec3A {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: SSE is part of the x86-64 baseline, so the instruction always exists.
+        Vec3A::from(unsafe { std::arch::x86_64::_mm_sqrt_ps(v.into()) })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        v.map(f32::sqrt)
+    }
 }
 
 /// The same reflectance in f64 per channel, written as the textbook formula: the reference

@@ -15,7 +15,7 @@ use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::sampling::Stream;
 use crate::segment::s1;
-use crate::spectrum::Rgb;
+use crate::spectrum::{Rgb, is_valid};
 use glam::Vec3;
 
 /// Single-bounce microfacet conductor.
@@ -100,7 +100,7 @@ impl Single {
         }
         // f cos / p = F G / G1(wi): D and the half-vector Jacobian cancel.
         let weight = self.fresnel.eval(c) * (self.shadowing(wi, wo) / mf.g1(wi));
-        if !(weight.is_finite() && weight.min_element() >= 0.0) {
+        if !is_valid(weight) {
             return None; // grazing wi where G1 underflows: a null set
         }
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
