@@ -100,7 +100,9 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
         let x = estimate::run(recip.as_ref(), Job::Eval { wi: ra, wo: rb }, n, 0, a.seed + 3, &hidden);
         let y = estimate::run(recip.as_ref(), Job::Eval { wi: rb, wo: ra }, n, 0, a.seed + 4, &hidden);
         let recip_rel = (x.value - y.value) / x.value.max(1e-12);
-        let recip_z = (x.value - y.value) / x.stderr.hypot(y.stderr).max(1e-9 * x.value);
+        // A deterministic model is reciprocal to rounding or not at all: no z-score.
+        let recip_z = recip.is_stochastic().then(|| (x.value - y.value) / x.stderr.hypot(y.stderr).max(1e-9 * x.value));
+        let reciprocal = recip_z.map_or(recip_rel.abs() < 1e-5, |z| z.abs() < 5.0);
         let cost = time_eval(v.build(gold)?.as_ref()) / single_cost;
         rows.push(json!({
             "model": v.label,
@@ -109,7 +111,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             "bias_gold": total_bias, "bias_gold_z": z_gold, "bias_aniso": aniso_bias, "bias_aniso_z": z_aniso,
             "order_bias_gold": order_bias,
             "unbiased": z_gold.abs() < 5.0 && z_aniso.abs() < 5.0,
-            "reciprocity_rel": recip_rel, "reciprocity_z": recip_z, "reciprocal": recip_z.abs() < 5.0,
+            "reciprocity_rel": recip_rel, "reciprocity_z": recip_z, "reciprocal": reciprocal,
             "anisotropic": if matches!(name, ModelKind::KullaConty | ModelKind::Turquin) { "tables by sqrt(ax ay)" } else { "yes" },
             "cost_vs_single": cost,
         }));
@@ -130,7 +132,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
     println!("|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {:.4} +- {:.4} | {} | {:+.4} ({:+.1}) / {:+.4} ({:+.1}) | {} | {:+.4} ({:+.1}) | {} | {} | {:.1}x |",
+            "| {} | {:.4} +- {:.4} | {} | {:+.4} ({:+.1}) / {:+.4} ({:+.1}) | {} | {:+.4} ({}) | {} | {} | {:.1}x |",
             r["model"].as_str().unwrap_or("?"),
             f(&r["furnace_albedo"]),
             f(&r["furnace_stderr"]),
@@ -141,7 +143,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             f(&r["bias_aniso_z"]),
             yes(&r["unbiased"]),
             f(&r["reciprocity_rel"]),
-            f(&r["reciprocity_z"]),
+            r["reciprocity_z"].as_f64().map_or_else(|| "deterministic".to_string(), |z| format!("{z:+.1}")),
             yes(&r["reciprocal"]),
             r["anisotropic"].as_str().unwrap_or("?"),
             f(&r["cost_vs_single"]),
