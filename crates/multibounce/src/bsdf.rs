@@ -188,6 +188,15 @@ pub struct BsdfSample {
     pub bounces: u32,
 }
 
+impl BsdfSample {
+    /// A sample of a microfacet walk: glossy reflection, its pdf an MIS weight only.
+    #[must_use]
+    pub fn walk(wo: Vec3, weight: Rgb, pdf: f32, bounces: u32) -> Self {
+        let lobe = BsdfFlags::REFLECTION.union(BsdfFlags::GLOSSY);
+        Self { wo, weight, pdf, pdf_is_density: false, lobe, bounces }
+    }
+}
+
 /// A BSDF in the local shading frame (normal +z): every model of this library and every
 /// material of the renderer. `wi` and `wo` point away from the surface.
 ///

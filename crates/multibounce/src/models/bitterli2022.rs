@@ -25,9 +25,8 @@ use crate::bsdf::{
     Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, upward, vertex,
 };
 use crate::microfacet::Microfacet;
-use crate::models::cui2023::h_lobe;
+use crate::models::cui2023::h_pdf;
 use crate::models::position_free::{PathTerm, Sampler, exit_roulette, random_walk_sample, sample_walk};
-use crate::models::single::Single;
 use crate::sampling::{Stream, uniform};
 use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
 use crate::spectrum::Rgb;
@@ -215,19 +214,11 @@ impl Bsdf for Bitterli2022 {
             (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         let pdf = self.pdf(wi, wo);
-        Some(BsdfSample {
-            wo,
-            weight,
-            pdf,
-            pdf_is_density: false,
-            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
-            bounces,
-        })
+        Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let mf = &self.params.microfacet;
-        Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
+        h_pdf(&self.params.microfacet, wi, wo)
     }
 }
 

@@ -107,6 +107,13 @@ pub fn h_lobe(alpha: (f32, f32), mu_i: f32, mu_o: f32) -> f32 {
     (a * std::f32::consts::FRAC_1_PI * 0.25 * (hh - 1.0) / (mu_i + mu_o)).max(0.0)
 }
 
+/// The MIS pdf of the multiple-bounce models: the single-bounce VNDF pdf plus [`h_lobe`].
+#[must_use]
+#[inline]
+pub fn h_pdf(mf: &crate::Microfacet, wi: Vec3, wo: Vec3) -> f32 {
+    Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
+}
+
 impl Bsdf for Cui2023 {
     fn name(&self) -> &'static str {
         "cui2023"
@@ -143,23 +150,14 @@ impl Bsdf for Cui2023 {
             (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         let pdf = self.pdf(wi, wo);
-        Some(BsdfSample {
-            wo,
-            weight,
-            pdf,
-            pdf_is_density: false,
-            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
-            bounces,
-        })
+        Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let mf = &self.params.microfacet;
-        let single = Single::vndf_pdf(mf, wi, wo);
-        let lobe = match self.pdf {
-            MisPdf::HFunction => h_lobe(mf.alpha(), wi.z, wo.z),
-            MisPdf::Lambert => wo.z * std::f32::consts::FRAC_1_PI,
-        };
-        single + lobe
+        match self.pdf {
+            MisPdf::HFunction => h_pdf(mf, wi, wo),
+            MisPdf::Lambert => Single::vndf_pdf(mf, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI,
+        }
     }
 }

@@ -17,9 +17,8 @@
 //! position-free estimators, which never use depths.
 
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, vertex};
-use crate::models::cui2023::h_lobe;
+use crate::models::cui2023::h_pdf;
 use crate::models::position_free::random_walk_sample;
-use crate::models::single::Single;
 use crate::sampling::{Stream, exponential};
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -103,18 +102,10 @@ impl Bsdf for Heitz2016 {
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let (wo, weight, bounces) = random_walk_sample(&self.params, wi, u.u, rng)?;
         let pdf = self.pdf(wi, wo);
-        Some(BsdfSample {
-            wo,
-            weight,
-            pdf,
-            pdf_is_density: false,
-            lobe: BsdfFlags::REFLECTION | BsdfFlags::GLOSSY,
-            bounces,
-        })
+        Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let mf = &self.params.microfacet;
-        Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
+        h_pdf(&self.params.microfacet, wi, wo)
     }
 }

@@ -48,14 +48,20 @@ impl Accumulator {
         }
     }
 
-    /// Adds one sample: its total and its per-order parts (`orders` may be shorter).
-    pub fn add(&mut self, total: Rgb, orders: &[Rgb]) {
+    /// Counts one sample's total; returns it in f64 and its channel mean.
+    fn add_total(&mut self, total: Rgb) -> (DVec3, f64) {
         let t = total.as_dvec3();
         self.n += 1;
         self.sum += t;
         self.sum_sq += t * t;
         let m = mean(total) as f64;
         self.sum_mean_sq += m * m;
+        (t, m)
+    }
+
+    /// Adds one sample: its total and its per-order parts (`orders` may be shorter).
+    pub fn add(&mut self, total: Rgb, orders: &[Rgb]) {
+        self.add_total(total);
         for (i, o) in orders.iter().enumerate().take(self.order_sum.len()) {
             let o = o.as_dvec3();
             self.order_sum[i] += o;
@@ -66,12 +72,7 @@ impl Accumulator {
 
     /// Adds a sample that lies entirely in one bounce count `k` (1-based).
     pub fn add_single_order(&mut self, total: Rgb, k: u32) {
-        let t = total.as_dvec3();
-        self.n += 1;
-        self.sum += t;
-        self.sum_sq += t * t;
-        let m = mean(total) as f64;
-        self.sum_mean_sq += m * m;
+        let (t, m) = self.add_total(total);
         if let Some(i) = (k as usize).checked_sub(1).filter(|i| *i < self.order_sum.len()) {
             self.order_sum[i] += t;
             self.order_mean_sq[i] += m * m;
