@@ -162,6 +162,40 @@ fn progress_bar(len: u64, timed: bool) -> ProgressBar {
     bar
 }
 
+/// The images to write: `--out`, else the scene file's Film filename, else
+/// `multibounce.png` and `multibounce.exr`.
+fn output_paths(a: &RenderArgs, filename: Option<&str>) -> Vec<PathBuf> {
+    if !a.out.is_empty() {
+        a.out.clone()
+    } else if let Some(f) = filename {
+        vec![PathBuf::from(f)]
+    } else {
+        vec![PathBuf::from("multibounce.png"), PathBuf::from("multibounce.exr")]
+    }
+}
+
+/// Checks that every path can be written: a known image format (for images), an
+/// existing folder, and a file can be created there. Runs before rendering, so that no
+/// render is thrown away for a typo in `--out`.
+fn check_writable<'a>(paths: impl Iterator<Item = &'a PathBuf>) -> Result<(), String> {
+    for p in paths {
+        if p.extension().is_some_and(|e| e != "mbstate") {
+            image_io::Format::of(p)?;
+        }
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !dir.is_dir() {
+            return Err(format!("cannot write {}: the folder {} does not exist", p.display(), dir.display()));
+        }
+        let probe = dir.join(format!(".multibounce-probe-{}", std::process::id()));
+        std::fs::write(&probe, b"").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        let _ = std::fs::remove_file(&probe);
+    }
+    Ok(())
+}
+
 /// Renders one scene, continuing `acc`; returns the image and its stats.
 fn render_one(
     scene: &Scene,
@@ -232,9 +266,15 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     let mut all_stats = Vec::new();
     let mut filename = None;
     let mut saved_state = None;
+    let mut outs = Vec::new();
     for m in &models {
         let scene = load_scene(&a, *m)?;
         filename = filename.or(scene.filename.clone());
+        if outs.is_empty() {
+            // Every output (and the state file) is checked before any work is done.
+            outs = output_paths(&a, filename.as_deref());
+            check_writable(outs.iter().chain(&a.state))?;
+        }
         let label = m.map_or_else(|| "render".to_string(), |m| m.to_string());
         let desc = description(&a, &scene, *m);
         let mut acc = match &a.resume {
@@ -251,16 +291,6 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     }
     let partial = stop.load(Ordering::SeqCst);
     let image = if images.len() == 1 { images.remove(0) } else { image_io::side_by_side(&images) };
-    let outs = if !a.out.is_empty() {
-        a.out.clone()
-    } else if let Some(f) = filename {
-        vec![PathBuf::from(f)]
-    } else {
-        vec![PathBuf::from("multibounce.png"), PathBuf::from("multibounce.exr")]
-    };
-    for out in &outs {
-        image_io::Format::of(out)?;
-    }
     let state_path = a.state.clone().or_else(|| partial.then(|| outs[0].with_extension("mbstate")));
     if let (Some(path), Some((desc, acc))) = (&state_path, &saved_state) {
         crate::state::save(path, desc, acc)?;
@@ -273,7 +303,15 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         ("multibounce/partial", partial.to_string()),
     ];
     for out in &outs {
-        image_io::write(&image, out, a.exposure, &attributes)?;
+        if let Err(e) = image_io::write(&image, out, a.exposure, &attributes) {
+            // The folder was writable before the render: keep the work anyway.
+            let Some((desc, acc)) = &saved_state else { return Err(e) };
+            let rescue = state_path.clone().unwrap_or_else(|| PathBuf::from("multibounce-unsaved.mbstate"));
+            return Err(match crate::state::save(&rescue, desc, acc) {
+                Ok(()) => format!("{e}; the render is saved in {} (--resume it to write the image)", rescue.display()),
+                Err(e2) => format!("{e}; saving the render state failed too: {e2}"),
+            });
+        }
     }
     crate::stats::print(&all_stats);
     let written = outs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");

@@ -309,3 +309,14 @@ fn max_order_overrides_a_scene_files_maxbounces_even_at_its_default_value() {
     let mse: f64 = text.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0.0);
     assert!(mse > 0.0, "--max-order 10 was ignored: {text}");
 }
+
+#[test]
+fn a_missing_output_folder_is_refused_before_rendering() {
+    let dir = temp_dir("nodir");
+    let out = dir.join("no-such-folder").join("x.png");
+    let o = multibounce(&["render", "--spp", "64", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no-such-folder") && err.contains("does not exist"), "{err}");
+    assert!(!err.contains("spp in"), "it rendered before refusing: {err}");
+}
