@@ -10,6 +10,8 @@ pub fn fuzz_values(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
     for s in text.lines().chain(std::iter::once(text.as_ref())) {
         let _ = parse_models(s);
+        let _ = parse_model(s);
+        let _ = parse_sampler(s);
         let _ = parse_alpha(s);
         let _ = parse_distribution(s);
         let _ = parse_fresnel(s);
