@@ -272,7 +272,10 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     let mut prev_ns = Vec3::Z;
     let mut calls = pixel as u32;
     let max_depth = s.max_depth.min(scene.max_depth.max(1)).max(1);
-    for depth in 0..max_depth {
+    // Up to `max_depth` scattering vertices; the ray the last one samples is still traced
+    // for the emission it finds (with its MIS weight), as pbrt-v4's PathIntegrator does:
+    // without it the BSDF-sampling share of the lights at the last bounce is lost.
+    for depth in 0..=max_depth {
         let Some(hit) = scene.intersect(&ray) else {
             if let Some(env) = &scene.environment {
                 let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
@@ -283,6 +286,9 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         if let Some(e) = emitted(scene, hit.prim, hit.ng, ray.d) {
             let w = prev_pdf.map_or(1.0, |p| mis(p, area_pdf(scene, hit.prim, ray.o, hit.p, hit.ng)));
             radiance += beta * e * w;
+        }
+        if depth == max_depth {
+            break;
         }
         let bsdf = scene.material_of(hit.prim).bsdf();
         let flags = bsdf.flags();

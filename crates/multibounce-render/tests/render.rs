@@ -79,13 +79,18 @@ fn diffuse_sphere_in_a_white_furnace_has_its_albedo() {
     for m in &mut scene.materials {
         *m = multibounce_render::Material::diffuse(Vec3::splat(0.5));
     }
-    let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth: 4 };
-    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
-    let (img, var) = (acc.image(), acc.variance());
-    let px = interior(&scene);
-    let mean = px.iter().map(|&i| img[i].y as f64).sum::<f64>() / px.len() as f64;
-    let se = px.iter().map(|&i| var[i]).sum::<f64>().sqrt() / px.len() as f64;
-    assert!((mean - 0.5).abs() <= 5.0 * se + 1e-4, "mean {mean} +- {se}");
+    // Depth 1 too: the sphere is lit directly, by next-event estimation and by the
+    // BSDF-sampled ray of its only vertex, which must still be traced to the sky.
+    for max_depth in [4, 1] {
+        scene.max_depth = max_depth;
+        let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth };
+        let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+        let (img, var) = (acc.image(), acc.variance());
+        let px = interior(&scene);
+        let mean = px.iter().map(|&i| img[i].y as f64).sum::<f64>() / px.len() as f64;
+        let se = px.iter().map(|&i| var[i]).sum::<f64>().sqrt() / px.len() as f64;
+        assert!((mean - 0.5).abs() <= 5.0 * se + 1e-4, "max depth {max_depth}: mean {mean} +- {se}");
+    }
 }
 
 #[test]
