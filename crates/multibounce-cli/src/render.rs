@@ -240,9 +240,8 @@ fn render_one(
 }
 
 pub fn run(a: RenderArgs) -> Result<(), String> {
-    for out in &a.out {
-        image_io::Format::of(out)?;
-    }
+    // Outputs named on the command line are checked before the scene is even loaded.
+    check_writable(a.out.iter().chain(&a.state))?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         // First Ctrl-C: finish the pass and write what we have; a second one exits at once.
@@ -271,9 +270,11 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         let scene = load_scene(&a, *m)?;
         filename = filename.or(scene.filename.clone());
         if outs.is_empty() {
-            // Every output (and the state file) is checked before any work is done.
+            // The default outputs (or the scene file's) are known now, still before any work.
             outs = output_paths(&a, filename.as_deref());
-            check_writable(outs.iter().chain(&a.state))?;
+            if a.out.is_empty() {
+                check_writable(outs.iter())?;
+            }
         }
         let label = m.map_or_else(|| "render".to_string(), |m| m.to_string());
         let desc = description(&a, &scene, *m);

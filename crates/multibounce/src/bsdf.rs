@@ -93,8 +93,6 @@ impl BsdfFlags {
     pub const STOCHASTIC: Self = Self(1 << 5);
     /// `f(wi, wo) = f(wo, wi)`: radiance and importance transport agree.
     pub const RECIPROCAL: Self = Self(1 << 6);
-    /// No flag.
-    pub const EMPTY: Self = Self(0);
 
     /// Whether every flag of `other` is set.
     #[must_use]

@@ -213,7 +213,8 @@ impl Bsdf for Bitterli2022 {
             (Sampler::Paper, true) => sample_walk::<ExitTerm<SMALL_CAP>, SMALL_CAP>(p, wi, u.u, rng)?,
             (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        let pdf = self.pdf(wi, wo);
+        // `sample` checks wo and the pdf afterwards: no second input check here.
+        let pdf = self.pdf_local(wi, wo);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 

@@ -149,7 +149,8 @@ impl Bsdf for Cui2023 {
             (Sampler::Paper, true) => sample_walk::<SegmentTerm<SMALL_CAP>, SMALL_CAP>(p, wi, u.u, rng)?,
             (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        let pdf = self.pdf(wi, wo);
+        // `sample` checks wo and the pdf afterwards: no second input check here.
+        let pdf = self.pdf_local(wi, wo);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 

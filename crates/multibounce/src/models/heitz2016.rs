@@ -101,7 +101,8 @@ impl Bsdf for Heitz2016 {
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let (wo, weight, bounces) = random_walk_sample(&self.params, wi, u.u, rng)?;
-        let pdf = self.pdf(wi, wo);
+        // `sample` checks wo and the pdf afterwards: no second input check here.
+        let pdf = self.pdf_local(wi, wo);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 

@@ -80,12 +80,6 @@ impl ModelKind {
             Self::Heitz2016 | Self::KullaConty | Self::Turquin => "none",
         }
     }
-
-    /// Whether the model is a Monte Carlo estimator (eval and sample consume random numbers).
-    #[must_use]
-    pub const fn is_stochastic(self) -> bool {
-        matches!(self, Self::Cui2023 | Self::Heitz2016 | Self::Bitterli2022 | Self::Wang2022)
-    }
 }
 
 impl std::str::FromStr for ModelKind {

@@ -138,7 +138,7 @@ impl Bsdf for Wang2022 {
             (false, true) => sample_walk::<LocalShadowing<true>, MAX_BOUNCES>(p, wi, u.u, rng)?,
             (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        let pdf = self.pdf(wi, wo);
+        let pdf = self.pdf_local(wi, wo);
         Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces })
     }
 
