@@ -10,7 +10,7 @@ use multibounce_cli::material::{
 };
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
-use multibounce_render::{Conductor, RenderSettings, Scene, Stats, pbrt};
+use multibounce_render::{Conductor, Filter, FilterKind, PixelSampler, RenderSettings, Scene, Stats, pbrt};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -55,9 +55,20 @@ pub struct RenderArgs {
     /// Seed of every random stream.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Maximum path depth (default: the scene's).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    /// Maximum path depth: scattering vertices per path, 0 for the emission the camera
+    /// sees (default: the scene's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1000))]
     pub max_depth: Option<u32>,
+    /// Pixel filter with pbrt-v4's parameters: box (radius 0.5), gaussian (radius 1.5,
+    /// sigma 0.5), triangle (radius 2), mitchell (radius 2, B = C = 1/3). Default: the
+    /// scene file's PixelFilter (pbrt-v4's default: gaussian), box for built-in scenes.
+    #[arg(long, value_parser = parse_filter)]
+    pub filter: Option<FilterKind>,
+    /// Where the paths' sample values come from: independent or sobol (shuffled,
+    /// Owen-scrambled Sobol' points per pixel). Default: the scene file's Sampler (sobol
+    /// for pbrt-v4's default zsobol), independent for built-in scenes.
+    #[arg(long, value_parser = parse_pixel_sampler)]
+    pub pixel_sampler: Option<PixelSampler>,
     /// Output image(s): .exr (linear), .png (sRGB), .pfm; repeat for several.
     /// Default: multibounce.png and multibounce.exr (or the scene file's Film filename).
     #[arg(long, short)]
@@ -77,6 +88,14 @@ pub struct RenderArgs {
     pub resume: Option<PathBuf>,
 }
 
+fn parse_filter(s: &str) -> Result<FilterKind, String> {
+    FilterKind::with_defaults(s)
+}
+
+fn parse_pixel_sampler(s: &str) -> Result<PixelSampler, String> {
+    s.parse()
+}
+
 /// The error text `run` returns after an interrupted render was saved (exit status 130).
 pub const INTERRUPTED: &str = "interrupted";
 
@@ -85,7 +104,7 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
     let o = &a.options;
     let show = |v: Option<String>| v.unwrap_or_else(|| "default".into());
     format!(
-        "scene={} model={} alpha={} distribution={} max_order={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} seed={}",
+        "scene={} model={} alpha={} distribution={} max_order={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} filter={} pixel_sampler={} seed={}",
         a.scene,
         model.map_or_else(|| "(scene)".to_string(), |m| m.to_string()),
         show(a.alpha.map(|x| x.to_string())),
@@ -98,12 +117,15 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
         scene.width,
         scene.height,
         scene.max_depth,
+        scene.filter.kind().name(),
+        scene.sampler,
         a.seed
     )
 }
 
 /// Loads the scene and applies the command line's overrides.
-pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>) -> Result<Scene, String> {
+/// `quiet` keeps the notes for the first of several loads (`--compare`) only.
+pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Result<Scene, String> {
     let options = a.options.options();
     if let Some(al) = a.alpha {
         Microfacet::isotropic(Distribution::Ggx, al).map_err(|e| format!("--alpha: {e}"))?;
@@ -112,6 +134,14 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>) -> Result<Scene, Str
         let loaded = pbrt::load(Path::new(&a.scene)).map_err(|e| e.to_string())?;
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
+        }
+        if model.is_none() && loaded.default_model_conductors > 0 && !quiet {
+            eprintln!(
+                "note: {} conductor(s) name no \"string multibounce\" and render with {}, which keeps the energy \
+                 of multiple scattering; pbrt-v4 renders single scattering (--model single to match it)",
+                loaded.default_model_conductors,
+                ModelKind::default()
+            );
         }
         loaded.scene
     } else {
@@ -134,7 +164,10 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>) -> Result<Scene, Str
                 if let Some(k) = a.max_order {
                     params = params.with_max_bounces(k)?;
                 }
-                Conductor::new(model.unwrap_or(c.model), params, options)
+                let kind = model.unwrap_or(c.model);
+                // The scene file's `uncorrelated` stays unless the model does not take it.
+                let file = c.options.for_model(kind);
+                Conductor::new(kind, params, Options { uncorrelated: options.uncorrelated || file.uncorrelated, ..options })
             })
             .map_err(|e| e.to_string())?;
     }
@@ -144,6 +177,12 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>) -> Result<Scene, Str
     }
     if let Some(d) = a.max_depth {
         scene.max_depth = d;
+    }
+    if let Some(f) = a.filter {
+        scene.filter = Filter::new(f)?;
+    }
+    if let Some(s) = a.pixel_sampler {
+        scene.sampler = s;
     }
     Ok(scene)
 }
@@ -266,8 +305,8 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     let mut filename = None;
     let mut saved_state = None;
     let mut outs = Vec::new();
-    for m in &models {
-        let scene = load_scene(&a, *m)?;
+    for (i, m) in models.iter().enumerate() {
+        let scene = load_scene(&a, *m, i > 0)?;
         filename = filename.or(scene.filename.clone());
         if outs.is_empty() {
             // The default outputs (or the scene file's) are known now, still before any work.

@@ -17,9 +17,10 @@
 
 use crate::geometry::{Frame, Ray};
 use crate::light::{area_pdf, emitted, environment_pdf};
+use crate::sampler::PathSamples;
 use crate::scene::Scene;
 use glam::{DVec3, Vec3};
-use multibounce::sampling::{Stream, splitmix, stream, uniform};
+use multibounce::sampling::{Stream, splitmix, stream};
 use multibounce::{Bsdf, BsdfFlags, Rgb, SampleValues};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -132,7 +133,7 @@ pub fn render_into(
                 for x in 0..width {
                     let pixel = (y * width + x) as u64;
                     let l = sample_pixel(scene, settings, pixel, x as u32, y as u32, pass, &mut timed);
-                    let l = if l.is_finite() { l.max(Rgb::ZERO) } else { Rgb::ZERO };
+                    let l = if l.is_finite() { l } else { Rgb::ZERO };
                     row[x] += l.as_dvec3();
                     let lum = luminance(l) as f64;
                     row_sq[x] += lum * lum;
@@ -226,20 +227,20 @@ impl Vertex<'_> {
 }
 
 /// Next-event estimation at a vertex (pbrt-v4's `SampleLd`): one light chosen uniformly,
-/// sampled with the uniforms of `rng`, the BSDF evaluated with `bsdf_rng`, and the two
+/// sampled with the values of `smp`, the BSDF evaluated with `bsdf_rng`, and the two
 /// strategies combined by the balance heuristic. Returns the contribution without the
 /// path throughput.
 fn sample_ld(
     scene: &Scene,
     v: &Vertex,
-    rng: &mut Stream,
+    smp: &mut PathSamples,
     bsdf_rng: &mut Stream,
     calls: &mut u32,
     timed: &mut u64,
 ) -> Rgb {
     let n = scene.lights.len();
-    let li = ((uniform(rng) * n as f32) as usize).min(n - 1);
-    let u = [uniform(rng), uniform(rng)];
+    let li = ((smp.get1d() * n as f32) as usize).min(n - 1);
+    let u = smp.get2d();
     let origin = v.origin(v.frame.n);
     let Some(ls) = scene.lights[li].sample_li(scene, origin, &v.frame, u) else {
         return Rgb::ZERO;
@@ -257,12 +258,32 @@ fn sample_ld(
     f * ls.li_over_pdf * (l.z.abs() * w)
 }
 
-/// One path through pixel `(x, y)`, pass `pass`.
+/// One path through pixel `(x, y)`, pass `pass`: its radiance times the filter sample's
+/// weight.
 fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, pass: u32, timed: &mut u64) -> Rgb {
     let pass_seed = s.seed ^ splitmix(pass as u64);
     let mut rng = stream(pass_seed, pixel);
-    let mut ray =
-        scene.camera.ray(scene.width, scene.height, x as f32 + uniform(&mut rng), y as f32 + uniform(&mut rng));
+    // The low-discrepancy points of a pixel run over its passes: their seed has no pass.
+    let mut smp = PathSamples::new(scene.sampler, &mut rng, pass, splitmix(s.seed ^ PIXEL_SEED) ^ pixel);
+    let (offset, weight) = scene.filter.sample(smp.get2d());
+    let (fx, fy) = (x as f32 + 0.5 + offset.x, y as f32 + 0.5 + offset.y);
+    let radiance = trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, timed);
+    radiance.max(Rgb::ZERO) * weight
+}
+
+/// Sets the pixels' low-discrepancy seeds apart from the streams.
+const PIXEL_SEED: u64 = 0x2545_f491_4f6c_dd1d;
+
+/// The radiance arriving along the camera ray `ray`.
+fn trace(
+    scene: &Scene,
+    s: &RenderSettings,
+    pixel: u64,
+    pass_seed: u64,
+    mut ray: Ray,
+    smp: &mut PathSamples,
+    timed: &mut u64,
+) -> Rgb {
     let mut beta = Rgb::ONE;
     let mut radiance = Rgb::ZERO;
     // MIS pdf of the BSDF sample that produced `ray`; None for camera rays and specular
@@ -271,10 +292,11 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     // Shading normal of the vertex `ray` left (for the environment's light pdf).
     let mut prev_ns = Vec3::Z;
     let mut calls = pixel as u32;
-    let max_depth = s.max_depth.min(scene.max_depth.max(1)).max(1);
-    // Up to `max_depth` scattering vertices; the ray the last one samples is still traced
-    // for the emission it finds (with its MIS weight), as pbrt-v4's PathIntegrator does:
-    // without it the BSDF-sampling share of the lights at the last bounce is lost.
+    let max_depth = s.max_depth;
+    // Up to `max_depth` scattering vertices (0: only the emission the camera sees); the ray
+    // the last one samples is still traced for the emission it finds (with its MIS weight),
+    // as pbrt-v4's PathIntegrator does: without it the BSDF-sampling share of the lights
+    // at the last bounce is lost.
     for depth in 0..=max_depth {
         let Some(hit) = scene.intersect(&ray) else {
             if let Some(env) = &scene.environment {
@@ -304,23 +326,24 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
         let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, &v, &mut rng, &mut bsdf_rng, &mut calls, timed);
+            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut calls, timed);
         }
-        let u = SampleValues::draw(&mut rng);
-        let Some(smp) = timed_call(&mut calls, timed, || bsdf.sample(view, u, &mut bsdf_rng)) else {
+        let uc = smp.get1d();
+        let u = SampleValues { uc, u: smp.get2d() };
+        let Some(bs) = timed_call(&mut calls, timed, || bsdf.sample(view, u, &mut bsdf_rng)) else {
             break;
         };
-        let dir = frame.to_world(smp.wo);
+        let dir = frame.to_world(bs.wo);
         if !transmits && dir.dot(ng) <= 0.0 {
             break;
         }
-        beta *= smp.weight;
-        prev_pdf = (!smp.lobe.contains(BsdfFlags::SPECULAR)).then_some(smp.pdf);
+        beta *= bs.weight;
+        prev_pdf = (!bs.lobe.contains(BsdfFlags::SPECULAR)).then_some(bs.pdf);
         prev_ns = ns;
         ray = Ray { o: v.origin(dir), d: dir };
         if depth >= ROULETTE_DEPTH {
             let q = beta.max_element().min(ROULETTE_MAX);
-            if !(uniform(&mut rng) < q) {
+            if !(smp.get1d() < q) {
                 break;
             }
             beta /= q;
@@ -332,6 +355,7 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
 #[cfg(test)]
 mod tests {
     use super::*;
+    use multibounce::sampling::uniform;
 
     /// Every (pixel, depth) pair of a pass gets its own stream, far past depth 64.
     #[test]

@@ -6,12 +6,16 @@
 //! pbrt-v4 subset, and EXR / PNG / PFM output.
 
 pub mod builtin;
+pub mod filter;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
 pub mod light;
 pub mod pbrt;
+pub mod sampler;
 pub mod scene;
 
+pub use filter::{Filter, FilterKind};
 pub use integrator::{Accumulation, RenderSettings, Stats, luminance, render, render_into};
+pub use sampler::PixelSampler;
 pub use scene::{Camera, Conductor, Environment, Light, Material, Object, Scene};

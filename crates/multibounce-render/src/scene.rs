@@ -1,6 +1,8 @@
 //! Scene description: camera, objects, materials, lights, environment, film settings.
 
+use crate::filter::Filter;
 use crate::geometry::{Bvh, Hit, Primitive, Ray};
+use crate::sampler::PixelSampler;
 use glam::{Mat4, Vec3};
 use multibounce::materials::{Lambertian, SmoothDielectric};
 use multibounce::models::{ModelKind, Options, build};
@@ -202,6 +204,10 @@ pub struct Scene {
     pub environment: Option<Environment>,
     /// Output filename named by the scene (pbrt's Film "filename").
     pub filename: Option<String>,
+    /// The pixel reconstruction filter (default: the one-pixel box).
+    pub filter: Filter,
+    /// Where the paths' sample values come from (default: independent uniforms).
+    pub sampler: PixelSampler,
     bvh: Bvh,
 }
 
@@ -242,6 +248,8 @@ impl Scene {
             lights,
             environment,
             filename: None,
+            filter: Filter::default(),
+            sampler: PixelSampler::default(),
             bvh,
         }
     }

@@ -6,7 +6,9 @@ use super::{Ctx, SceneError, State, run};
 use crate::geometry::Primitive;
 use crate::image_io;
 use crate::scene::{Conductor, Environment, Light, Material, Object};
-use glam::{Mat4, Vec3};
+use crate::filter::{Filter, FilterKind};
+use crate::sampler::PixelSampler;
+use glam::{Mat4, Vec2, Vec3};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Fresnel, Microfacet, ParamError, Params, Rgb};
@@ -60,13 +62,25 @@ pub(super) fn make_material(
                 Some(s) => {
                     s.0.parse().map_err(|e: ParamError| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?
                 }
-                None => ModelKind::default(),
+                None => {
+                    st.default_model_conductors += 1;
+                    ModelKind::default()
+                }
             };
             let bounces = p.int("maxbounces", i64::from(DEFAULT_MAX_BOUNCES), ctx)?;
             let params = Params::new(mf, fresnel)
                 .with_max_bounces(u32::try_from(bounces).unwrap_or(0))
                 .map_err(|e| ctx.err(p.line_of("maxbounces"), e.to_string()))?;
-            let c = Conductor::new(model, params, Options::default())
+            let asked = Options { uncorrelated: p.bool("uncorrelated", false), ..Options::default() };
+            let options = asked.for_model(model);
+            if options != asked {
+                st.warnings.push(format!(
+                    "{}:{}: \"bool uncorrelated\" applies to single and wang2022, not {model}; ignored",
+                    ctx.file,
+                    p.line_of("uncorrelated")
+                ));
+            }
+            let c = Conductor::new(model, params, options)
                 .map_err(|e| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?;
             Ok(Material::Conductor(c))
         }
@@ -190,11 +204,22 @@ pub(super) fn directive_do(
                 return Err(ctx.err(line, format!("pixelsamples {n}: expected 1..=1000000")));
             }
             st.spp = n as u32;
-            if kind_s != "independent" {
-                // Our passes draw independent random numbers whatever sampler is named.
-                st.warnings
-                    .push(format!("{}:{line}: sampler \"{kind_s}\" is rendered with independent samples", ctx.file));
-            }
+            st.sampler = match kind_s {
+                "independent" => PixelSampler::Independent,
+                "sobol" => PixelSampler::Sobol,
+                "zsobol" | "paddedsobol" | "halton" | "pmj02bn" | "stratified" => {
+                    st.warnings.push(format!(
+                        "{}:{line}: sampler \"{kind_s}\" is rendered with shuffled, scrambled Sobol' points (sobol)",
+                        ctx.file
+                    ));
+                    PixelSampler::Sobol
+                }
+                other => {
+                    st.warnings
+                        .push(format!("{}:{line}: sampler \"{other}\" is not known; using sobol", ctx.file));
+                    PixelSampler::Sobol
+                }
+            };
         }
         "Integrator" => {
             if kind_s != "path" && kind_s != "volpath" {
@@ -202,10 +227,42 @@ pub(super) fn directive_do(
                     .push(format!("{}:{line}: integrator \"{kind_s}\" is rendered with the path tracer", ctx.file));
             }
             let m = p.int("maxdepth", 5, ctx)?;
-            if !(1..=1000).contains(&m) {
-                return Err(ctx.err(line, format!("maxdepth {m}: expected 1..=1000")));
+            if !(0..=1000).contains(&m) {
+                return Err(ctx.err(line, format!("maxdepth {m}: expected 0..=1000")));
             }
             st.max_depth = m as u32;
+        }
+        "PixelFilter" => {
+            let base = match FilterKind::with_defaults(kind_s) {
+                Ok(f) => f,
+                Err(_) => {
+                    st.warnings.push(format!(
+                        "{}:{line}: pixel filter \"{kind_s}\" is not supported ({}); using gaussian",
+                        ctx.file,
+                        FilterKind::NAMES
+                    ));
+                    for q in &p.0 {
+                        q.used.set(true);
+                    }
+                    st.filter = FilterKind::with_defaults("gaussian").map_err(|e| ctx.err(line, e))?;
+                    return Ok(());
+                }
+            };
+            let r = base.radius();
+            let radius = Vec2::new(p.float("xradius", r.x.into(), ctx)? as f32, p.float("yradius", r.y.into(), ctx)? as f32);
+            let kind = match base.with_radius(radius) {
+                FilterKind::Gaussian { radius, sigma } => {
+                    FilterKind::Gaussian { radius, sigma: p.float("sigma", sigma.into(), ctx)? as f32 }
+                }
+                FilterKind::Mitchell { radius, b, c } => FilterKind::Mitchell {
+                    radius,
+                    b: p.float("B", b.into(), ctx)? as f32,
+                    c: p.float("C", c.into(), ctx)? as f32,
+                },
+                k => k,
+            };
+            Filter::new(kind).map_err(|e| ctx.err(line, e))?;
+            st.filter = kind;
         }
         "WorldBegin" => {
             st.world = true;

@@ -6,12 +6,17 @@
 //! that keeps line numbers and a directive table are short.
 //!
 //! Supported: `LookAt`, `Camera "perspective"` (`fov`), `Film` (`xresolution`,
-//! `yresolution`, `filename`), `Sampler` (`pixelsamples`), `Integrator` (`maxdepth`),
+//! `yresolution`, `filename`), `Sampler` (`pixelsamples`; `independent`, or any
+//! low-discrepancy name, `zsobol` (pbrt-v4's default), `sobol`, `paddedsobol`, `halton`,
+//! `pmj02bn`, `stratified`, rendered with [`crate::sampler`]'s Sobol' points),
+//! `PixelFilter` (`box`, `gaussian` (the default), `triangle`, `mitchell` with `xradius`,
+//! `yradius`, `sigma`, `B`, `C`), `Integrator` (`maxdepth`, 0 for emission only),
 //! `WorldBegin`, `AttributeBegin`/`End`, `Identity`, `Translate`, `Rotate`, `Scale`,
 //! `Transform`, `ConcatTransform`, `Include`, `Material` and `MakeNamedMaterial` /
 //! `NamedMaterial` (`conductor`: `spectrum eta`/`k` named `metal-*-eta`/`-k` or `rgb eta`/`k`,
 //! `roughness`, `uroughness`/`vroughness`, `remaproughness`, and our `string multibounce`
-//! (model name) and `integer maxbounces`; `diffuse`: `rgb reflectance`; `dielectric`:
+//! (model name, default `cui2023`), `integer maxbounces` and `bool uncorrelated` (G1 G1
+//! for `single` and `wang2022`, as Mitsuba's `roughconductor`); `diffuse`: `rgb reflectance`; `dielectric`:
 //! `float eta`, smooth), `Shape` (`sphere`, `trianglemesh`, `plymesh`), `LightSource`
 //! (`point`, `distant`, `infinite` with `rgb L` or an image `filename`), `AreaLightSource
 //! "diffuse"`. RGB light values are used as RGB radiance (pbrt-v4 would treat them as
@@ -26,7 +31,9 @@ use build::directive_do;
 use lexer::{Tok, Token, describe, tokenize};
 use params::{parse_params, takes_type};
 
+use crate::filter::{Filter, FilterKind};
 use crate::geometry::Primitive;
+use crate::sampler::PixelSampler;
 use crate::scene::{Camera, Environment, Light, Material, Object, Scene};
 use glam::Mat4;
 use multibounce::Rgb;
@@ -44,7 +51,12 @@ pub struct SceneError {
 
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}: {}", self.file, self.line, self.message)
+        // Line 0: the file as a whole (it cannot be read, say).
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file, self.message)
+        } else {
+            write!(f, "{}:{}: {}", self.file, self.line, self.message)
+        }
     }
 }
 
@@ -55,6 +67,9 @@ impl std::error::Error for SceneError {}
 pub struct Loaded {
     pub scene: Scene,
     pub warnings: Vec<String>,
+    /// How many conductors name no `"string multibounce"` and render with the default
+    /// model (`cui2023`) where pbrt-v4 renders single scattering.
+    pub default_model_conductors: usize,
 }
 
 struct Ctx {
@@ -83,6 +98,10 @@ struct State {
     spp: u32,
     max_depth: u32,
     filename: Option<String>,
+    filter: FilterKind,
+    sampler: PixelSampler,
+    /// Conductors that name no `"string multibounce"` (rendered with the default model).
+    default_model_conductors: usize,
     attrs: Attributes,
     stack: Vec<Attributes>,
     named: HashMap<String, u32>,
@@ -130,6 +149,10 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         spp: 16,
         max_depth: 5,
         filename: None,
+        // pbrt-v4's defaults: a gaussian filter and the zsobol sampler.
+        filter: FilterKind::with_defaults("gaussian").map_err(|e| SceneError { file: file.into(), line: 0, message: e })?,
+        sampler: PixelSampler::Sobol,
+        default_model_conductors: 0,
         attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None },
         stack: Vec::new(),
         named: HashMap::new(),
@@ -145,6 +168,12 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
     run(text, &ctx, &mut st, 0)?;
     if !st.world {
         return Err(ctx.err(text.lines().count().max(1), "no WorldBegin: the file describes no scene".into()));
+    }
+    if !st.stack.is_empty() {
+        st.warnings.push(format!(
+            "{file}: {} AttributeBegin without AttributeEnd at the end of the file",
+            st.stack.len()
+        ));
     }
     if !st.camera_seen {
         st.warnings.push(format!("{file}: no Camera directive; using a 90-degree perspective camera at the origin"));
@@ -162,7 +191,16 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         st.environment,
     );
     scene.filename = st.filename;
-    Ok(Loaded { scene, warnings: st.warnings.into_iter().map(cut_message).collect() })
+    scene.filter = Filter::new(st.filter).map_err(|e| SceneError { file: file.into(), line: 0, message: e })?;
+    scene.sampler = st.sampler;
+    if scene.lights.is_empty() {
+        st.warnings.push(format!("{file}: no supported light: the image will be black"));
+    }
+    Ok(Loaded {
+        scene,
+        warnings: st.warnings.into_iter().map(cut_message).collect(),
+        default_model_conductors: st.default_model_conductors,
+    })
 }
 
 fn run(text: &str, ctx: &Ctx, st: &mut State, depth: usize) -> Result<(), SceneError> {
