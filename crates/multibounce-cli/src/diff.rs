@@ -12,7 +12,8 @@ pub struct DiffArgs {
     a: PathBuf,
     /// The reference (.exr or .pfm).
     b: PathBuf,
-    /// Write a false-colour image of the per-pixel error (PNG).
+    /// Write a false-colour map of the per-pixel error: PNG with its colour bar (log
+    /// scale over four decades below the largest error), or EXR / PFM of the colours.
     #[arg(long, short)]
     out: Option<PathBuf>,
     /// Print JSON.
@@ -36,6 +37,10 @@ fn ramp(t: f32) -> Vec3 {
 }
 
 pub fn diff(a: DiffArgs) -> Result<(), String> {
+    if let Some(out) = &a.out {
+        image_io::Format::of(out)?;
+        multibounce_cli::output::check_files([out], &[])?;
+    }
     let (x, y) = (image_io::read(&a.a)?, image_io::read(&a.b)?);
     let (mse, rmse, rel_mse) = image_io::metrics(&x, &y)?;
     let errors: Vec<f32> = x.pixels.iter().zip(&y.pixels).map(|(p, q)| (*p - *q).abs().element_sum() / 3.0).collect();
@@ -48,7 +53,24 @@ pub fn diff(a: DiffArgs) -> Result<(), String> {
         // Log scale over four decades below the largest error.
         let max = errors.iter().copied().fold(1e-12f32, f32::max);
         let pixels = errors.iter().map(|e| ramp(((e / max).max(1e-4).log10() + 4.0) / 4.0)).collect();
-        image_io::write(&Image { width: x.width, height: x.height, pixels }, out, 0.0, &[])?;
+        let map = Image { width: x.width, height: x.height, pixels };
+        let png = matches!(image_io::Format::of(out)?, image_io::Format::Png);
+        let bar = crate::figure::ColourBar {
+            colour: ramp,
+            ticks: (0..=4).map(|k| (k as f32 / 4.0, format!("{:.1e}", max * 10f32.powi(k - 4)))).collect(),
+            caption: "absolute error |a - b|, mean over RGB, in the images' units (log scale)".into(),
+        };
+        let label = format!("{} against {}", a.a.display(), a.b.display());
+        let labelled = png && {
+            let r = crate::figure::write_png(out, &[(&map, label)], 0.0, Some(&bar));
+            if let Err(e) = &r {
+                eprintln!("warning: {e}; writing the map without its colour bar");
+            }
+            r.is_ok()
+        };
+        if !labelled {
+            image_io::write(&map, out, 0.0, &[])?;
+        }
         eprintln!("wrote {}", out.display());
     }
     Ok(())

@@ -402,6 +402,7 @@ pub fn write_outputs(args: &EfficiencyArgs, rows: &[Row], n: u64) -> Result<(), 
 }
 
 pub fn run(args: EfficiencyArgs) -> Result<(), String> {
+    multibounce_cli::output::prepare_folder(&args.out)?;
     let n = if args.quick { args.samples.min(400) } else { args.samples };
     let rows = run_panel(&args)?;
     write_outputs(&args, &rows, n)?;

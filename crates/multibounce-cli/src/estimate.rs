@@ -39,8 +39,14 @@ pub fn run(brdf: &dyn Bsdf, job: Job, samples: u64, orders: usize, seed: u64, pr
     total.estimate()
 }
 
-/// A progress bar on stderr (hidden when stderr is not a terminal).
+/// A progress bar on stderr.
+///
+/// When stderr is not a terminal (redirected, piped, CI) the bar is hidden and one line
+/// says what starts, so that a long command's log shows its stages.
 pub fn progress(len: u64, what: &str) -> ProgressBar {
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        eprintln!("{what}: {len} steps");
+    }
     let bar = ProgressBar::new(len);
     if let Ok(style) = ProgressStyle::with_template("{msg:>12} [{bar:40}] {percent:>3}% {elapsed}/{duration}") {
         bar.set_style(style.progress_chars("=> "));

@@ -1,7 +1,8 @@
 //! The parts of the `multibounce` command line that other code (tests, fuzz targets) calls:
-//! the material arguments and every value parser.
+//! the material arguments, every value parser and the output-path checks.
 
 pub mod material;
+pub mod output;
 
 /// Fuzz body for the command line's value parsers: each line of `data` goes through every
 /// parser. They must return `Ok` or `Err`, never panic.

@@ -28,6 +28,7 @@ pub struct LobeArgs {
 }
 
 pub fn run(a: LobeArgs) -> Result<(), String> {
+    multibounce_cli::output::check_files([&a.out], &["png"])?;
     let mut material = a.material.clone();
     if material.model.0 == [ModelKind::Cui2023] {
         // One curve says little: by default compare against single scattering and the walk.

@@ -7,6 +7,7 @@ mod diagnose;
 mod diff;
 mod efficiency;
 mod estimate;
+mod figure;
 mod lobe;
 mod plot;
 mod render;
@@ -104,19 +105,11 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                let _ = e.print();
-                return ExitCode::SUCCESS;
-            }
-            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                let _ = e.print();
-                return ExitCode::from(2);
-            }
-            // One line that names the bad value and what is accepted.
-            let text = e.render().to_string();
-            let line = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: bad arguments");
-            eprintln!("{line}");
-            return ExitCode::from(2);
+            // clap's whole message: the missing arguments by name, "did you mean", the
+            // accepted values and the usage line.
+            let _ = e.print();
+            let ok = matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion);
+            return if ok { ExitCode::SUCCESS } else { ExitCode::from(2) };
         }
     };
     match run(cli) {

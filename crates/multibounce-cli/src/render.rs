@@ -5,6 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Microfacet};
+use multibounce_cli::output::check_files;
 use multibounce_cli::material::{
     ModelList, ModelOptions, parse_count, parse_distribution, parse_max_order, parse_model, parse_models,
 };
@@ -44,7 +45,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_count)]
     pub spp: Option<u64>,
     /// Equal-time mode: render passes until this many seconds have passed.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_seconds)]
     pub time: Option<f64>,
     /// Image size WIDTHxHEIGHT (default: the scene's).
     #[arg(long, value_parser = multibounce_cli::material::parse_resolution)]
@@ -86,6 +87,13 @@ pub struct RenderArgs {
     /// Continue a saved render state up to --spp passes (same settings and seed).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t <= 7.0 * 86_400.0 => Ok(t),
+        _ => Err(format!("'{s}': expected a positive number of seconds, at most a week (604800)")),
+    }
 }
 
 fn parse_filter(s: &str) -> Result<FilterKind, String> {
@@ -130,7 +138,7 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
     if let Some(al) = a.alpha {
         Microfacet::isotropic(Distribution::Ggx, al).map_err(|e| format!("--alpha: {e}"))?;
     }
-    let mut scene = if a.scene.ends_with(".pbrt") || Path::new(&a.scene).is_file() {
+    let mut scene = if is_scene_file(&a.scene) {
         let loaded = pbrt::load(Path::new(&a.scene)).map_err(|e| e.to_string())?;
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
@@ -221,28 +229,19 @@ fn check_writable<'a>(paths: impl Iterator<Item = &'a PathBuf>) -> Result<(), St
         if p.extension().is_some_and(|e| e != "mbstate") {
             image_io::Format::of(p)?;
         }
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if !dir.is_dir() {
-            return Err(format!("cannot write {}: the folder {} does not exist", p.display(), dir.display()));
-        }
-        let probe = dir.join(format!(".multibounce-probe-{}", std::process::id()));
-        std::fs::write(&probe, b"").map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-        let _ = std::fs::remove_file(&probe);
+        check_files([p], &[])?;
     }
     Ok(())
 }
 
-/// Renders one scene, continuing `acc`; returns the image and its stats.
+/// Renders one scene, continuing `acc`; returns its stats.
 fn render_one(
     scene: &Scene,
     a: &RenderArgs,
     stop: &AtomicBool,
     label: &str,
     acc: &mut multibounce_render::Accumulation,
-) -> Result<(Image, Stats), String> {
+) -> Result<Stats, String> {
     let spp = match (a.spp, a.time) {
         (Some(n), _) => u32::try_from(n)
             .ok()
@@ -262,6 +261,11 @@ fn render_one(
         return Err(format!("the saved state already has {} spp, more than the {spp} asked for", acc.passes));
     }
     let settings = RenderSettings { spp, time, seed: a.seed, max_depth: scene.max_depth };
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        // No bar to watch: one line per render says what runs.
+        let target = time.map_or_else(|| format!("{spp} spp"), |t| format!("{:.1} s", t.as_secs_f64()));
+        eprintln!("render {label}: {}x{}, {target}", scene.width, scene.height);
+    }
     let bar = progress_bar(if time.is_some() { 0 } else { spp as u64 }, time.is_some());
     bar.set_message(label.to_string());
     bar.set_position(acc.passes as u64);
@@ -275,7 +279,37 @@ fn render_one(
         None => run(),
     };
     bar.finish_and_clear();
-    Ok((Image { width: scene.width, height: scene.height, pixels: acc.image() }, stats))
+    Ok(stats)
+}
+
+/// The models to render: `--compare`'s, else `--model`, else the single / cui2023 pair
+/// for a built-in scene (what single scattering loses, at a glance) and the scene file's
+/// own models for a file.
+fn models_to_render(a: &RenderArgs, is_file: bool) -> Vec<Option<ModelKind>> {
+    match (&a.compare, a.model) {
+        (Some(list), _) => list.0.iter().map(|m| Some(*m)).collect(),
+        (None, Some(m)) => vec![Some(m)],
+        (None, None) if !is_file => vec![Some(ModelKind::Single), Some(ModelKind::Cui2023)],
+        (None, None) => vec![None],
+    }
+}
+
+/// What a render is labelled with: its model, or the scene file's conductor models.
+fn label_of(model: Option<ModelKind>, scene: &Scene) -> String {
+    if let Some(m) = model {
+        return m.to_string();
+    }
+    let mut names: Vec<String> = scene
+        .materials
+        .iter()
+        .filter_map(|m| match m {
+            multibounce_render::Material::Conductor(c) => Some(c.model.to_string()),
+            _ => None,
+        })
+        .collect();
+    names.sort();
+    names.dedup();
+    if names.is_empty() { "no conductors".into() } else { names.join("+") }
 }
 
 pub fn run(a: RenderArgs) -> Result<(), String> {
@@ -293,61 +327,56 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
             eprintln!("warning: Ctrl-C will not save a partial image ({e})");
         }
     }
-    let models: Vec<Option<ModelKind>> = match &a.compare {
-        Some(list) => list.0.iter().map(|m| Some(*m)).collect(),
-        None => vec![a.model],
-    };
-    if models.len() > 1 && (a.state.is_some() || a.resume.is_some()) {
-        return Err("--state and --resume work on one model at a time, not with --compare".into());
+    let models = models_to_render(&a, is_scene_file(&a.scene));
+    // Every scene is loaded, and every output checked, before any rendering.
+    let scenes =
+        models.iter().enumerate().map(|(i, m)| load_scene(&a, *m, i > 0)).collect::<Result<Vec<Scene>, String>>()?;
+    let outs = output_paths(&a, scenes[0].filename.as_deref());
+    if a.out.is_empty() {
+        check_writable(outs.iter())?;
     }
-    let mut images = Vec::new();
+    let mut labels: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| label_of(*m, s)).collect();
+    if a.compare.is_none() && a.model.is_none() && labels.len() == 2 {
+        // The default pair says what it shows.
+        labels = vec![
+            "single: one bounce, as pbrt-v4 and Mitsuba 3 (energy lost)".into(),
+            "cui2023: every bounce (energy kept)".into(),
+        ];
+    }
+    let descriptions: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| description(&a, s, *m)).collect();
+    let mut accs = match &a.resume {
+        Some(path) => crate::state::load(path, &descriptions)?,
+        None => scenes.iter().map(|s| multibounce_render::Accumulation::new(s.width, s.height)).collect(),
+    };
     let mut all_stats = Vec::new();
-    let mut filename = None;
-    let mut saved_state = None;
-    let mut outs = Vec::new();
-    for (i, m) in models.iter().enumerate() {
-        let scene = load_scene(&a, *m, i > 0)?;
-        filename = filename.or(scene.filename.clone());
-        if outs.is_empty() {
-            // The default outputs (or the scene file's) are known now, still before any work.
-            outs = output_paths(&a, filename.as_deref());
-            if a.out.is_empty() {
-                check_writable(outs.iter())?;
-            }
-        }
-        let label = m.map_or_else(|| "render".to_string(), |m| m.to_string());
-        let desc = description(&a, &scene, *m);
-        let mut acc = match &a.resume {
-            Some(path) => crate::state::load(path, &desc)?,
-            None => multibounce_render::Accumulation::new(scene.width, scene.height),
-        };
-        let (img, stats) = render_one(&scene, &a, &stop, &label, &mut acc)?;
-        all_stats.push((label, scene.width, scene.height, stats));
-        images.push(img);
-        saved_state = Some((desc, acc));
+    for ((scene, label), acc) in scenes.iter().zip(&labels).zip(&mut accs) {
         if stop.load(Ordering::SeqCst) {
             break;
         }
+        let stats = render_one(scene, &a, &stop, label, acc)?;
+        all_stats.push((label.clone(), scene.width, scene.height, stats));
     }
     let partial = stop.load(Ordering::SeqCst);
-    let image = if images.len() == 1 { images.remove(0) } else { image_io::side_by_side(&images) };
+    let images: Vec<Image> =
+        accs.iter().map(|acc| Image { width: acc.width, height: acc.height, pixels: acc.image() }).collect();
     let state_path = a.state.clone().or_else(|| partial.then(|| outs[0].with_extension("mbstate")));
-    if let (Some(path), Some((desc, acc))) = (&state_path, &saved_state) {
-        crate::state::save(path, desc, acc)?;
+    let saved: Vec<(String, multibounce_render::Accumulation)> = descriptions.into_iter().zip(accs).collect();
+    if let Some(path) = &state_path {
+        crate::state::save(path, &saved)?;
     }
     let spp = all_stats.first().map_or(0, |s| s.3.spp);
     let attributes = vec![
         ("multibounce/scene", a.scene.clone()),
+        ("multibounce/models", labels.join(",")),
         ("multibounce/spp", spp.to_string()),
         ("multibounce/seed", a.seed.to_string()),
         ("multibounce/partial", partial.to_string()),
     ];
     for out in &outs {
-        if let Err(e) = image_io::write(&image, out, a.exposure, &attributes) {
+        if let Err(e) = write_image(out, &images, &labels, a.exposure, &attributes) {
             // The folder was writable before the render: keep the work anyway.
-            let Some((desc, acc)) = &saved_state else { return Err(e) };
             let rescue = state_path.clone().unwrap_or_else(|| PathBuf::from("multibounce-unsaved.mbstate"));
-            return Err(match crate::state::save(&rescue, desc, acc) {
+            return Err(match crate::state::save(&rescue, &saved) {
                 Ok(()) => format!("{e}; the render is saved in {} (--resume it to write the image)", rescue.display()),
                 Err(e2) => format!("{e}; saving the render state failed too: {e2}"),
             });
@@ -367,4 +396,29 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         crate::stats::write_json(path, &a.scene, a.seed, partial, &all_stats)?;
     }
     if partial { Err(INTERRUPTED.into()) } else { Ok(()) }
+}
+
+/// Whether `--scene` names a file rather than a built-in scene.
+fn is_scene_file(scene: &str) -> bool {
+    scene.ends_with(".pbrt") || Path::new(scene).is_file()
+}
+
+/// Writes the images side by side: a PNG of several panels carries their labels (plain
+/// when no font can be loaded, with a warning); EXR and PFM hold the pixels only.
+fn write_image(
+    out: &Path,
+    images: &[Image],
+    labels: &[String],
+    exposure: f32,
+    attributes: &[(&str, String)],
+) -> Result<(), String> {
+    if images.len() > 1 && matches!(image_io::Format::of(out)?, image_io::Format::Png) {
+        let panels: Vec<(&Image, String)> = images.iter().zip(labels).map(|(i, l)| (i, l.clone())).collect();
+        match crate::figure::write_png(out, &panels, exposure, None) {
+            Ok(()) => return Ok(()),
+            Err(e) => eprintln!("warning: {e}; writing the panels without labels"),
+        }
+    }
+    let image = if images.len() == 1 { images[0].clone() } else { image_io::side_by_side(images) };
+    image_io::write(&image, out, exposure, attributes)
 }

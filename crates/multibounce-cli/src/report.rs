@@ -270,7 +270,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         return Err(format!("--budget {}: expected seconds in (0, 3600)", z.budget));
     }
     let results = a.out.join("results");
-    std::fs::create_dir_all(&results).map_err(|e| format!("cannot create {}: {e}", results.display()))?;
+    multibounce_cli::output::prepare_folder(&results)?;
     let mut md = String::new();
     let _ = writeln!(
         md,

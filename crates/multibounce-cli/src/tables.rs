@@ -11,8 +11,10 @@ pub const TABLE_RESOLUTION: usize = 256;
 
 #[derive(clap::Args, Debug)]
 pub struct TablesArgs {
-    /// Folder to write energy_ggx.csv and energy_beckmann.csv into.
-    #[arg(long, default_value = "crates/multibounce/data")]
+    /// Folder to write energy_ggx.csv and energy_beckmann.csv into (`scripts/tables.sh`
+    /// passes crates/multibounce/data, the copy the models compile in; the default never
+    /// overwrites tracked files).
+    #[arg(long, default_value = "multibounce-tables")]
     out: PathBuf,
     /// Points per side of the quadrature over the visible-normal sampling square.
     #[arg(long, default_value_t = TABLE_RESOLUTION as u32, value_parser = clap::value_parser!(u32).range(8..=4096))]
@@ -20,7 +22,7 @@ pub struct TablesArgs {
 }
 
 pub fn run(a: TablesArgs) -> Result<(), String> {
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    multibounce_cli::output::prepare_folder(&a.out)?;
     let jobs = [(Distribution::Ggx, "energy_ggx.csv"), (Distribution::Beckmann, "energy_beckmann.csv")];
     let n = a.resolution as usize;
     let bar = crate::estimate::progress((jobs.len() * N_ALPHA) as u64, "tables");

@@ -112,20 +112,30 @@ pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Sce
     let mut b = Builder::default();
     match name {
         "spheres" => {
-            b.floor(Material::diffuse(Rgb::splat(0.4)));
+            // A roughness gradient of gold under a bright, neutral sky and a large soft
+            // lamp, on a dark floor: the gold reads as gold, the view stays below the
+            // horizon, and the soft lamp keeps the smooth spheres' caustics from
+            // becoming fireflies at 32 spp.
+            b.floor(Material::diffuse(Rgb::new(0.16, 0.15, 0.14)));
             let gold = Fresnel::preset("Au").map_err(|e| e.to_string())?;
-            for (i, a) in [0.1f32, 0.3, 0.6, 1.0, 1.5].into_iter().enumerate() {
+            for (i, a) in [0.2f32, 0.4, 0.7, 1.0, 1.5].into_iter().enumerate() {
                 let m = b.material(choice.conductor(gold, alpha.unwrap_or(a))?);
                 b.add(Primitive::Sphere { center: Vec3::new(-2.4 + 1.2 * i as f32, 0.0, 0.5), radius: 0.5 }, m, None);
             }
             let lamp = b.material(Material::diffuse(Rgb::ZERO));
             b.add(
-                Primitive::Sphere { center: Vec3::new(3.0, -4.0, 5.0), radius: 0.4 },
+                Primitive::Sphere { center: Vec3::new(3.5, -4.5, 5.5), radius: 1.2 },
                 lamp,
-                Some(Rgb::new(60.0, 57.0, 52.0)),
+                Some(Rgb::new(6.0, 5.7, 5.2)),
             );
-            let camera = Camera::look_at(Vec3::new(0.0, -7.5, 2.3), Vec3::new(0.0, 0.0, 0.42), Vec3::Z, 22.0);
-            Ok(Scene::new(camera, (640, 240), 32, 8, b.prims, b.objects, b.materials, vec![], Some(sky())))
+            let camera = Camera::look_at(Vec3::new(0.0, -7.5, 3.0), Vec3::new(0.0, 0.5, 0.4), Vec3::Z, 20.0);
+            let sky = Environment::Sky {
+                up: Vec3::Z,
+                zenith: Rgb::new(0.75, 0.8, 0.9),
+                horizon: Rgb::new(1.0, 0.96, 0.88),
+                ground: Rgb::new(0.1, 0.1, 0.1),
+            };
+            Ok(Scene::new(camera, (560, 240), 32, 8, b.prims, b.objects, b.materials, vec![], Some(sky)))
         }
         "furnace" => {
             let m = b.material(choice.conductor(Fresnel::One, alpha.unwrap_or(1.0))?);

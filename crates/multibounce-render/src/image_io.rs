@@ -69,6 +69,28 @@ pub fn srgb(v: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
+/// The sRGB bytes (RGB, row by row) of `image` at `exposure` stops.
+#[must_use]
+pub fn srgb8(image: &Image, exposure: f32) -> Vec<u8> {
+    let scale = 2f32.powf(exposure);
+    image.pixels.iter().flat_map(|p| (*p * scale).to_array().map(srgb)).collect()
+}
+
+/// Writes sRGB bytes (RGB, row by row, `width` x `height`) as a PNG, atomically.
+pub fn write_png_bytes(path: &Path, width: u32, height: u32, bytes: &[u8]) -> Result<(), String> {
+    let tmp = temp_beside(path);
+    let result = image::save_buffer_with_format(
+        &tmp,
+        bytes,
+        width,
+        height,
+        image::ExtendedColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| format!("cannot write {}: {e}", path.display()));
+    commit(&tmp, path, result)
+}
+
 /// Writes `image` to `path` in the format of its extension; `exposure` (stops) applies to
 /// PNG only. `attributes` are stored as EXR header text attributes (ignored elsewhere).
 pub fn write(image: &Image, path: &Path, exposure: f32, attributes: &[(&str, String)]) -> Result<(), String> {
@@ -76,19 +98,7 @@ pub fn write(image: &Image, path: &Path, exposure: f32, attributes: &[(&str, Str
     let tmp = temp_beside(path);
     let (w, h) = (image.width as usize, image.height as usize);
     let result = match format {
-        Format::Png => {
-            let scale = 2f32.powf(exposure);
-            let bytes: Vec<u8> = image.pixels.iter().flat_map(|p| (*p * scale).to_array().map(srgb)).collect();
-            image::save_buffer_with_format(
-                &tmp,
-                &bytes,
-                image.width,
-                image.height,
-                image::ExtendedColorType::Rgb8,
-                image::ImageFormat::Png,
-            )
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
-        }
+        Format::Png => return write_png_bytes(path, image.width, image.height, &srgb8(image, exposure)),
         Format::Pfm => {
             let mut bytes = format!("PF\n{w} {h}\n-1.0\n").into_bytes();
             for y in (0..h).rev() {
