@@ -335,14 +335,16 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     if a.out.is_empty() {
         check_writable(outs.iter())?;
     }
-    let mut labels: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| label_of(*m, s)).collect();
-    if a.compare.is_none() && a.model.is_none() && labels.len() == 2 {
+    let labels: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| label_of(*m, s)).collect();
+    let captions = if a.compare.is_none() && a.model.is_none() && labels.len() == 2 {
         // The default pair says what it shows.
-        labels = vec![
+        vec![
             "single: one bounce, as pbrt-v4 and Mitsuba 3 (energy lost)".into(),
             "cui2023: every bounce (energy kept)".into(),
-        ];
-    }
+        ]
+    } else {
+        labels.clone()
+    };
     let descriptions: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| description(&a, s, *m)).collect();
     let mut accs = match &a.resume {
         Some(path) => crate::state::load(path, &descriptions)?,
@@ -373,7 +375,7 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         ("multibounce/partial", partial.to_string()),
     ];
     for out in &outs {
-        if let Err(e) = write_image(out, &images, &labels, a.exposure, &attributes) {
+        if let Err(e) = write_image(out, &images, &captions, a.exposure, &attributes) {
             // The folder was writable before the render: keep the work anyway.
             let rescue = state_path.clone().unwrap_or_else(|| PathBuf::from("multibounce-unsaved.mbstate"));
             return Err(match crate::state::save(&rescue, &saved) {

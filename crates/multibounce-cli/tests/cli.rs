@@ -1,4 +1,5 @@
-//! The command line: bad input exits 2 with one clear line; good input gives numbers.
+//! The command line: bad input exits 2 with a message for a person (clap's whole message
+//! for bad arguments, one line for ours); good input gives numbers and images.
 
 use std::process::Command;
 
@@ -7,7 +8,7 @@ fn multibounce(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn bad_input_exits_2_with_one_line_naming_the_value() {
+fn bad_arguments_exit_2_with_clap_naming_the_value_on_the_first_line() {
     let cases: &[(&[&str], &str)] = &[
         (&["albedo", "--alpha", "0"], "0"),
         (&["albedo", "--alpha", "-1"], "-1"),
@@ -29,10 +30,67 @@ fn bad_input_exits_2_with_one_line_naming_the_value() {
         let out = multibounce(args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: more than one line: {err}");
-        assert!(err.contains(bad), "{args:?}: message does not name '{bad}': {err}");
+        let first = err.lines().next().unwrap_or("");
+        assert!(first.starts_with("error: ") && first.contains(bad), "{args:?}: first line does not name '{bad}': {err}");
+        assert!(err.contains("--help"), "{args:?}: clap's hint is missing: {err}");
         assert!(!err.contains("panicked") && !err.contains("backtrace"), "{args:?}: {err}");
     }
+}
+
+/// Each invocation a newcomer got wrong: exit 2 and a message that says what to do, with
+/// no Rust debug output.
+#[test]
+fn every_bad_invocation_says_what_to_do() {
+    let dir = temp_dir("bad");
+    let d = dir.to_str().unwrap();
+    let nofolder = format!("{d}/no-such-folder/x.png");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        // Missing arguments are named.
+        (vec!["eval", "--wi", "30,0"], vec!["--wo"]),
+        // A misspelled flag gets clap's suggestion.
+        (vec!["albedo", "--alpah", "0.3"], vec!["--alpha"]),
+        // The accepted values are listed.
+        (vec!["diagnose", "cui2023"], vec!["bitterli2022"]),
+        (vec!["render", "--filter", "sinc"], vec!["box, gaussian, triangle, mitchell"]),
+        (vec!["render", "--pixel-sampler", "halton"], vec!["independent, sobol"]),
+        // A negative time is a bad value, not an unknown argument.
+        (vec!["render", "--time", "-1"], vec!["-1", "positive number of seconds"]),
+        // Output folders are checked before any work, in words.
+        (vec!["lobe", "--out", &nofolder], vec!["does not exist"]),
+        (vec!["lobe", "--out", "x.jpg"], vec![".png"]),
+        (vec!["diff", "a.exr", "b.exr", "--out", &nofolder], vec!["does not exist"]),
+        // A missing scene file has no line number.
+        (vec!["render", "--scene", "no-such-file.pbrt"], vec!["no-such-file.pbrt: cannot read"]),
+    ];
+    for (args, needles) in &cases {
+        let out = multibounce(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: message lacks '{n}': {err}");
+        }
+        for debug in ["Os {", "IoError", "ImageError", "panicked", ":0:", "Some("] {
+            assert!(!err.contains(debug), "{args:?}: debug output '{debug}': {err}");
+        }
+    }
+    // Our own errors stay on one line.
+    let out = multibounce(&["render", "--scene", "no-such-scene"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!((out.status.code(), err.trim().lines().count()), (Some(2), 1), "{err}");
+    // A state resumed with other settings names them as the command line does.
+    let state = format!("{d}/s.mbstate");
+    let common = ["render", "--model", "cui2023", "--resolution", "8x8", "--spp", "1", "--out"];
+    let (a_pfm, b_pfm) = (format!("{d}/a.pfm"), format!("{d}/b.pfm"));
+    let first: Vec<&str> = common.iter().copied().chain([a_pfm.as_str(), "--state", &state]).collect();
+    assert!(multibounce(&first).status.success());
+    let second: Vec<&str> =
+        common.iter().copied().chain([b_pfm.as_str(), "--resume", &state, "--estimator", "bdpt"]).collect();
+    let out = multibounce(&second);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("estimator=bdpt") && err.contains("estimator=default"), "{err}");
+    assert!(!err.contains("Bdpt") && !err.contains("HFunction"), "Rust names in: {err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -90,13 +148,89 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// The default render is the labelled single / cui2023 pair, written to the current
+/// folder, and says what it renders when stderr is not a terminal (here: a pipe).
 #[test]
-fn default_render_writes_png_and_exr_in_the_current_directory() {
+fn default_render_writes_the_labelled_pair_as_png_and_exr_in_the_current_directory() {
     let dir = temp_dir("default");
     let out = Command::new(env!("CARGO_BIN_EXE_multibounce")).arg("render").current_dir(&dir).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
     for f in ["multibounce.png", "multibounce.exr"] {
         assert!(dir.join(f).metadata().map(|m| m.len() > 1000).unwrap_or(false), "{f} missing");
+    }
+    assert!(err.contains("render single: 560x240, 32 spp") && err.contains("render cui2023: 560x240"), "{err}");
+    let exr = multibounce_render::image_io::read(&dir.join("multibounce.exr")).unwrap();
+    assert_eq!((exr.width, exr.height), (1120, 240), "two panels side by side");
+    let png = std::fs::read(dir.join("multibounce.png")).unwrap();
+    // PNG header: width and height, big endian, at bytes 16..24; the labels add a strip.
+    let be = |o: usize| u32::from_be_bytes([png[o], png[o + 1], png[o + 2], png[o + 3]]);
+    assert_eq!(be(16), 1120);
+    assert!(be(20) > 240, "no label strip: height {}", be(20));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--max-depth 0` renders emission only; `--uncorrelated` gives exactly the image of the
+/// scene file's `"bool uncorrelated" true`, and not the default's; a conductor without a
+/// model and a scene without a supported light are said on stderr; `--stats` names the
+/// scene's model.
+#[test]
+fn render_matches_pbrt_and_mitsuba_options_and_says_what_differs() {
+    let dir = temp_dir("agree");
+    let scene = |name: &str, param: &str, light: &str| {
+        let path = dir.join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "LookAt 0 -4 2  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\n\
+                 Film \"rgb\" \"integer xresolution\" 16 \"integer yresolution\" 16\nWorldBegin\n{light}\n\
+                 Material \"conductor\" \"float roughness\" 0.7 \"bool remaproughness\" false {param}\n\
+                 Shape \"sphere\" \"float radius\" 1\n"
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let sky = "LightSource \"infinite\" \"rgb L\" [1 1 1]";
+    let plain = scene("plain.pbrt", "", sky);
+    let file_uncorrelated = scene("unc.pbrt", "\"string multibounce\" \"single\" \"bool uncorrelated\" true", sky);
+    let render = |scene: &std::path::Path, extra: &[&str], out: &str| {
+        let out = dir.join(out);
+        let mut args = vec!["render", "--scene", scene.to_str().unwrap(), "--spp", "4", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = multibounce(&args);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{args:?}: {err}");
+        err
+    };
+    let err = render(&plain, &["--max-depth", "0"], "d0.pfm");
+    assert!(err.contains("render with cui2023") && err.contains("--model single"), "no note on the model: {err}");
+    render(&plain, &["--model", "single", "--uncorrelated"], "flag.pfm");
+    render(&file_uncorrelated, &[], "param.pfm");
+    render(&plain, &["--model", "single"], "correlated.pfm");
+    assert!(diff_is_zero(&dir, "flag.pfm", "param.pfm"), "--uncorrelated and the scene parameter differ");
+    assert!(!diff_is_zero(&dir, "flag.pfm", "correlated.pfm"), "--uncorrelated changed nothing");
+    let dark = scene("dark.pbrt", "\"string multibounce\" \"single\"", "LightSource \"spot\" \"rgb I\" [1 1 1]");
+    let err = render(&dark, &["--stats", dir.join("st.json").to_str().unwrap()], "dark.pfm");
+    assert!(err.contains("no supported light"), "{err}");
+    assert!(!err.contains("render with cui2023"), "the file names its model: {err}");
+    let stats = read_stats(&dir);
+    assert_eq!(stats["model"], "single", "{stats}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `tables` without `--out` writes into a folder of the user's, not the repository's data.
+#[test]
+fn tables_default_to_a_folder_of_their_own() {
+    let dir = temp_dir("tables");
+    let out = Command::new(env!("CARGO_BIN_EXE_multibounce"))
+        .args(["tables", "--resolution", "8"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["energy_ggx.csv", "energy_beckmann.csv"] {
+        assert!(dir.join("multibounce-tables").join(f).exists(), "{f} missing");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -264,10 +398,15 @@ fn a_render_can_be_extended_from_its_state() {
 }
 
 #[test]
-fn quick_report_runs_and_writes_finite_numbers() {
-    let dir = temp_dir("report");
-    let out = multibounce(&["report", "--quick", "--out", dir.to_str().unwrap()]);
+fn quick_report_runs_and_writes_finite_numbers_into_its_own_folder() {
+    // Run from an empty folder without --out: everything lands in multibounce-report/,
+    // so a report run from the repository root leaves the tracked docs alone.
+    let cwd = temp_dir("report");
+    let out = Command::new(env!("CARGO_BIN_EXE_multibounce")).args(["report", "--quick"]).current_dir(&cwd).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let entries: Vec<_> = std::fs::read_dir(&cwd).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(entries, vec![std::ffi::OsString::from("multibounce-report")], "the report wrote elsewhere");
+    let dir = cwd.join("multibounce-report");
     let md = std::fs::read_to_string(dir.join("RESULTS.md")).unwrap();
     for section in ["## Efficiency", "## Equal-time renders", "## MIS pdf", "## Cost of eval and sample"] {
         assert!(md.contains(section), "missing {section}");
@@ -276,7 +415,7 @@ fn quick_report_runs_and_writes_finite_numbers() {
     for f in ["efficiency.csv", "efficiency.json", "paper_crops.png", "mis_crops.png", "value_vs_alpha.png"] {
         assert!(dir.join("results").join(f).exists(), "missing {f}");
     }
-    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&cwd).ok();
 }
 
 #[test]

@@ -304,3 +304,37 @@ fn the_sobol_sampler_is_unbiased_and_less_noisy_at_equal_spp() {
     assert!((mi - ms).abs() < 5.0 * (si * si + ss * ss).sqrt() + 1e-4, "independent {mi} +- {si}, sobol {ms} +- {ss}");
     assert!(vs < vi, "sobol per-pixel variance {vs} against independent {vi}");
 }
+
+/// What pbrt-v4 files name and we render differently is said, with its line: an unclosed
+/// `AttributeBegin`, a sampler we replace, a filter we lack; pbrt-v4's defaults (gaussian
+/// filter, a low-discrepancy sampler) apply when the file names none.
+#[test]
+fn scene_files_get_pbrt_defaults_and_warnings_for_what_differs() {
+    let loaded = pbrt::parse(
+        "Sampler \"halton\"\nPixelFilter \"sinc\"\nWorldBegin\nLightSource \"infinite\"\nAttributeBegin\n",
+        "t.pbrt",
+        Path::new("tests/data"),
+    )
+    .unwrap();
+    let all = loaded.warnings.join("\n");
+    for needle in ["t.pbrt:1: sampler \"halton\"", "t.pbrt:2: pixel filter \"sinc\"", "AttributeBegin without AttributeEnd"] {
+        assert!(all.contains(needle), "missing '{needle}' in:\n{all}");
+    }
+    let plain = pbrt::parse("WorldBegin\nLightSource \"infinite\"\n", "t.pbrt", Path::new("tests/data")).unwrap();
+    assert_eq!(plain.scene.filter.kind(), FilterKind::with_defaults("gaussian").unwrap());
+    assert_eq!(plain.scene.sampler, PixelSampler::Sobol);
+    assert!(plain.warnings.iter().all(|w| !w.contains("AttributeBegin")));
+    let custom = pbrt::parse(
+        "PixelFilter \"gaussian\" \"float sigma\" 0.7 \"float xradius\" 2\nWorldBegin\n",
+        "t.pbrt",
+        Path::new("tests/data"),
+    )
+    .unwrap();
+    assert_eq!(
+        custom.scene.filter.kind(),
+        FilterKind::Gaussian { radius: glam::Vec2::new(2.0, 1.5), sigma: 0.7 },
+        "pbrt-v4's parameter names"
+    );
+    let bad = pbrt::parse("PixelFilter \"box\" \"float xradius\" -1\nWorldBegin\n", "t.pbrt", Path::new("tests/data"));
+    assert!(bad.err().unwrap().to_string().starts_with("t.pbrt:1: "));
+}
