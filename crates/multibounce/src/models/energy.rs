@@ -2,8 +2,8 @@
 //! `E_avg(alpha) = 2 int E(mu) mu dmu`, for the energy-compensation models.
 //!
 //! The tables are computed by this crate from its own `single` model ([`compute_albedo`]),
-//! written by `multibounce tables` to `crates/multibounce/data/energy_{ggx,beckmann}.csv`
-//! and compiled in. A test regenerates entries and compares.
+//! written by `scripts/tables.sh` (`multibounce tables --out crates/multibounce/data`) to
+//! `crates/multibounce/data/energy_{ggx,beckmann}.csv` and compiled in. A test regenerates entries and compares.
 //!
 //! Grid: `alpha_i = 2^(-8 + 10 i / 63)` (1/256 to 4, log-spaced), `mu_j = j / 31` (the
 //! `mu = 0` column is computed at `mu = 1e-4`). Lookups interpolate bilinearly in
