@@ -10,6 +10,7 @@ use glam::Vec3;
 use multibounce::models::{MisPdf, Options};
 use multibounce::sampling::{stream, uniform};
 use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
+use multibounce_render::PixelSampler;
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{RenderSettings, luminance, render};
@@ -71,8 +72,22 @@ fn shoot(
     budget: Option<f64>,
     seed: u64,
 ) -> Result<(Image, u32, f64), String> {
+    shoot_with(scene, c, res, spp, budget, seed, PixelSampler::Independent)
+}
+
+/// [`shoot`] with the given pixel sampler.
+fn shoot_with(
+    scene: &str,
+    c: &ModelChoice,
+    res: (u32, u32),
+    spp: u32,
+    budget: Option<f64>,
+    seed: u64,
+    sampler: PixelSampler,
+) -> Result<(Image, u32, f64), String> {
     let mut s = builtin::scene(scene, c, None)?;
     (s.width, s.height) = res;
+    s.sampler = sampler;
     let settings = RenderSettings { spp, time: budget.map(Duration::from_secs_f64), seed, max_depth: s.max_depth };
     let (acc, stats) = render(&s, &settings, &|_| {}, &AtomicBool::new(false));
     Ok((Image { width: res.0, height: res.1, pixels: acc.image() }, acc.passes, stats.wall_seconds))
@@ -119,7 +134,7 @@ fn equal_time(
     out: &Path,
     stem: &str,
     md: &mut String,
-) -> Result<Vec<EqualTime>, String> {
+) -> Result<(Vec<EqualTime>, Reference), String> {
     // Two independent references: their mean is the reference, and a quarter of their MSE
     // to each other is its own variance, subtracted from every MSE below (the expected
     // squared error of an image against a noisy reference is the sum of both variances).
@@ -131,6 +146,7 @@ fn equal_time(
         height: r1.height,
         pixels: r1.pixels.iter().zip(&r2.pixels).map(|(a, b)| 0.5 * (*a + *b)).collect(),
     };
+    let reference_out = Reference { image: refimg.clone(), noise: reference_noise };
     let _ = writeln!(
         md,
         "Reference: the mean of two independent `{}` renders of {ref_spp} spp ({:.0} s); {}x{} pixels; its own noise ({reference_noise:.2e}, a quarter of the two renders' MSE to each other) is subtracted from every MSE. Every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats.\n",
@@ -196,7 +212,67 @@ fn equal_time(
         strip.file_name().map(|f| format!("results/{}", f.to_string_lossy())).unwrap_or_default(),
         names.join(", ")
     );
-    Ok(results)
+    Ok((results, reference_out))
+}
+
+/// A converged image and its own noise (the expected MSE of the image to the truth).
+struct Reference {
+    image: Image,
+    noise: f64,
+}
+
+/// Independent against Sobol' sample values at equal spp (the MSE of each, over the
+/// repeats, against `reference`), and at equal time when `budget` is given. Appends one
+/// table row per spp count and returns the MSE ratios sobol / independent.
+#[allow(clippy::too_many_arguments)]
+fn samplers(
+    scene: &str,
+    c: &ModelChoice,
+    reference: &Reference,
+    spps: &[u32],
+    budget: Option<f64>,
+    z: &Sizes,
+    seed: u64,
+    md: &mut String,
+) -> Result<Vec<f64>, String> {
+    let mut ratios = Vec::new();
+    let runs: Vec<(String, u32, Option<f64>)> = spps
+        .iter()
+        .map(|n| (format!("{n} spp"), *n, None))
+        .chain(budget.map(|b| (format!("equal time, {b:.1} s"), 1_000_000, Some(b))))
+        .collect();
+    for (what, spp, time) in runs {
+        let mut mse = [Vec::new(), Vec::new()];
+        let mut reached = [0u32; 2];
+        for r in 0..z.repeats {
+            for (k, sampler) in [PixelSampler::Independent, PixelSampler::Sobol].into_iter().enumerate() {
+                let (img, n, _) = shoot_with(scene, c, z.resolution, spp, time, seed + 31 * r as u64, sampler)?;
+                let e = image_io::metrics(&img, &reference.image)?.0 - reference.noise;
+                if !e.is_finite() {
+                    return Err(format!("{scene} {sampler}: MSE is not finite"));
+                }
+                mse[k].push(e);
+                reached[k] += n;
+            }
+        }
+        let (i, s) = (spread(&mse[0]), spread(&mse[1]));
+        let reps = z.repeats as f64;
+        let _ = writeln!(
+            md,
+            "| {scene} | {what} | {:.0} / {:.0} | {:.3e} [{:.3e}, {:.3e}] | {:.3e} [{:.3e}, {:.3e}] | {:.2} |",
+            f64::from(reached[0]) / reps,
+            f64::from(reached[1]) / reps,
+            i.0,
+            i.1,
+            i.2,
+            s.0,
+            s.1,
+            s.2,
+            s.0 / i.0
+        );
+        ratios.push(s.0 / i.0);
+    }
+    Ok(ratios)
 }
 
 /// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
@@ -312,13 +388,15 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let variants = render_variants()?;
     let heitz = variants.first().map(|v| v.1.clone()).ok_or("no render variants")?;
     let mut ratios = Vec::new();
+    let mut references = Vec::new();
     for (scene, title) in [
         ("paper", "silver, GGX alpha 1 (`paper` scene, the setting of the paper's equal-time figure)"),
-        ("spheres", "gold spheres alpha 0.1 to 1.5 (`spheres`, the default scene)"),
+        ("spheres", "gold spheres alpha 0.2 to 1.5 (`spheres`, the default scene)"),
     ] {
         eprintln!("report: equal-time renders of {scene}");
         let _ = writeln!(md, "## Equal-time renders: {title}\n");
-        let r = equal_time(scene, &heitz, &variants, &z, a.seed, &results, scene, &mut md)?;
+        let (r, reference) = equal_time(scene, &heitz, &variants, &z, a.seed, &results, scene, &mut md)?;
+        references.push((scene, reference));
         let mse_of = |l: &str| r.iter().find(|p| p.label == l).map_or(f64::NAN, |p| p.mse.0);
         let _ = writeln!(
             md,
@@ -340,14 +418,46 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         ("cui2023, H-function pdf".to_string(), choice(&cui)),
         ("cui2023, single + Lambert pdf".to_string(), choice(&lambert)),
     ];
-    let mis = equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
+    let (mis, mis_reference) = equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
+    references.push(("mis", mis_reference));
     let _ = writeln!(
         md,
         "MSE ratio H-function / Lambert: {:.3} (below 1: the paper's pdf lowers the noise).\n",
         mis[0].mse.0 / mis[1].mse.0
     );
 
-    // 4. Costs.
+    // 4. Pixel samplers.
+    eprintln!("report: pixel samplers");
+    let spps: &[u32] = if a.quick { &[2, 4] } else { &[4, 16, 64] };
+    let _ = writeln!(
+        md,
+        "## Pixel samplers: independent against Sobol' (`--pixel-sampler sobol`)
+
+`cui2023` (default settings) on each built-in scene at {}x{}, against the references above (their noise subtracted), {} seeds each, the two samplers interleaved; the `spheres` scene also at equal time ({:.1} s). MSE is the mean over the seeds, smallest and largest in brackets.
+
+| scene | spp | spp reached (independent / sobol) | independent MSE | sobol MSE | sobol / independent |
+|---|---|---|---|---|---|",
+        z.resolution.0,
+        z.resolution.1,
+        z.repeats,
+        z.budget
+    );
+    let mut sobol_ratios = Vec::new();
+    for (scene, reference) in &references {
+        let budget = (*scene == "spheres").then_some(z.budget);
+        let r = samplers(scene, &choice(&cui), reference, spps, budget, &z, a.seed + 13, &mut md)?;
+        sobol_ratios.push((scene.to_string(), r));
+    }
+    let equal_time_ratio = sobol_ratios.iter().find(|s| s.0 == "spheres").and_then(|s| s.1.last().copied());
+    let _ = writeln!(
+        md,
+        "
+The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' points help most where the first bounces carry the noise (the pixel and the first light and BSDF choices take them; the stochastic walks inside a BSDF keep their own independent stream).
+",
+        equal_time_ratio.unwrap_or(f64::NAN)
+    );
+
+    // 5. Costs.
     eprintln!("report: costs");
     let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
     let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;
