@@ -28,7 +28,12 @@ pub struct ColourBar {
 
 /// Writes `panels` side by side, each under its label, with `bar` below when given.
 /// Errors when the text cannot be drawn (no font): the caller falls back to the plain image.
-pub fn write_png(out: &Path, panels: &[(&Image, String)], exposure: f32, bar: Option<&ColourBar>) -> Result<(), String> {
+pub fn write_png(
+    out: &Path,
+    panels: &[(&Image, String)],
+    exposure: f32,
+    bar: Option<&ColourBar>,
+) -> Result<(), String> {
     let width: u32 = panels.iter().map(|(img, _)| img.width).sum();
     let height = LABEL + panels.iter().map(|(img, _)| img.height).max().unwrap_or(0) + bar.map_or(0, |_| BAR);
     let (w, h) = (width as usize, height as usize);

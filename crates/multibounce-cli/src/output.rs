@@ -36,7 +36,11 @@ pub fn check_files<'a>(paths: impl IntoIterator<Item = &'a PathBuf>, extensions:
         if !extensions.is_empty() {
             let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
             if !extensions.contains(&ext.as_str()) {
-                return Err(format!("cannot write {}: expected a file ending in .{}", p.display(), extensions.join(", .")));
+                return Err(format!(
+                    "cannot write {}: expected a file ending in .{}",
+                    p.display(),
+                    extensions.join(", .")
+                ));
             }
         }
         let dir = folder_of(p);
@@ -51,6 +55,7 @@ pub fn check_files<'a>(paths: impl IntoIterator<Item = &'a PathBuf>, extensions:
 /// Creates the output folder `dir` (and its parents) and checks that files can be
 /// written there.
 pub fn prepare_folder(dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the folder {}: {}", dir.display(), describe(&e)))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create the folder {}: {}", dir.display(), describe(&e)))?;
     probe(dir, dir)
 }

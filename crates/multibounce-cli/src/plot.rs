@@ -70,7 +70,9 @@ fn draw(
         chart.draw_series(LineSeries::new(line.iter().copied(), st.colour.stroke_width(st.width)))?;
         match st.marker {
             Marker::Circle => chart.draw_series(line.iter().map(|p| Circle::new(*p, 3, st.colour.filled())))?,
-            Marker::Triangle => chart.draw_series(line.iter().map(|p| TriangleMarker::new(*p, 3, st.colour.filled())))?,
+            Marker::Triangle => {
+                chart.draw_series(line.iter().map(|p| TriangleMarker::new(*p, 3, st.colour.filled())))?
+            }
             Marker::Cross => chart.draw_series(line.iter().map(|p| Cross::new(*p, 4, st.colour.stroke_width(2))))?,
         };
     }

@@ -5,10 +5,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Microfacet};
-use multibounce_cli::output::check_files;
 use multibounce_cli::material::{
     ModelList, ModelOptions, parse_count, parse_distribution, parse_max_order, parse_model, parse_models,
 };
+use multibounce_cli::output::check_files;
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::image_io::{self, Image};
 use multibounce_render::{Conductor, Filter, FilterKind, PixelSampler, RenderSettings, Scene, Stats, pbrt};
@@ -175,7 +175,11 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
                 let kind = model.unwrap_or(c.model);
                 // The scene file's `uncorrelated` stays unless the model does not take it.
                 let file = c.options.for_model(kind);
-                Conductor::new(kind, params, Options { uncorrelated: options.uncorrelated || file.uncorrelated, ..options })
+                Conductor::new(
+                    kind,
+                    params,
+                    Options { uncorrelated: options.uncorrelated || file.uncorrelated, ..options },
+                )
             })
             .map_err(|e| e.to_string())?;
     }

@@ -418,7 +418,8 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         ("cui2023, H-function pdf".to_string(), choice(&cui)),
         ("cui2023, single + Lambert pdf".to_string(), choice(&lambert)),
     ];
-    let (mis, mis_reference) = equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
+    let (mis, mis_reference) =
+        equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
     references.push(("mis", mis_reference));
     let _ = writeln!(
         md,

@@ -31,7 +31,10 @@ fn bad_arguments_exit_2_with_clap_naming_the_value_on_the_first_line() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         let first = err.lines().next().unwrap_or("");
-        assert!(first.starts_with("error: ") && first.contains(bad), "{args:?}: first line does not name '{bad}': {err}");
+        assert!(
+            first.starts_with("error: ") && first.contains(bad),
+            "{args:?}: first line does not name '{bad}': {err}"
+        );
         assert!(err.contains("--help"), "{args:?}: clap's hint is missing: {err}");
         assert!(!err.contains("panicked") && !err.contains("backtrace"), "{args:?}: {err}");
     }
@@ -402,7 +405,8 @@ fn quick_report_runs_and_writes_finite_numbers_into_its_own_folder() {
     // Run from an empty folder without --out: everything lands in multibounce-report/,
     // so a report run from the repository root leaves the tracked docs alone.
     let cwd = temp_dir("report");
-    let out = Command::new(env!("CARGO_BIN_EXE_multibounce")).args(["report", "--quick"]).current_dir(&cwd).output().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_multibounce")).args(["report", "--quick"]).current_dir(&cwd).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let entries: Vec<_> = std::fs::read_dir(&cwd).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(entries, vec![std::ffi::OsString::from("multibounce-report")], "the report wrote elsewhere");

@@ -123,7 +123,11 @@ enum Axis {
     Tent(f32),
     /// Cumulative masses of `|f|` over `BINS` equal bins of `[-r, r]`, and the ratio of
     /// the total mass of `|f|` to the signed integral of `f`.
-    Table { r: f32, cdf: Vec<f64>, abs_over_signed: f64 },
+    Table {
+        r: f32,
+        cdf: Vec<f64>,
+        abs_over_signed: f64,
+    },
 }
 
 /// A validated filter ready to sample.
@@ -152,7 +156,9 @@ impl Filter {
             FilterKind::Gaussian { sigma, .. } if !(sigma > 0.0 && sigma <= 16.0) => {
                 return Err(format!("gaussian filter sigma {sigma}: expected pixels in (0, 16]"));
             }
-            FilterKind::Mitchell { b, c, .. } if !(b.is_finite() && c.is_finite() && b.abs() <= 4.0 && c.abs() <= 4.0) => {
+            FilterKind::Mitchell { b, c, .. }
+                if !(b.is_finite() && c.is_finite() && b.abs() <= 4.0 && c.abs() <= 4.0) =>
+            {
                 return Err(format!("mitchell filter B {b}, C {c}: expected numbers in [-4, 4]"));
             }
             _ => {}
@@ -270,7 +276,11 @@ mod tests {
             }
             let mean = sum / f64::from(n);
             let sd = (sum_sq / f64::from(n) - mean * mean).max(0.0).sqrt();
-            assert!((mean - 1.0).abs() < 5.0 * sd / f64::from(n).sqrt() + 2e-3, "{}: mean weight {mean}", f.kind().name());
+            assert!(
+                (mean - 1.0).abs() < 5.0 * sd / f64::from(n).sqrt() + 2e-3,
+                "{}: mean weight {mean}",
+                f.kind().name()
+            );
         }
     }
 

@@ -267,7 +267,8 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     let mut smp = PathSamples::new(scene.sampler, &mut rng, pass, splitmix(s.seed ^ PIXEL_SEED) ^ pixel);
     let (offset, weight) = scene.filter.sample(smp.get2d());
     let (fx, fy) = (x as f32 + 0.5 + offset.x, y as f32 + 0.5 + offset.y);
-    let radiance = trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, timed);
+    let radiance =
+        trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, timed);
     radiance.max(Rgb::ZERO) * weight
 }
 

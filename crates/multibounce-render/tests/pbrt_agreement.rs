@@ -200,7 +200,8 @@ Shape "trianglemesh" "point3 P" [-100 -100 0 100 -100 0 100 100 0 -100 100 0] "i
 /// edge. Filters' formulas are integrated here by the midpoint rule.
 #[test]
 fn an_edge_has_each_filters_footprint() {
-    let filters: [(&str, Box<dyn Fn(f64) -> f64>, f64); 3] = [
+    type Profile = Box<dyn Fn(f64) -> f64>;
+    let filters: [(&str, Profile, f64); 3] = [
         ("box", Box::new(|x: f64| if x.abs() <= 0.5 { 1.0 } else { 0.0 }), 0.5),
         (
             "gaussian",
@@ -234,12 +235,9 @@ Shape "trianglemesh" "point3 P" [0 -100 10  100 -100 10  100 100 10  0 100 10] "
         for i in 0..16usize {
             // The edge is at film x = 8; the pixel centre at i + 0.5.
             let d = 8.0 - (i as f64 + 0.5);
-            let left: f64 = (0..m)
-                .map(|k| -r + 2.0 * r * (k as f64 + 0.5) / m as f64)
-                .filter(|x| *x < d)
-                .map(|x| f(x))
-                .sum::<f64>()
-                / total;
+            let left: f64 =
+                (0..m).map(|k| -r + 2.0 * r * (k as f64 + 0.5) / m as f64).filter(|x| *x < d).map(f).sum::<f64>()
+                    / total;
             let got = 0.5 * f64::from(img[i].x + img[16 + i].x);
             // Binomial noise of 2 n samples, and the midpoint rule's 1e-4.
             let se = (left * (1.0 - left) / (2.0 * f64::from(n))).sqrt();
@@ -283,7 +281,9 @@ fn the_sobol_sampler_is_unbiased_and_less_noisy_at_equal_spp() {
         // The spread of 16 seeds' pixel means measures each sampler's error honestly
         // (the passes of a Sobol' pixel are not independent).
         let renders: Vec<Vec<f32>> = (0..16)
-            .map(|seed| run(&scene, 64, 3, 100 + seed).image().iter().map(|c| multibounce_render::luminance(*c)).collect())
+            .map(|seed| {
+                run(&scene, 64, 3, 100 + seed).image().iter().map(|c| multibounce_render::luminance(*c)).collect()
+            })
             .collect();
         let pixel_mse: f64 = sphere
             .iter()
@@ -294,8 +294,10 @@ fn the_sobol_sampler_is_unbiased_and_less_noisy_at_equal_spp() {
             })
             .sum::<f64>()
             / sphere.len() as f64;
-        let mean: Vec<f64> =
-            renders.iter().map(|r| sphere.iter().map(|&i| f64::from(r[i])).sum::<f64>() / sphere.len() as f64).collect();
+        let mean: Vec<f64> = renders
+            .iter()
+            .map(|r| sphere.iter().map(|&i| f64::from(r[i])).sum::<f64>() / sphere.len() as f64)
+            .collect();
         let m = mean.iter().sum::<f64>() / 16.0;
         let se = (mean.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 15.0 / 16.0).sqrt();
         means.push((m, se, pixel_mse));
@@ -317,7 +319,9 @@ fn scene_files_get_pbrt_defaults_and_warnings_for_what_differs() {
     )
     .unwrap();
     let all = loaded.warnings.join("\n");
-    for needle in ["t.pbrt:1: sampler \"halton\"", "t.pbrt:2: pixel filter \"sinc\"", "AttributeBegin without AttributeEnd"] {
+    for needle in
+        ["t.pbrt:1: sampler \"halton\"", "t.pbrt:2: pixel filter \"sinc\"", "AttributeBegin without AttributeEnd"]
+    {
         assert!(all.contains(needle), "missing '{needle}' in:\n{all}");
     }
     let plain = pbrt::parse("WorldBegin\nLightSource \"infinite\"\n", "t.pbrt", Path::new("tests/data")).unwrap();

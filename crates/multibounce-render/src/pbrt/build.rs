@@ -3,11 +3,11 @@
 use super::params::{ParamList, named_metal, rgb_param};
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State, run};
+use crate::filter::{Filter, FilterKind};
 use crate::geometry::Primitive;
 use crate::image_io;
-use crate::scene::{Conductor, Environment, Light, Material, Object};
-use crate::filter::{Filter, FilterKind};
 use crate::sampler::PixelSampler;
+use crate::scene::{Conductor, Environment, Light, Material, Object};
 use glam::{Mat4, Vec2, Vec3};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
@@ -215,8 +215,7 @@ pub(super) fn directive_do(
                     PixelSampler::Sobol
                 }
                 other => {
-                    st.warnings
-                        .push(format!("{}:{line}: sampler \"{other}\" is not known; using sobol", ctx.file));
+                    st.warnings.push(format!("{}:{line}: sampler \"{other}\" is not known; using sobol", ctx.file));
                     PixelSampler::Sobol
                 }
             };
@@ -249,7 +248,8 @@ pub(super) fn directive_do(
                 }
             };
             let r = base.radius();
-            let radius = Vec2::new(p.float("xradius", r.x.into(), ctx)? as f32, p.float("yradius", r.y.into(), ctx)? as f32);
+            let radius =
+                Vec2::new(p.float("xradius", r.x.into(), ctx)? as f32, p.float("yradius", r.y.into(), ctx)? as f32);
             let kind = match base.with_radius(radius) {
                 FilterKind::Gaussian { radius, sigma } => {
                     FilterKind::Gaussian { radius, sigma: p.float("sigma", sigma.into(), ctx)? as f32 }

@@ -150,7 +150,11 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         max_depth: 5,
         filename: None,
         // pbrt-v4's defaults: a gaussian filter and the zsobol sampler.
-        filter: FilterKind::with_defaults("gaussian").map_err(|e| SceneError { file: file.into(), line: 0, message: e })?,
+        filter: FilterKind::with_defaults("gaussian").map_err(|e| SceneError {
+            file: file.into(),
+            line: 0,
+            message: e,
+        })?,
         sampler: PixelSampler::Sobol,
         default_model_conductors: 0,
         attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None },
@@ -170,10 +174,8 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         return Err(ctx.err(text.lines().count().max(1), "no WorldBegin: the file describes no scene".into()));
     }
     if !st.stack.is_empty() {
-        st.warnings.push(format!(
-            "{file}: {} AttributeBegin without AttributeEnd at the end of the file",
-            st.stack.len()
-        ));
+        st.warnings
+            .push(format!("{file}: {} AttributeBegin without AttributeEnd at the end of the file", st.stack.len()));
     }
     if !st.camera_seen {
         st.warnings.push(format!("{file}: no Camera directive; using a 90-degree perspective camera at the origin"));
