@@ -157,6 +157,22 @@ pub fn read(path: &Path) -> Result<Image, String> {
     }
 }
 
+/// Reads an image for use as a texture or environment: EXR and PFM as linear values, PNG
+/// and TGA decoded from sRGB.
+pub fn read_texture(path: &Path) -> Result<Image, String> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    if ext != "png" && ext != "tga" {
+        return read(path);
+    }
+    let img = image::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?.to_rgb8();
+    let linear = |v: u8| {
+        let c = f32::from(v) / 255.0;
+        if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    };
+    let pixels = img.pixels().map(|p| Vec3::new(linear(p[0]), linear(p[1]), linear(p[2]))).collect();
+    Ok(Image { width: img.width(), height: img.height(), pixels })
+}
+
 fn read_pfm(path: &Path) -> Result<Image, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let bad = |why: &str| format!("{} is not a valid PFM file: {why}", path.display());

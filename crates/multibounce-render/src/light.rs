@@ -4,7 +4,7 @@
 //!
 //! | light | sampled | density |
 //! |-------|---------|---------|
-//! | point, distant | the one direction | delta (no MIS) |
+//! | point, spot, distant | the one direction | delta (no MIS) |
 //! | sphere seen from outside | uniform in the cone it subtends | `1 / (2 pi (1 - cos theta_max))` |
 //! | triangle, sphere from inside | uniform by area | `dist^2 / (cos area)` |
 //! | environment | cosine about the shading normal | `cos / pi` |
@@ -86,13 +86,22 @@ pub(crate) fn sample_light_point(prim: &Primitive, p: Vec3, u1: f32, u2: f32) ->
     (q, (q - *center).normalize())
 }
 
+/// Hermite smoothstep of `x` between `a` and `b` (pbrt-v4's spot-light falloff).
+fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
+    if a == b {
+        return if x < a { 0.0 } else { 1.0 };
+    }
+    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// Emitted radiance of the area light `object` towards a ray travelling along `d` that
 /// hits it at a point of geometric normal `ng`.
 #[must_use]
 pub fn emitted(scene: &Scene, object: u32, ng: Vec3, d: Vec3) -> Option<Rgb> {
     let o = &scene.objects[object as usize];
     let e = o.emission?;
-    (o.two_sided || d.dot(ng) < 0.0).then_some(e)
+    (o.two_sided || (d.dot(ng) < 0.0) != o.reverse).then_some(e)
 }
 
 /// Density (per unit solid angle, with the choice among the scene's lights) with which
@@ -135,6 +144,18 @@ impl Light {
                     dir: d / dist,
                     dist: dist * 0.999,
                     li_over_pdf: *intensity / (dist * dist) * n,
+                    pdf: None,
+                })
+            }
+            Light::Spot { position, axis, cos_total, cos_start, intensity } => {
+                let d = *position - origin;
+                let dist = d.length();
+                let dir = d / dist;
+                let falloff = smoothstep(*cos_total, *cos_start, (-dir).dot(*axis));
+                (falloff > 0.0).then(|| LightSample {
+                    dir,
+                    dist: dist * 0.999,
+                    li_over_pdf: *intensity * (falloff / (dist * dist) * n),
                     pdf: None,
                 })
             }

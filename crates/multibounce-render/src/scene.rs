@@ -168,6 +168,15 @@ pub enum Light {
         position: Vec3,
         intensity: Rgb,
     },
+    /// pbrt-v4's spot light: a point light whose intensity falls off from `cos_start` to
+    /// zero at `cos_total` (smoothstep in the cosine) about `axis` (unit, away from it).
+    Spot {
+        position: Vec3,
+        axis: Vec3,
+        cos_total: f32,
+        cos_start: f32,
+        intensity: Rgb,
+    },
     /// Parallel light arriving from direction `to_light` (unit).
     Distant {
         to_light: Vec3,
@@ -184,9 +193,11 @@ pub enum Light {
 #[derive(Clone, Debug)]
 pub struct Object {
     pub material: u32,
-    /// Emitted radiance (area light) on the side the normal faces (both if `two_sided`).
+    /// Emitted radiance (area light) on the side the normal faces (both if `two_sided`;
+    /// the other side if `reverse`, pbrt's `ReverseOrientation`).
     pub emission: Option<Rgb>,
     pub two_sided: bool,
+    pub reverse: bool,
 }
 
 /// Everything the integrator needs.

@@ -139,8 +139,8 @@ fn the_example_scene_file_parses_with_warnings_for_what_it_skips() {
     let s = &loaded.scene;
     assert_eq!((s.width, s.height, s.spp, s.max_depth), (96, 64, 4, 6));
     assert_eq!(s.filename.as_deref(), Some("all.exr"));
-    // floor (2) + 3 spheres + ply quad (2)
-    assert_eq!(s.primitives.len(), 7);
+    // floor (2) + 3 spheres + ply quad (2) + the disk's triangles (128 segments)
+    assert!((7 + 128..7 + 260).contains(&s.primitives.len()), "{} primitives", s.primitives.len());
     // point, distant, 2 area triangles, infinite
     assert_eq!(s.lights.len(), 5);
     let w = loaded.warnings.join("\n");

@@ -1,6 +1,7 @@
 //! Scene building: directives, materials, shapes and lights into the scene under construction.
 
-use super::params::{ParamList, named_metal, rgb_param};
+use super::ObjectDef;
+use super::params::{ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_value};
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State, run};
 use crate::filter::{Filter, FilterKind};
@@ -23,29 +24,24 @@ pub(super) fn make_material(
 ) -> Result<Material, SceneError> {
     match kind {
         "conductor" => {
-            let spectral =
-                |key: &str| p.get(key).and_then(|q| (q.ty == "spectrum").then(|| q.strs.first().cloned()).flatten());
-            let fresnel = match (spectral("eta"), spectral("k")) {
-                (Some(eta), Some(_k)) => match named_metal(&eta) {
-                    Some(f) => f,
-                    None => {
-                        st.warnings.push(format!("{}:{line}: spectrum '{eta}' is not known; using metal-Cu", ctx.file));
-                        Fresnel::preset("Cu").map_err(|e| ctx.err(line, e.to_string()))?
-                    }
-                },
-                _ => {
-                    let eta = rgb_param(p, "eta", ctx, st)?;
-                    let k = rgb_param(p, "k", ctx, st)?;
-                    match (eta, k) {
-                        (Some(eta), Some(k)) => Fresnel::conductor(eta, k).map_err(|e| ctx.err(line, e.to_string()))?,
-                        (None, None) => Fresnel::preset("Cu").map_err(|e| ctx.err(line, e.to_string()))?, // pbrt's default
-                        _ => return Err(ctx.err(line, "conductor: give both eta and k".into())),
-                    }
+            // eta and k: spectra (named, .spd files, inline pairs) or RGB; pbrt's default
+            // is copper.
+            let copper = |part: &str| named_spectrum(&format!("metal-Cu-{part}")).unwrap_or(Rgb::ONE);
+            let value = |key: &str, st: &mut State| -> Result<Option<Rgb>, SceneError> {
+                match spectrum_param(p, key, (copper(key), "copper's"), ctx, st)? {
+                    Some(v) => Ok(Some(v)),
+                    None => rgb_param(p, key, ctx, st),
                 }
             };
-            let rough = p.float("roughness", 0.0, ctx)?;
-            let u = p.float("uroughness", rough, ctx)?;
-            let v = p.float("vroughness", rough, ctx)?;
+            let (eta, k) = (value("eta", st)?, value("k", st)?);
+            let fresnel = match (eta, k) {
+                (Some(eta), Some(k)) => Fresnel::conductor(eta, k).map_err(|e| ctx.err(line, e.to_string()))?,
+                (None, None) => Fresnel::preset("Cu").map_err(|e| ctx.err(line, e.to_string()))?,
+                _ => return Err(ctx.err(line, "conductor: give both eta and k".into())),
+            };
+            let rough = float_or_texture(p, "roughness", 0.0, ctx, st)?;
+            let u = float_or_texture(p, "uroughness", rough, ctx, st)?;
+            let v = float_or_texture(p, "vroughness", rough, ctx, st)?;
             let remap = p.bool("remaproughness", true);
             let to_alpha = |r: f64| -> f32 { if remap { r.max(0.0).sqrt() as f32 } else { r as f32 } };
             let (mut ax, mut ay) = (to_alpha(u), to_alpha(v));
@@ -86,12 +82,15 @@ pub(super) fn make_material(
         }
         "diffuse" => Ok(Material::diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
         "dielectric" => {
-            let eta = p.float("eta", 1.5, ctx)?;
-            let r = p.float("roughness", 0.0, ctx)?.max(p.float("uroughness", 0.0, ctx)?).max(p.float(
-                "vroughness",
-                0.0,
-                ctx,
-            )?);
+            // A spectral eta (a named glass, a file, pairs) is rendered at 550 nm: one
+            // refractive index for every channel (no dispersion).
+            let eta = match spectrum_param(p, "eta", (Rgb::splat(1.5), "1.5"), ctx, st)? {
+                Some(v) => f64::from(v.y),
+                None => p.float("eta", 1.5, ctx)?,
+            };
+            let r = float_or_texture(p, "roughness", 0.0, ctx, st)?
+                .max(float_or_texture(p, "uroughness", 0.0, ctx, st)?)
+                .max(float_or_texture(p, "vroughness", 0.0, ctx, st)?);
             let _ = p.bool("remaproughness", true);
             if r > 0.0 {
                 st.warnings.push(format!("{}:{line}: rough dielectric is rendered smooth", ctx.file));
@@ -113,18 +112,51 @@ pub(super) fn make_material(
 
 pub(super) fn add_prim(st: &mut State, prim: Primitive) {
     let a = &st.attrs;
-    st.prims.push(prim);
-    st.objects.push(Object {
+    let object = Object {
         material: a.material,
         emission: a.area_light.map(|l| l.0),
         two_sided: a.area_light.is_some_and(|l| l.1),
-    });
+        reverse: a.reverse,
+    };
+    // Inside ObjectBegin the shape joins the definition, not the scene.
+    let (prims, objects) = match &mut st.defining {
+        Some((_, def)) => (&mut def.prims, &mut def.objects),
+        None => (&mut st.prims, &mut st.objects),
+    };
+    prims.push(prim);
+    objects.push(object);
+}
+
+/// `prim` moved by `m` (a sphere keeps its roundness: its radius scales by the mean axis
+/// scale).
+fn transform_prim(prim: &Primitive, m: Mat4) -> Primitive {
+    match prim {
+        Primitive::Sphere { center, radius } => {
+            let scale =
+                (m.x_axis.truncate().length() + m.y_axis.truncate().length() + m.z_axis.truncate().length()) / 3.0;
+            Primitive::Sphere { center: m.transform_point3(*center), radius: radius * scale }
+        }
+        Primitive::Triangle { p, n } => {
+            let nm = m.inverse().transpose();
+            Primitive::Triangle {
+                p: p.map(|q| m.transform_point3(q)),
+                n: n.map(|ns| ns.map(|v| nm.transform_vector3(v).normalize())),
+            }
+        }
+    }
+}
+
+/// Says once per file that `feature` is ignored.
+fn warn_once(st: &mut State, key: &'static str, message: String) {
+    if st.warned.insert(key) {
+        st.warnings.push(message);
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
 pub(super) fn directive_do(
     d: &str,
-    kind: Option<&str>,
+    names: &[String],
     nums: &[f64],
     p: &ParamList,
     line: usize,
@@ -138,7 +170,13 @@ pub(super) fn directive_do(
         }
         Ok(nums.iter().map(|v| *v as f32).collect())
     };
-    let kind_s = kind.unwrap_or("");
+    let kind_s = names.first().map_or("", String::as_str);
+    let transform =
+        matches!(d, "Translate" | "Scale" | "Rotate" | "Transform" | "ConcatTransform" | "LookAt" | "Identity");
+    if transform && st.end_time_only {
+        // Motion blur is not rendered: the end-time transform is dropped.
+        return Ok(());
+    }
     match d {
         "LookAt" => {
             let v = need(9)?;
@@ -312,6 +350,28 @@ pub(super) fn directive_do(
                     let from = p.vec3("from", ctx)?.unwrap_or(Vec3::ZERO);
                     st.lights.push(Light::Point { position: st.attrs.ctm.transform_point3(from), intensity: i });
                 }
+                "spot" => {
+                    let i = rgb_param(p, "I", ctx, st)?.unwrap_or(Rgb::ONE) * scale;
+                    let from = p.vec3("from", ctx)?.unwrap_or(Vec3::ZERO);
+                    let to = p.vec3("to", ctx)?.unwrap_or(Vec3::Z);
+                    let cone = p.float("coneangle", 30.0, ctx)?;
+                    let delta = p.float("conedeltaangle", 5.0, ctx)?;
+                    if !(cone > 0.0 && cone <= 180.0 && (0.0..=cone).contains(&delta)) {
+                        return Err(ctx.err(line, format!("spot light: coneangle {cone}, conedeltaangle {delta}: expected 0 < delta <= cone <= 180 degrees")));
+                    }
+                    let m = st.attrs.ctm;
+                    let axis = m.transform_vector3(to - from).normalize();
+                    if !axis.is_finite() {
+                        return Err(ctx.err(line, "spot light: 'from' and 'to' coincide".into()));
+                    }
+                    st.lights.push(Light::Spot {
+                        position: m.transform_point3(from),
+                        axis,
+                        cos_total: (cone.to_radians().cos()) as f32,
+                        cos_start: ((cone - delta).to_radians().cos()) as f32,
+                        intensity: i,
+                    });
+                }
                 "distant" => {
                     let l = rgb_param(p, "L", ctx, st)?.unwrap_or(Rgb::ONE) * scale;
                     let from = p.vec3("from", ctx)?.unwrap_or(Vec3::ZERO);
@@ -347,6 +407,99 @@ pub(super) fn directive_do(
             }
         }
         "Shape" => shape(kind_s, p, line, ctx, st)?,
+        "Texture" => {
+            let (name, class) = (names[0].clone(), names[2].as_str());
+            let v = texture_value(class, p, line, ctx, st)?;
+            if !v.exact {
+                st.warnings.push(format!(
+                    "{}:{line}: texture \"{name}\" ({class}) is rendered as its mean value (textures are not evaluated per point yet)",
+                    ctx.file
+                ));
+            }
+            for q in &p.0 {
+                q.used.set(true);
+            }
+            st.textures.insert(name, v);
+        }
+        "ReverseOrientation" => st.attrs.reverse = !st.attrs.reverse,
+        "CoordinateSystem" => {
+            st.coordinate_systems.insert(kind_s.to_string(), st.attrs.ctm);
+        }
+        "CoordSysTransform" => {
+            let m = if kind_s == "camera" && st.camera_seen {
+                Some(st.camera_from_world.inverse())
+            } else {
+                st.coordinate_systems.get(kind_s).copied()
+            };
+            match m {
+                Some(m) => st.attrs.ctm = m,
+                None => st
+                    .warnings
+                    .push(format!("{}:{line}: coordinate system \"{kind_s}\" was never defined; ignored", ctx.file)),
+            }
+        }
+        "ActiveTransform" => {
+            st.end_time_only = kind_s == "EndTime";
+            if kind_s != "All" {
+                warn_once(
+                    st,
+                    "motion",
+                    format!(
+                        "{}:{line}: ActiveTransform {kind_s}: motion blur is not rendered (start-time transforms only)",
+                        ctx.file
+                    ),
+                );
+            }
+        }
+        "TransformTimes" => warn_once(st, "motion", format!("{}:{line}: motion blur is not rendered", ctx.file)),
+        "ObjectBegin" => {
+            if st.defining.is_some() {
+                return Err(ctx.err(line, "ObjectBegin inside another ObjectBegin".into()));
+            }
+            st.stack.push(st.attrs.clone());
+            st.defining = Some((kind_s.to_string(), ObjectDef::default()));
+        }
+        "ObjectEnd" => {
+            let Some((name, def)) = st.defining.take() else {
+                return Err(ctx.err(line, "ObjectEnd without ObjectBegin".into()));
+            };
+            st.object_defs.insert(name, def);
+            if let Some(a) = st.stack.pop() {
+                st.attrs = a;
+            }
+        }
+        "ObjectInstance" => {
+            let Some(def) = st.object_defs.get(kind_s) else {
+                return Err(ctx.err(line, format!("ObjectInstance \"{kind_s}\" was never defined")));
+            };
+            // The instance's transform applies on top of the definition's (pbrt-v4's
+            // renderFromInstance); the copies are flattened into the scene's BVH.
+            let m = st.attrs.ctm;
+            let prims: Vec<Primitive> = def.prims.iter().map(|q| transform_prim(q, m)).collect();
+            let objects = def.objects.clone();
+            st.prims.extend(prims);
+            st.objects.extend(objects);
+        }
+        "MakeNamedMedium" | "MediumInterface" => {
+            warn_once(st, "media", format!("{}:{line}: participating media are not rendered; {d} ignored", ctx.file));
+            for q in &p.0 {
+                q.used.set(true);
+            }
+        }
+        "ColorSpace" if kind_s == "srgb" => {}
+        "Option" => {
+            for q in &p.0 {
+                q.used.set(true);
+                st.warnings
+                    .push(format!("{}:{}: Option \"{} {}\" is not supported; ignored", ctx.file, q.line, q.ty, q.name));
+            }
+        }
+        "ColorSpace" | "Attribute" | "Accelerator" => {
+            st.warnings.push(format!("{}:{line}: {d} \"{kind_s}\" is not supported; ignored", ctx.file));
+            for q in &p.0 {
+                q.used.set(true);
+            }
+        }
         "Include" | "Import" => {
             if depth > 16 {
                 return Err(ctx.err(line, "Include nested more than 16 deep".into()));
@@ -406,6 +559,53 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 read_ply(&path).map_err(|e| ctx.err(fline, format!("{}: {e}", path.display())))?;
             mesh(&pos, &indices, normals.as_deref(), fline, ctx, st)?;
         }
+        "bilinearmesh" => {
+            // Each quad (vertices 0 1 2 3 in pbrt's bilinear order) as two triangles: exact
+            // for planar patches.
+            let Some((pos, pline)) = p.floats("P") else {
+                return Err(ctx.err(line, "bilinearmesh needs \"point3 P\"".into()));
+            };
+            let pos = pos.to_vec();
+            let quads: Vec<f64> = match p.floats("indices") {
+                Some((i, _)) => i.to_vec(),
+                None if pos.len() == 12 => vec![0.0, 1.0, 2.0, 3.0],
+                None => return Err(ctx.err(line, "bilinearmesh needs \"integer indices\"".into())),
+            };
+            if !quads.len().is_multiple_of(4) {
+                return Err(ctx.err(pline, format!("bilinearmesh indices: {} is not a multiple of 4", quads.len())));
+            }
+            let tris: Vec<f64> = quads.chunks(4).flat_map(|q| [q[0], q[1], q[3], q[0], q[3], q[2]]).collect();
+            let normals = p.floats("N").map(|(n, _)| n.to_vec());
+            warn_once(
+                st,
+                "bilinear",
+                format!("{}:{line}: bilinear patches are rendered as two triangles each", ctx.file),
+            );
+            mesh(&pos, &tris, normals.as_deref(), pline, ctx, st)?;
+        }
+        "loopsubdiv" => {
+            let Some((pos, pline)) = p.floats("P") else {
+                return Err(ctx.err(line, "loopsubdiv needs \"point3 P\"".into()));
+            };
+            let pos = pos.to_vec();
+            let Some((indices, _)) = p.floats("indices") else {
+                return Err(ctx.err(line, "loopsubdiv needs \"integer indices\"".into()));
+            };
+            let indices = indices.to_vec();
+            let _ = p.int("levels", 3, ctx)?;
+            st.warnings
+                .push(format!("{}:{line}: loopsubdiv is rendered as its control mesh (not subdivided)", ctx.file));
+            mesh(&pos, &indices, None, pline, ctx, st)?;
+        }
+        "disk" | "cylinder" => {
+            let (pos, indices, normals) = tessellate(kind, p, ctx)?;
+            warn_once(
+                st,
+                "tessellated",
+                format!("{}:{line}: disks and cylinders are rendered as 128-segment triangle meshes", ctx.file),
+            );
+            mesh(&pos, &indices, normals.as_deref(), line, ctx, st)?;
+        }
         other => {
             st.warnings.push(format!("{}:{line}: shape \"{other}\" is not supported; ignored", ctx.file));
             for q in &p.0 {
@@ -414,6 +614,49 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
         }
     }
     Ok(())
+}
+
+/// pbrt-v4's `disk` (`radius`, `innerradius`, `height`, `phimax`) and `cylinder`
+/// (`radius`, `zmin`, `zmax`, `phimax`) as triangle meshes in object space: positions,
+/// indices and, for the cylinder, smooth normals.
+fn tessellate(kind: &str, p: &ParamList, ctx: &Ctx) -> Result<(Vec<f64>, Vec<f64>, Option<Vec<f64>>), SceneError> {
+    const SEGMENTS: usize = 128;
+    let radius = p.float("radius", 1.0, ctx)?;
+    let phimax = p.float("phimax", 360.0, ctx)?.clamp(0.0, 360.0).to_radians();
+    if !(radius > 0.0) {
+        return Err(ctx.err(p.line_of("radius"), format!("{kind} radius {radius}: expected a positive number")));
+    }
+    let ring = |r: f64, z: f64| -> Vec<f64> {
+        (0..=SEGMENTS)
+            .flat_map(|k| {
+                let phi = phimax * k as f64 / SEGMENTS as f64;
+                [r * phi.cos(), r * phi.sin(), z]
+            })
+            .collect()
+    };
+    let quads = |a: usize, b: usize| -> Vec<f64> {
+        (0..SEGMENTS)
+            .flat_map(|k| {
+                let (i0, i1, j0, j1) = (a + k, a + k + 1, b + k, b + k + 1);
+                [i0, i1, j1, i0, j1, j0].map(|v| v as f64)
+            })
+            .collect()
+    };
+    let n = SEGMENTS + 1;
+    if kind == "disk" {
+        let (h, inner) = (p.float("height", 0.0, ctx)?, p.float("innerradius", 0.0, ctx)?.clamp(0.0, radius));
+        // The outer ring, then the inner ring (a point when innerradius is 0): the disk's
+        // normal is +z, as pbrt's.
+        let mut pos = ring(radius, h);
+        pos.extend(ring(inner.max(1e-9 * radius), h));
+        Ok((pos, quads(0, n), None))
+    } else {
+        let (z0, z1) = (p.float("zmin", -1.0, ctx)?, p.float("zmax", 1.0, ctx)?);
+        let mut pos = ring(radius, z0);
+        pos.extend(ring(radius, z1));
+        let normals: Vec<f64> = pos.chunks(3).flat_map(|v| [v[0] / radius, v[1] / radius, 0.0]).collect();
+        Ok((pos, quads(0, n), Some(normals)))
+    }
 }
 
 pub(super) fn mesh(

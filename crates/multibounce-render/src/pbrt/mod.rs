@@ -29,7 +29,7 @@ mod ply;
 
 use build::directive_do;
 use lexer::{Tok, Token, describe, tokenize};
-use params::{parse_params, takes_type};
+use params::{is_declaration, parse_params, type_strings};
 
 use crate::filter::{Filter, FilterKind};
 use crate::geometry::Primitive;
@@ -88,6 +88,25 @@ struct Attributes {
     ctm: Mat4,
     material: u32,
     area_light: Option<(Rgb, bool)>,
+    /// `ReverseOrientation`: one-sided emitters light the side opposite their normal.
+    reverse: bool,
+}
+
+/// What a `Texture` evaluates to here: textures are not applied per point yet, so each
+/// stands for one value (exact for `constant`, the mean for the rest).
+#[derive(Clone, Copy, Debug)]
+struct TextureValue {
+    value: Rgb,
+    /// Whether `value` is the texture itself (a constant) rather than its mean.
+    exact: bool,
+}
+
+/// An `ObjectBegin` definition: its primitives and objects, in world space of the
+/// definition's transforms.
+#[derive(Clone, Default)]
+struct ObjectDef {
+    prims: Vec<Primitive>,
+    objects: Vec<Object>,
 }
 
 struct State {
@@ -102,6 +121,17 @@ struct State {
     sampler: PixelSampler,
     /// Conductors that name no `"string multibounce"` (rendered with the default model).
     default_model_conductors: usize,
+    textures: HashMap<String, TextureValue>,
+    /// Named coordinate systems (`CoordinateSystem`), and "camera".
+    coordinate_systems: HashMap<String, Mat4>,
+    /// `ActiveTransform EndTime`: transforms apply to the end time only, which this
+    /// renderer (no motion blur) ignores.
+    end_time_only: bool,
+    /// Instances defined so far, and the one being defined.
+    object_defs: HashMap<String, ObjectDef>,
+    defining: Option<(String, ObjectDef)>,
+    /// Features already warned about once (media, motion).
+    warned: std::collections::HashSet<&'static str>,
     attrs: Attributes,
     stack: Vec<Attributes>,
     named: HashMap<String, u32>,
@@ -157,7 +187,13 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         })?,
         sampler: PixelSampler::Sobol,
         default_model_conductors: 0,
-        attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None },
+        textures: HashMap::new(),
+        coordinate_systems: HashMap::new(),
+        end_time_only: false,
+        object_defs: HashMap::new(),
+        defining: None,
+        warned: std::collections::HashSet::new(),
+        attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None, reverse: false },
         stack: Vec::new(),
         named: HashMap::new(),
         materials: vec![Material::diffuse(Rgb::splat(0.5))],
@@ -231,20 +267,36 @@ fn run(text: &str, ctx: &Ctx, st: &mut State, depth: usize) -> Result<(), SceneE
                 _ => return Err(ctx.err(line, format!("{directive}: missing ']'"))),
             }
         }
-        // A type string for directives that take one.
-        let mut kind = None;
-        if takes_type(&directive) {
+        // The quoted names a directive takes before its parameters: a type (`Shape
+        // "sphere"`), or more (`Texture "name" "spectrum" "imagemap"`, `MediumInterface
+        // "inside" "outside"` with the second optional).
+        let (required, optional) = type_strings(&directive);
+        let mut names: Vec<String> = Vec::new();
+        while names.len() < required + optional {
             match toks.get(i) {
-                Some(Token { tok: Tok::Str(s), .. }) => {
-                    kind = Some(s.clone());
+                Some(Token { tok: Tok::Str(s), .. }) if names.len() < required || !is_declaration(s) => {
+                    names.push(s.clone());
                     i += 1;
                 }
-                _ => return Err(ctx.err(line, format!("{directive}: expected a quoted type name"))),
+                _ if names.len() < required => {
+                    return Err(ctx.err(line, format!("{directive}: expected {required} quoted name(s)")));
+                }
+                _ => break,
+            }
+        }
+        // `ActiveTransform StartTime | EndTime | All` takes a bare word.
+        if directive == "ActiveTransform" {
+            match toks.get(i) {
+                Some(Token { tok: Tok::Word(w), .. }) => {
+                    names.push(w.clone());
+                    i += 1;
+                }
+                _ => return Err(ctx.err(line, "ActiveTransform: expected StartTime, EndTime or All".into())),
             }
         }
         let (params, next) = parse_params(&toks, i, ctx)?;
         i = next;
-        directive_do(&directive, kind.as_deref(), &nums, &params, line, ctx, st, depth)?;
+        directive_do(&directive, &names, &nums, &params, line, ctx, st, depth)?;
         for p in params.unused() {
             st.warnings.push(format!(
                 "{}:{}: parameter \"{} {}\" of {directive} is not supported; ignored",

@@ -1,7 +1,7 @@
 //! Parameter lists (`"float radius" [ 1 ]`): parsing, typed access, RGB and named spectra.
 
 use super::lexer::{Tok, Token, describe};
-use super::{Ctx, SceneError, State};
+use super::{Ctx, SceneError, State, TextureValue};
 use glam::Vec3;
 use multibounce::{Fresnel, Rgb};
 
@@ -67,33 +67,45 @@ impl ParamList {
     }
 }
 
-pub(super) fn takes_type(d: &str) -> bool {
-    matches!(
-        d,
-        "Camera"
-            | "Film"
-            | "Sampler"
-            | "Integrator"
-            | "Shape"
-            | "Material"
-            | "LightSource"
-            | "AreaLightSource"
-            | "MakeNamedMaterial"
-            | "NamedMaterial"
-            | "Include"
-            | "Import"
-            | "PixelFilter"
-            | "Accelerator"
-            | "ColorSpace"
-            | "Texture"
-            | "ObjectBegin"
-            | "ObjectInstance"
-            | "MakeNamedMedium"
-            | "MediumInterface"
-            | "CoordinateSystem"
-            | "CoordSysTransform"
-            | "Attribute"
-    )
+/// How many quoted names directive `d` takes before its parameters: required, and
+/// optional after them.
+pub(super) fn type_strings(d: &str) -> (usize, usize) {
+    match d {
+        "Texture" => (3, 0),
+        "MediumInterface" => (1, 1),
+        "Camera" | "Film" | "Sampler" | "Integrator" | "Shape" | "Material" | "LightSource" | "AreaLightSource"
+        | "MakeNamedMaterial" | "NamedMaterial" | "Include" | "Import" | "PixelFilter" | "Accelerator"
+        | "ColorSpace" | "ObjectBegin" | "ObjectInstance" | "MakeNamedMedium" | "CoordinateSystem"
+        | "CoordSysTransform" | "Attribute" => (1, 0),
+        _ => (0, 0),
+    }
+}
+
+/// The parameter types of pbrt-v4's format.
+const PARAM_TYPES: [&str; 17] = [
+    "integer",
+    "float",
+    "point2",
+    "vector2",
+    "point3",
+    "vector3",
+    "normal",
+    "normal3",
+    "spectrum",
+    "rgb",
+    "blackbody",
+    "bool",
+    "string",
+    "texture",
+    "point",
+    "vector",
+    "color",
+];
+
+/// Whether `s` declares a parameter (`"float radius"`): a known type and a name.
+pub(super) fn is_declaration(s: &str) -> bool {
+    let mut parts = s.split_whitespace();
+    matches!((parts.next(), parts.next(), parts.next()), (Some(ty), Some(_), None) if PARAM_TYPES.contains(&ty))
 }
 
 pub(super) fn parse_params(toks: &[Token], mut i: usize, ctx: &Ctx) -> Result<(ParamList, usize), SceneError> {
@@ -145,13 +157,108 @@ pub(super) fn parse_params(toks: &[Token], mut i: usize, ctx: &Ctx) -> Result<(P
     Ok((ParamList(out), i))
 }
 
-/// Metals pbrt-v4 names by spectrum, as (eta, k) at 650/550/450 nm.
-pub(super) fn named_metal(name: &str) -> Option<Fresnel> {
-    let metal = name.strip_prefix("metal-")?.rsplit_once('-')?.0;
-    match metal {
-        "Au" | "Ag" | "Cu" | "Al" => Fresnel::preset(metal).ok(),
-        "CuZn" => Fresnel::conductor(Rgb::new(0.44, 0.53, 1.09), Rgb::new(3.70, 2.77, 1.83)).ok(),
-        _ => None,
+/// A spectrum pbrt-v4 names (`metal-Au-eta`, `metal-Au-k`, `glass-BK7`, ...) at the
+/// renderer's three wavelengths, 650/550/450 nm.
+pub(super) fn named_spectrum(name: &str) -> Option<Rgb> {
+    if let Some(rest) = name.strip_prefix("metal-") {
+        let (metal, part) = rest.rsplit_once('-')?;
+        let (eta, k) = match metal {
+            "CuZn" => (Rgb::new(0.44, 0.53, 1.09), Rgb::new(3.70, 2.77, 1.83)),
+            _ => match Fresnel::preset(metal).ok()? {
+                Fresnel::Conductor { eta, k } => (eta, k),
+                _ => return None,
+            },
+        };
+        return match part {
+            "eta" => Some(eta),
+            "k" => Some(k),
+            _ => None,
+        };
+    }
+    // Glasses by their refractive index at the three wavelengths (Schott catalogue,
+    // Sellmeier fits evaluated at 650 / 550 / 450 nm).
+    let n = match name {
+        "glass-BK7" => [1.5145, 1.5185, 1.5253],
+        "glass-BAF10" => [1.6660, 1.6726, 1.6850],
+        "glass-FK51A" => [1.4846, 1.4873, 1.4917],
+        "glass-LASF9" => [1.8424, 1.8552, 1.8810],
+        // pbrt-v4's F5, F10 and F11 are the SF5, SF10 and SF11 flint glasses.
+        "glass-F5" => [1.6677, 1.6764, 1.6951],
+        "glass-F10" => [1.7220, 1.7330, 1.7560],
+        "glass-F11" => [1.7766, 1.7909, 1.8200],
+        _ => return None,
+    };
+    Some(Rgb::new(n[0], n[1], n[2]))
+}
+
+/// A sampled spectrum (wavelength-value pairs, ascending wavelengths) at 650/550/450 nm,
+/// linearly interpolated and held constant past its ends.
+pub(super) fn sampled_spectrum(pairs: &[f64]) -> Option<Rgb> {
+    if pairs.len() < 2 || !pairs.len().is_multiple_of(2) || pairs.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let pts: Vec<(f64, f64)> = pairs.chunks(2).map(|c| (c[0], c[1])).collect();
+    if pts.windows(2).any(|w| w[1].0 <= w[0].0) {
+        return None;
+    }
+    let at = |l: f64| -> f32 {
+        let i = pts.partition_point(|p| p.0 < l);
+        let v = if i == 0 {
+            pts[0].1
+        } else if i == pts.len() {
+            pts[pts.len() - 1].1
+        } else {
+            let (a, b) = (pts[i - 1], pts[i]);
+            a.1 + (b.1 - a.1) * (l - a.0) / (b.0 - a.0)
+        };
+        v as f32
+    };
+    Some(Rgb::new(at(650.0), at(550.0), at(450.0)))
+}
+
+/// A `"spectrum NAME"` parameter as RGB: a named spectrum, an `.spd` file of
+/// wavelength-value pairs, inline pairs, or one constant value. `None` when absent or not
+/// spectral.
+/// A name that is neither known nor a file warns and gives `fallback`.
+pub(super) fn spectrum_param(
+    p: &ParamList,
+    name: &str,
+    fallback: (Rgb, &str),
+    ctx: &Ctx,
+    st: &mut State,
+) -> Result<Option<Rgb>, SceneError> {
+    let Some(q) = p.get(name).filter(|q| q.ty == "spectrum") else {
+        return Ok(None);
+    };
+    if let Some(s) = q.strs.first() {
+        if let Some(v) = named_spectrum(s) {
+            return Ok(Some(v));
+        }
+        let path = ctx.dir.join(s);
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            st.warnings.push(format!(
+                "{}:{}: spectrum \"{s}\" is neither a named spectrum we know nor a readable .spd file; using {}",
+                ctx.file, q.line, fallback.1
+            ));
+            return Ok(Some(fallback.0));
+        };
+        let nums: Result<Vec<f64>, _> = text
+            .lines()
+            .map(|l| l.split('#').next().unwrap_or(""))
+            .flat_map(str::split_whitespace)
+            .map(str::parse::<f64>)
+            .collect();
+        return nums
+            .ok()
+            .and_then(|v| sampled_spectrum(&v))
+            .map(Some)
+            .ok_or_else(|| ctx.err(q.line, format!("{}: expected wavelength-value pairs", path.display())));
+    }
+    match q.nums.len() {
+        1 => Ok(Some(Rgb::splat(q.nums[0] as f32))),
+        _ => sampled_spectrum(&q.nums)
+            .map(Some)
+            .ok_or_else(|| ctx.err(q.line, format!("spectrum '{name}': expected one value or wavelength-value pairs"))),
     }
 }
 
@@ -168,10 +275,131 @@ pub(super) fn rgb_param(p: &ParamList, name: &str, ctx: &Ctx, st: &mut State) ->
             Ok(Some(v))
         }
         "spectrum" if param.nums.len() == 1 => Ok(Some(Rgb::splat(param.nums[0] as f32))),
-        "blackbody" => {
-            st.warnings.push(format!("{}:{}: blackbody '{name}' is approximated by white", ctx.file, param.line));
-            Ok(Some(Rgb::ONE))
+        "blackbody" if param.nums.len() == 1 && param.nums[0] > 0.0 && param.nums[0] < 1e6 => {
+            Ok(Some(blackbody_rgb(param.nums[0])))
         }
+        "texture" => Ok(Some(texture_ref(param, ctx, st)?.value)),
         _ => Err(ctx.err(param.line, format!("parameter '{name}': expected \"rgb {name}\" [r g b]"))),
     }
+}
+
+/// The linear sRGB colour of a blackbody at `kelvin`, of luminance 1: pbrt-v4 normalises
+/// every light's spectrum to unit luminance before its scale, and an `rgb` light of
+/// (1, 1, 1) has luminance 1 here, so the two agree. Planck's law is integrated against
+/// the CIE 1931 matching functions in Wyman, Sloan and Shirley's multi-lobe fit (JCGT
+/// 2013) from 360 to 830 nm, then converted to linear sRGB (negative channels clamped).
+pub(super) fn blackbody_rgb(kelvin: f64) -> Rgb {
+    let g = |l: f64, mu: f64, s1: f64, s2: f64| {
+        let t = (l - mu) / if l < mu { s1 } else { s2 };
+        (-0.5 * t * t).exp()
+    };
+    let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
+    for i in 0..=470 {
+        let l = 360.0 + f64::from(i);
+        let m = l * 1e-9;
+        // Planck's law up to a constant factor: 1 / (lambda^5 (exp(hc / (lambda k T)) - 1)).
+        let b = 1.0 / (m.powi(5) * ((0.014_387_77 / (m * kelvin)).exp() - 1.0));
+        x += b * (1.056 * g(l, 599.8, 37.9, 31.0) + 0.362 * g(l, 442.0, 16.0, 26.7) - 0.065 * g(l, 501.1, 20.4, 26.2));
+        y += b * (0.821 * g(l, 568.8, 46.9, 40.5) + 0.286 * g(l, 530.9, 16.3, 31.1));
+        z += b * (1.217 * g(l, 437.0, 11.8, 36.0) + 0.681 * g(l, 459.0, 26.0, 13.8));
+    }
+    let (x, z) = (x / y, z / y);
+    let r = 3.2406 * x - 1.5372 - 0.4986 * z;
+    let gr = -0.9689 * x + 1.8758 + 0.0415 * z;
+    let bl = 0.0557 * x - 0.2040 + 1.0570 * z;
+    Rgb::new(r.max(0.0) as f32, gr.max(0.0) as f32, bl.max(0.0) as f32)
+}
+
+/// The texture a `"texture NAME" "tex"` parameter names.
+fn texture_ref(param: &Param, ctx: &Ctx, st: &State) -> Result<TextureValue, SceneError> {
+    let Some(tex) = param.strs.first() else {
+        return Err(ctx.err(param.line, format!("parameter \"texture {}\" needs a texture name", param.name)));
+    };
+    st.textures.get(tex).copied().ok_or_else(|| ctx.err(param.line, format!("texture \"{tex}\" was never defined")))
+}
+
+/// A float parameter that may also name a texture (roughness maps): the texture's value
+/// (its mean, for a non-constant one: `Texture` said so).
+pub(super) fn float_or_texture(
+    p: &ParamList,
+    name: &str,
+    default: f64,
+    ctx: &Ctx,
+    st: &State,
+) -> Result<f64, SceneError> {
+    match p.get(name) {
+        Some(q) if q.ty == "texture" => {
+            let v = texture_ref(q, ctx, st)?.value;
+            Ok(f64::from((v.x + v.y + v.z) / 3.0))
+        }
+        _ => p.float(name, default, ctx),
+    }
+}
+
+/// A texture's parameter: a number, an RGB value or another texture; `default` when absent.
+fn texture_input(
+    p: &ParamList,
+    name: &str,
+    default: f32,
+    ctx: &Ctx,
+    st: &mut State,
+) -> Result<TextureValue, SceneError> {
+    match p.get(name) {
+        None => Ok(TextureValue { value: Rgb::splat(default), exact: true }),
+        Some(q) if q.ty == "texture" => texture_ref(q, ctx, st),
+        Some(q) if q.nums.len() == 1 => Ok(TextureValue { value: Rgb::splat(q.nums[0] as f32), exact: true }),
+        Some(_) => Ok(TextureValue { value: rgb_param(p, name, ctx, st)?.unwrap_or(Rgb::splat(default)), exact: true }),
+    }
+}
+
+/// The value a `Texture` of `class` stands for: exact for `constant` (and `scale` / `mix`
+/// of constants), the mean over the texture for the others (`checkerboard`: of its two
+/// values; `imagemap`: of its texels).
+pub(super) fn texture_value(
+    class: &str,
+    p: &ParamList,
+    line: usize,
+    ctx: &Ctx,
+    st: &mut State,
+) -> Result<TextureValue, SceneError> {
+    let mean = |a: TextureValue, b: TextureValue| TextureValue { value: 0.5 * (a.value + b.value), exact: false };
+    Ok(match class {
+        "constant" => texture_input(p, "value", 1.0, ctx, st)?,
+        "checkerboard" => mean(texture_input(p, "tex1", 1.0, ctx, st)?, texture_input(p, "tex2", 0.0, ctx, st)?),
+        "scale" => {
+            let (t, s) = (texture_input(p, "tex", 1.0, ctx, st)?, texture_input(p, "scale", 1.0, ctx, st)?);
+            TextureValue { value: t.value * s.value, exact: t.exact && s.exact }
+        }
+        "mix" | "directionmix" => {
+            let (a, b) = (texture_input(p, "tex1", 0.0, ctx, st)?, texture_input(p, "tex2", 1.0, ctx, st)?);
+            let t = texture_input(p, "amount", 0.5, ctx, st)?;
+            let exact = a.exact && b.exact && t.exact && class == "mix";
+            TextureValue { value: a.value + (b.value - a.value) * t.value, exact }
+        }
+        "bilerp" => {
+            let v: Vec<Rgb> = [("v00", 0.0), ("v01", 1.0), ("v10", 0.0), ("v11", 1.0)]
+                .iter()
+                .map(|(n, d)| texture_input(p, n, *d, ctx, st).map(|t| t.value))
+                .collect::<Result<_, _>>()?;
+            TextureValue { value: 0.25 * (v[0] + v[1] + v[2] + v[3]), exact: false }
+        }
+        "imagemap" => {
+            let Some((file, fline)) = p.string("filename") else {
+                return Err(ctx.err(line, "imagemap needs \"string filename\"".into()));
+            };
+            let path = ctx.dir.join(&file);
+            let img = crate::image_io::read_texture(&path).map_err(|e| ctx.err(fline, e))?;
+            let n = img.pixels.len().max(1) as f32;
+            let mut value = img.pixels.iter().fold(Rgb::ZERO, |a, b| a + *b) / n;
+            value *= p.float("scale", 1.0, ctx)? as f32;
+            if p.bool("invert", false) {
+                value = (Rgb::ONE - value).max(Rgb::ZERO);
+            }
+            TextureValue { value, exact: false }
+        }
+        _ => {
+            st.warnings.push(format!("{}:{line}: texture class \"{class}\" is not supported; using 0.5", ctx.file));
+            TextureValue { value: Rgb::splat(0.5), exact: true }
+        }
+    })
 }

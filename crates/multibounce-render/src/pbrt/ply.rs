@@ -1,4 +1,4 @@
-//! The PLY reader: ASCII and binary little-endian, triangles and quads.
+//! The PLY reader: ASCII and binary little-endian, plain or gzipped, triangles and quads.
 
 use std::path::Path;
 
@@ -11,7 +11,20 @@ pub(super) type PlyElement = (String, usize, Vec<PlyProperty>);
 /// Reads an ASCII or binary little-endian PLY: vertex x, y, z (nx, ny, nz optional) and
 /// faces with `vertex_indices` (triangles and quads).
 pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let raw = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    // pbrt-v4's official scenes ship gzipped PLY (`.ply.gz`); the magic bytes decide.
+    let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
+        use std::io::Read;
+        let mut out = Vec::new();
+        // Bounded: a hostile file must not inflate without end.
+        flate2::read::GzDecoder::new(raw.as_slice())
+            .take(4 << 30)
+            .read_to_end(&mut out)
+            .map_err(|e| format!("cannot decompress: {e}"))?;
+        out
+    } else {
+        raw
+    };
     let end = bytes.windows(11).position(|w| w == b"end_header\n").ok_or("no end_header")? + 11;
     let header = String::from_utf8_lossy(&bytes[..end]);
     let mut format = "";

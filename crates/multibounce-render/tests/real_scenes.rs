@@ -1,0 +1,285 @@
+//! The parts of pbrt-v4's format that real scene files use: every directive parses (what
+//! is not rendered warns with its line), and each supported feature renders what it
+//! should. One small scene per feature, written here.
+
+use glam::Vec3;
+use multibounce_render::geometry::Primitive;
+use multibounce_render::{Light, Material, RenderSettings, Scene, pbrt, render};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+fn parse(text: &str) -> pbrt::Loaded {
+    parse_in(text, Path::new("tests/data"))
+}
+
+fn parse_in(text: &str, dir: &Path) -> pbrt::Loaded {
+    pbrt::parse(text, "t.pbrt", dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mb-real-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn mean_image(scene: &Scene, spp: u32, max_depth: u32) -> f64 {
+    let settings = RenderSettings { spp, time: None, seed: 1, max_depth };
+    let (acc, _) = render(scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let img = acc.image();
+    img.iter().map(|c| f64::from(c.x + c.y + c.z) / 3.0).sum::<f64>() / img.len() as f64
+}
+
+/// Every directive and parameter type of pbrt-v4's format parses: textures (three
+/// names), media (two), options, colour spaces, attributes, motion, instancing, named
+/// coordinate systems, texture-typed parameters; what is not rendered warns with its line.
+#[test]
+fn every_directive_of_the_format_parses_and_what_is_skipped_warns_with_its_line() {
+    let loaded = parse(
+        r#"Option "bool disablepixeljitter" true
+ColorSpace "srgb"
+LookAt 0 -5 2  0 0 0.5  0 0 1
+CoordinateSystem "mycam"
+Camera "perspective" "float fov" 40
+Film "rgb" "integer xresolution" 8 "integer yresolution" 8
+WorldBegin
+Attribute "shape" "float radius" 0.5
+Texture "checks" "spectrum" "checkerboard" "float uscale" 8 "rgb tex1" [1 0 0] "rgb tex2" [0 0 1]
+Texture "rough" "float" "constant" "float value" 0.3
+Texture "half" "spectrum" "scale" "texture tex" "checks" "float scale" 0.5
+MakeNamedMedium "fog" "string type" "homogeneous" "rgb sigma_a" [1 1 1]
+MediumInterface "" "fog"
+MediumInterface "fog"
+LightSource "infinite" "rgb L" [1 1 1]
+ActiveTransform StartTime
+Translate 0 0 0
+ActiveTransform EndTime
+Translate 100 0 0
+ActiveTransform All
+TransformTimes 0 1
+MakeNamedMaterial "floor" "string type" "diffuse" "texture reflectance" "checks"
+MakeNamedMaterial "dim" "string type" "diffuse" "texture reflectance" "half"
+MakeNamedMaterial "metal" "string type" "conductor" "texture roughness" "rough" "bool remaproughness" false
+    "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k"
+NamedMaterial "floor"
+Shape "sphere"
+CoordSysTransform "mycam"
+CoordSysTransform "camera"
+ReverseOrientation
+NamedMaterial "metal"
+Shape "sphere"
+"#,
+    );
+    let all = loaded.warnings.join("\n");
+    for needle in [
+        "t.pbrt:1: Option \"bool disablepixeljitter\"",
+        "t.pbrt:8: Attribute \"shape\"",
+        "t.pbrt:9: texture \"checks\" (checkerboard) is rendered as its mean",
+        "t.pbrt:12: participating media",
+        "t.pbrt:16: ActiveTransform StartTime",
+    ] {
+        assert!(all.contains(needle), "missing '{needle}' in:\n{all}");
+    }
+    let diffuse: Vec<_> = loaded
+        .scene
+        .materials
+        .iter()
+        .filter_map(|m| if let Material::Diffuse(l) = m { Some(l.albedo) } else { None })
+        .collect();
+    // The checkerboard's mean, and half of it through the scale texture.
+    assert!(diffuse.iter().any(|a| (*a - Vec3::new(0.5, 0.0, 0.5)).abs().max_element() < 1e-6), "{diffuse:?}");
+    assert!(diffuse.iter().any(|a| (*a - Vec3::new(0.25, 0.0, 0.25)).abs().max_element() < 1e-6), "{diffuse:?}");
+    let alpha = loaded.scene.materials.iter().find_map(|m| match m {
+        Material::Conductor(c) => Some(c.params.microfacet.alpha()),
+        _ => None,
+    });
+    assert_eq!(alpha, Some((0.3, 0.3)), "the constant roughness texture");
+    // The EndTime translation is not applied: the spheres stay at the origin.
+    for p in &loaded.scene.primitives {
+        if let Primitive::Sphere { center, .. } = p {
+            assert!(center.x.abs() < 20.0, "an end-time transform moved a sphere: {center}");
+        }
+    }
+}
+
+/// An undefined texture or instance is an error with its line, not a silent default.
+#[test]
+fn undefined_textures_and_instances_fail_with_their_line() {
+    for (text, line) in [
+        ("WorldBegin\nMaterial \"diffuse\" \"texture reflectance\" \"nope\"\n", 2),
+        ("WorldBegin\n\nObjectInstance \"nope\"\n", 3),
+        ("WorldBegin\nTexture \"t\" \"spectrum\"\n", 2),
+    ] {
+        let e = pbrt::parse(text, "t.pbrt", Path::new(".")).err().unwrap_or_else(|| panic!("accepted: {text}"));
+        assert!(e.to_string().starts_with(&format!("t.pbrt:{line}: ")), "{e}");
+    }
+}
+
+/// An instanced mesh equals the same mesh copied with the instance's transform applied
+/// after the definition's.
+#[test]
+fn an_instance_equals_the_copied_mesh() {
+    let mesh = r#"Shape "trianglemesh" "point3 P" [0 0 0 1 0 0 0 1 0] "integer indices" [0 1 2]
+Shape "sphere" "float radius" 0.25"#;
+    let instanced = parse(&format!(
+        "WorldBegin\nObjectBegin \"m\"\nScale 2 2 2\n{mesh}\nObjectEnd\nAttributeBegin\nTranslate 1 2 3\nObjectInstance \"m\"\nAttributeEnd\nObjectInstance \"m\"\n"
+    ));
+    let copied = parse(&format!(
+        "WorldBegin\nAttributeBegin\nTranslate 1 2 3\nScale 2 2 2\n{mesh}\nAttributeEnd\nAttributeBegin\nScale 2 2 2\n{mesh}\nAttributeEnd\n"
+    ));
+    let close = |a: &Primitive, b: &Primitive| match (a, b) {
+        (Primitive::Triangle { p: pa, .. }, Primitive::Triangle { p: pb, .. }) => {
+            pa.iter().zip(pb).all(|(x, y)| (*x - *y).length() < 1e-5)
+        }
+        (Primitive::Sphere { center: ca, radius: ra }, Primitive::Sphere { center: cb, radius: rb }) => {
+            (*ca - *cb).length() < 1e-5 && (ra - rb).abs() < 1e-5
+        }
+        _ => false,
+    };
+    let (a, b) = (&instanced.scene.primitives, &copied.scene.primitives);
+    assert_eq!(a.len(), 4);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert!(close(x, y), "{x:?} against {y:?}");
+    }
+}
+
+/// A gzipped PLY (`.ply.gz`, as pbrt-v4's official scenes ship them) gives the same mesh
+/// as the plain file.
+#[test]
+fn a_gzipped_ply_equals_the_plain_ply() {
+    use std::io::Write;
+    let dir = temp_dir("ply");
+    let ply = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+    std::fs::write(dir.join("quad.ply"), ply).unwrap();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(ply.as_bytes()).unwrap();
+    std::fs::write(dir.join("quad.ply.gz"), gz.finish().unwrap()).unwrap();
+    let load = |f: &str| parse_in(&format!("WorldBegin\nShape \"plymesh\" \"string filename\" \"{f}\"\n"), &dir).scene;
+    let (plain, gzipped) = (load("quad.ply"), load("quad.ply.gz"));
+    assert_eq!(plain.primitives.len(), 2);
+    assert_eq!(format!("{:?}", plain.primitives), format!("{:?}", gzipped.primitives));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A one-sided emitter facing away from the camera is dark; `ReverseOrientation` turns
+/// its light towards the camera.
+#[test]
+fn reverse_orientation_decides_which_side_an_emitter_lights() {
+    let scene = |reverse: &str| {
+        parse(&format!(
+            r#"LookAt 0 0 -5  0 0 0  0 1 0
+Camera "perspective" "float fov" 10
+Film "rgb" "integer xresolution" 4 "integer yresolution" 4
+PixelFilter "box"
+WorldBegin
+{reverse}
+AreaLightSource "diffuse" "rgb L" [2 2 2]
+Shape "trianglemesh" "point3 P" [-5 -5 0 5 -5 0 5 5 0 -5 5 0] "integer indices" [0 1 2 0 2 3]
+"#
+        ))
+        .scene
+    };
+    // The quad's normal (counter-clockwise from +z) is +z, away from the camera at -z.
+    assert_eq!(mean_image(&scene(""), 4, 0), 0.0);
+    assert!((mean_image(&scene("ReverseOrientation"), 4, 0) - 2.0).abs() < 1e-5);
+}
+
+/// `CoordSysTransform "camera"` puts a light in camera space: pbrt-v4 files use it for
+/// headlights (a distant light along the view direction).
+#[test]
+fn coordinate_system_camera_places_lights_in_camera_space() {
+    let loaded = parse(
+        "LookAt 0 -5 0  0 0 0  0 0 1\nCamera \"perspective\"\nWorldBegin\nAttributeBegin\nCoordSysTransform \"camera\"\nLightSource \"distant\" \"point3 from\" [0 0 0] \"point3 to\" [0 0 1]\nAttributeEnd\n",
+    );
+    let Some(Light::Distant { to_light, .. }) = loaded.scene.lights.first() else { panic!("no distant light") };
+    // The light travels along the view direction (+y): it arrives from -y.
+    assert!((*to_light - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-5, "{to_light}");
+}
+
+/// A spot light lights a diffuse floor with `I / d^2` inside its cone (rendered against the
+/// closed form `albedo / pi * I cos / d^2`) and nothing outside it.
+#[test]
+fn a_spot_light_lights_its_cone_only() {
+    let scene = |to: &str| {
+        parse(&format!(
+            r#"LookAt 0 0 10  0 0 0  0 1 0
+Camera "perspective" "float fov" 1
+Film "rgb" "integer xresolution" 4 "integer yresolution" 4
+PixelFilter "box"
+WorldBegin
+LightSource "spot" "rgb I" [8 8 8] "point3 from" [0 0 2] "point3 to" [{to}] "float coneangle" 20 "float conedeltaangle" 5
+Material "diffuse" "rgb reflectance" [0.5 0.5 0.5]
+Shape "trianglemesh" "point3 P" [-9 -9 0 9 -9 0 9 9 0 -9 9 0] "integer indices" [0 1 2 0 2 3]
+"#
+        ))
+        .scene
+    };
+    let lit = mean_image(&scene("0 0 0"), 4, 1);
+    let expect = 0.5 / std::f64::consts::PI * 8.0 / 4.0;
+    // The image spans +-0.09 around the centre, where cos / d^2 falls by 0.2 % on average.
+    assert!((lit - expect).abs() < 5e-3 * expect, "{lit} against {expect}");
+    assert_eq!(mean_image(&scene("5 0 0"), 4, 1), 0.0, "the floor below lies outside the tilted cone");
+}
+
+/// Spectra: named glasses give their index at 550 nm to a dielectric, inline
+/// wavelength-value pairs and `.spd` files are interpolated, an unknown name warns.
+#[test]
+fn spectra_become_the_renderers_values() {
+    let eta_of = |spec: &str| {
+        let loaded = parse(&format!("WorldBegin\nMaterial \"dielectric\" \"spectrum eta\" {spec}\n"));
+        let eta = loaded.scene.materials.iter().find_map(|m| match m {
+            Material::Dielectric(d) => Some(d.eta),
+            _ => None,
+        });
+        (eta.unwrap(), loaded.warnings)
+    };
+    assert!((eta_of("\"glass-BK7\"").0 - 1.5185).abs() < 1e-4);
+    assert!((eta_of("\"glass-F11\"").0 - 1.7909).abs() < 1e-4);
+    assert!((eta_of("[400 1.4 700 1.7]").0 - 1.55).abs() < 1e-5, "interpolated at 550 nm");
+    let (eta, warnings) = eta_of("\"glass-unobtainium\"");
+    assert_eq!(eta, 1.5);
+    assert!(warnings.iter().any(|w| w.contains("glass-unobtainium")), "{warnings:?}");
+    let dir = temp_dir("spd");
+    std::fs::write(dir.join("n.spd"), "# a comment\n400 1.2\n700 1.8\n").unwrap();
+    let loaded = parse_in("WorldBegin\nMaterial \"dielectric\" \"spectrum eta\" \"n.spd\"\n", &dir);
+    let eta =
+        loaded.scene.materials.iter().find_map(|m| if let Material::Dielectric(d) = m { Some(d.eta) } else { None });
+    assert!((eta.unwrap() - 1.5).abs() < 1e-5);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A blackbody emitter has luminance 1 (as pbrt-v4 normalises light spectra) and the
+/// colour of its temperature: near white at 6500 K, red above blue at 2700 K.
+#[test]
+fn blackbody_emission_has_the_colour_of_its_temperature() {
+    let emission = |t: f64| {
+        let loaded = parse(&format!("WorldBegin\nAreaLightSource \"diffuse\" \"blackbody L\" {t}\nShape \"sphere\"\n"));
+        loaded.scene.objects[0].emission.unwrap()
+    };
+    let lum = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+    for t in [2700.0, 6500.0, 10000.0] {
+        assert!((lum(emission(t)) - 1.0).abs() < 0.03, "{t} K: {}", emission(t));
+    }
+    let d65 = emission(6500.0);
+    assert!(d65.min_element() > 0.85 && d65.max_element() < 1.15, "6500 K: {d65}");
+    let warm = emission(2700.0);
+    assert!(warm.x > 1.2 * warm.y && warm.y > 1.2 * warm.z, "2700 K: {warm}");
+}
+
+/// Disks and cylinders become triangle meshes with pbrt's normals and the right area.
+#[test]
+fn disks_and_cylinders_are_meshes_of_the_right_area() {
+    let area = |shape: &str| {
+        let s = parse(&format!("WorldBegin\nShape {shape}\n")).scene;
+        let normals_up = s.primitives.iter().all(|p| match p {
+            Primitive::Triangle { p, .. } => (p[1] - p[0]).cross(p[2] - p[0]).z >= -1e-9,
+            Primitive::Sphere { .. } => false,
+        });
+        (s.primitives.iter().map(Primitive::area).sum::<f32>(), normals_up)
+    };
+    let (disk, up) = area("\"disk\" \"float radius\" 2");
+    assert!((disk - 4.0 * std::f32::consts::PI).abs() < 1e-3 * disk, "disk area {disk}");
+    assert!(up, "a disk's normal is +z");
+    let (cyl, _) = area("\"cylinder\" \"float radius\" 1 \"float zmin\" 0 \"float zmax\" 2");
+    assert!((cyl - 4.0 * std::f32::consts::PI).abs() < 1e-3 * cyl, "cylinder area {cyl}");
+}
