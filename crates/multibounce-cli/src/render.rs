@@ -87,6 +87,40 @@ pub struct RenderArgs {
     /// Continue a saved render state up to --spp passes (same settings and seed).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Do not render: list what of the --scene file is ignored or approximated, once
+    /// each, with the first line it appears on and how often.
+    #[arg(long)]
+    pub list_unsupported: bool,
+}
+
+/// `--list-unsupported`: the scene file's warnings, grouped by what they say.
+fn list_unsupported(scene: &str) -> Result<(), String> {
+    if !is_scene_file(scene) {
+        return Err(format!("--list-unsupported reads a pbrt-v4 file; '{scene}' is a built-in scene"));
+    }
+    let loaded = pbrt::load(Path::new(scene)).map_err(|e| e.to_string())?;
+    // "file:line: message" -> message, keeping the first location.
+    let mut groups: Vec<(String, String, usize)> = Vec::new();
+    for w in &loaded.warnings {
+        let (place, message) = match w.find(": ") {
+            Some(i) if w[..i].rsplit(':').next().is_some_and(|l| l.parse::<usize>().is_ok()) => {
+                (w[..i].to_string(), w[i + 2..].to_string())
+            }
+            _ => (scene.to_string(), w.clone()),
+        };
+        match groups.iter_mut().find(|g| g.1 == message) {
+            Some(g) => g.2 += 1,
+            None => groups.push((place, message, 1)),
+        }
+    }
+    if groups.is_empty() {
+        println!("{scene}: everything is rendered as pbrt-v4 describes it");
+    }
+    for (place, message, count) in &groups {
+        let times = if *count > 1 { format!(" ({count} times)") } else { String::new() };
+        println!("{message}{times}  [first at {place}]");
+    }
+    Ok(())
 }
 
 fn parse_seconds(s: &str) -> Result<f64, String> {
@@ -317,6 +351,9 @@ fn label_of(model: Option<ModelKind>, scene: &Scene) -> String {
 }
 
 pub fn run(a: RenderArgs) -> Result<(), String> {
+    if a.list_unsupported {
+        return list_unsupported(&a.scene);
+    }
     // Outputs named on the command line are checked before the scene is even loaded.
     check_writable(a.out.iter().chain(&a.state))?;
     let stop = Arc::new(AtomicBool::new(false));

@@ -463,3 +463,29 @@ fn a_missing_output_folder_is_refused_before_rendering() {
     assert!(err.contains("no-such-folder") && err.contains("does not exist"), "{err}");
     assert!(!err.contains("spp in"), "it rendered before refusing: {err}");
 }
+
+/// `--list-unsupported` lists what a scene file loses, once per kind with its first
+/// line, and renders nothing.
+#[test]
+fn list_unsupported_names_each_ignored_feature_once() {
+    let dir = temp_dir("unsupported");
+    let scene = dir.join("s.pbrt");
+    std::fs::write(
+        &scene,
+        "WorldBegin\nMaterial \"coateddiffuse\"\nShape \"sphere\"\nMaterial \"coateddiffuse\"\nShape \"sphere\"\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_multibounce"))
+        .args(["render", "--scene", scene.to_str().unwrap(), "--list-unsupported"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let coated: Vec<&str> = text.lines().filter(|l| l.contains("coateddiffuse")).collect();
+    assert_eq!(coated.len(), 1, "{text}");
+    assert!(coated[0].contains("(2 times)") && coated[0].contains("s.pbrt:2"), "{text}");
+    assert!(text.contains("participating media"), "{text}");
+    assert!(!dir.join("multibounce.png").exists(), "it rendered");
+    std::fs::remove_dir_all(&dir).ok();
+}

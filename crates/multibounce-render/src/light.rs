@@ -7,12 +7,13 @@
 //! | point, spot, distant | the one direction | delta (no MIS) |
 //! | sphere seen from outside | uniform in the cone it subtends | `1 / (2 pi (1 - cos theta_max))` |
 //! | triangle, sphere from inside | uniform by area | `dist^2 / (cos area)` |
-//! | environment | cosine about the shading normal | `cos / pi` |
+//! | constant or sky environment | cosine about the shading normal | `cos / pi` |
+//! | image environment | by texel luminance ([`crate::envmap`]) | the map's pdf |
 //!
 //! Every density includes the choice of the light among `n`, uniform: `1 / n`.
 
 use crate::geometry::{Frame, Primitive};
-use crate::scene::{Light, Scene};
+use crate::scene::{Environment, Light, Scene};
 use glam::Vec3;
 use multibounce::Rgb;
 use multibounce::sampling::cosine_hemisphere;
@@ -127,7 +128,11 @@ pub fn area_pdf(scene: &Scene, object: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
 #[must_use]
 #[inline]
 pub fn environment_pdf(scene: &Scene, ns: Vec3, d: Vec3) -> f32 {
-    ns.dot(d).max(0.0) * FRAC_1_PI / scene.lights.len() as f32
+    let n = scene.lights.len() as f32;
+    match &scene.environment {
+        Some(Environment::Image(map)) => map.pdf(d) / n,
+        _ => ns.dot(d).max(0.0) * FRAC_1_PI / n,
+    }
 }
 
 impl Light {
@@ -173,8 +178,12 @@ impl Light {
             }
             Light::Infinite => {
                 let env = scene.environment.as_ref()?;
-                // Cosine about the shading normal: no sample below the surface.
-                let dir = frame.to_world(cosine_hemisphere(u[0], u[1]));
+                // An image by its texels (pbrt-v4's ImageInfiniteLight); a constant or a
+                // sky cosine-distributed about the shading normal (no sample below it).
+                let dir = match env {
+                    Environment::Image(map) => map.sample(u)?.0,
+                    _ => frame.to_world(cosine_hemisphere(u[0], u[1])),
+                };
                 let pdf = environment_pdf(scene, frame.n, dir);
                 (pdf > 0.0).then(|| LightSample {
                     dir,

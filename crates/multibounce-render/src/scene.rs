@@ -1,5 +1,6 @@
 //! Scene description: camera, objects, materials, lights, environment, film settings.
 
+use crate::envmap::EnvMap;
 use crate::filter::Filter;
 use crate::geometry::{Bvh, Hit, Primitive, Ray};
 use crate::sampler::PixelSampler;
@@ -126,13 +127,8 @@ pub enum Environment {
         horizon: Rgb,
         ground: Rgb,
     },
-    /// An equirectangular (latitude-longitude) image, `up` = +z, scaled.
-    Image {
-        width: u32,
-        height: u32,
-        texels: Vec<Rgb>,
-        scale: Rgb,
-    },
+    /// An image (pbrt-v4's equal-area square, or latitude-longitude), importance-sampled.
+    Image(EnvMap),
 }
 
 impl Environment {
@@ -150,13 +146,7 @@ impl Environment {
                     *horizon * (1.0 - t) + *zenith * t
                 }
             }
-            Self::Image { width, height, texels, scale } => {
-                let u = 0.5 + d.y.atan2(d.x) / std::f32::consts::TAU;
-                let v = d.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
-                let x = ((u * *width as f32) as u32).min(width - 1);
-                let y = ((v * *height as f32) as u32).min(height - 1);
-                texels[(y * width + x) as usize] * *scale
-            }
+            Self::Image(map) => map.radiance(d),
         }
     }
 }

@@ -283,3 +283,62 @@ fn disks_and_cylinders_are_meshes_of_the_right_area() {
     let (cyl, _) = area("\"cylinder\" \"float radius\" 1 \"float zmin\" 0 \"float zmax\" 2");
     assert!((cyl - 4.0 * std::f32::consts::PI).abs() < 1e-3 * cyl, "cylinder area {cyl}");
 }
+
+/// A diffuse floor under an equal-area environment map (pbrt-v4's layout, rotated by
+/// the light's transform) reflects `albedo / pi` times the map's irradiance, integrated
+/// here over a fine grid of the square (each point the same solid angle). Importance
+/// sampling the map and BSDF sampling are combined by MIS; a sun-like texel would make any
+/// error in either density show.
+#[test]
+fn an_equal_area_environment_map_lights_a_floor_with_its_irradiance() {
+    use multibounce_render::envmap::square_to_sphere;
+    let dir = temp_dir("envmap");
+    let n = 16u32;
+    let texel = |x: u32, y: u32| if (x, y) == (9, 6) { 60.0f32 } else { 0.2 + 0.05 * ((x * 3 + y) % 5) as f32 };
+    let mut pfm = format!("PF\n{n} {n}\n-1.0\n").into_bytes();
+    for y in (0..n).rev() {
+        for x in 0..n {
+            for _ in 0..3 {
+                pfm.extend_from_slice(&texel(x, y).to_le_bytes());
+            }
+        }
+    }
+    std::fs::write(dir.join("sky.pfm"), pfm).unwrap();
+    let scene = parse_in(
+        r#"LookAt 0 0 10  0 0 0  0 1 0
+Camera "perspective" "float fov" 1
+Film "rgb" "integer xresolution" 4 "integer yresolution" 4
+PixelFilter "box"
+WorldBegin
+AttributeBegin
+Rotate 30 1 0 0
+LightSource "infinite" "string filename" "sky.pfm"
+AttributeEnd
+Material "diffuse" "rgb reflectance" [0.5 0.5 0.5]
+Shape "trianglemesh" "point3 P" [-50 -50 0 50 -50 0 50 50 0 -50 50 0] "integer indices" [0 1 2 0 2 3]
+"#,
+        &dir,
+    )
+    .scene;
+    // Irradiance: the light's +z is rotated 30 degrees about x into the world.
+    let rot = glam::Mat3::from_rotation_x(30f32.to_radians());
+    let m = 8 * n;
+    let mut e = 0.0f64;
+    for i in 0..m {
+        for j in 0..m {
+            let uv = glam::Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
+            let d = rot * square_to_sphere(uv);
+            e += f64::from(texel(i / 8, j / 8) * d.z.max(0.0));
+        }
+    }
+    e *= 4.0 * std::f64::consts::PI / f64::from(m * m);
+    let expect = 0.5 / std::f64::consts::PI * e;
+    let settings = RenderSettings { spp: 1024, time: None, seed: 3, max_depth: 1 };
+    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let img = acc.image();
+    let var = acc.variance();
+    let got = img.iter().map(|c| f64::from(c.x)).sum::<f64>() / img.len() as f64;
+    let se = (var.iter().sum::<f64>() / (img.len() * img.len()) as f64).sqrt();
+    assert!((got - expect).abs() < 5.0 * se + 2e-3 * expect, "{got} +- {se} against {expect}");
+    std::fs::remove_dir_all(&dir).ok();
+}

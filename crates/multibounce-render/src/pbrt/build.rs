@@ -4,12 +4,13 @@ use super::ObjectDef;
 use super::params::{ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_value};
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State, run};
+use crate::envmap::{EnvMap, Layout};
 use crate::filter::{Filter, FilterKind};
 use crate::geometry::Primitive;
 use crate::image_io;
 use crate::sampler::PixelSampler;
 use crate::scene::{Conductor, Environment, Light, Material, Object};
-use glam::{Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Fresnel, Microfacet, ParamError, Params, Rgb};
@@ -385,19 +386,21 @@ pub(super) fn directive_do(
                 "infinite" => {
                     if let Some((name, fline)) = p.string("filename") {
                         let path = ctx.dir.join(&name);
-                        let img = image_io::read(&path).map_err(|e| ctx.err(fline, e))?;
-                        if img.width == img.height {
+                        let img = image_io::read_texture(&path).map_err(|e| ctx.err(fline, e))?;
+                        // pbrt-v4 requires its equal-area square layout; a wide image is
+                        // read as latitude-longitude (pbrt-v3's layout), with a warning.
+                        let layout = if img.width == img.height {
+                            Layout::EqualArea
+                        } else {
                             st.warnings.push(format!(
-                                "{}:{fline}: '{name}' is square (pbrt-v4's equal-area layout?); it is read as latitude-longitude",
+                                "{}:{fline}: '{name}' is not square: read as latitude-longitude (pbrt-v4 expects its equal-area square layout)",
                                 ctx.file
                             ));
-                        }
-                        st.environment = Some(Environment::Image {
-                            width: img.width,
-                            height: img.height,
-                            texels: img.pixels,
-                            scale: Rgb::splat(scale),
-                        });
+                            Layout::LatLong
+                        };
+                        let to_world = Mat3::from_mat4(st.attrs.ctm);
+                        let map = EnvMap::new(img.width, img.height, img.pixels, Rgb::splat(scale), layout, to_world);
+                        st.environment = Some(Environment::Image(map));
                     } else {
                         let l = rgb_param(p, "L", ctx, st)?.unwrap_or(Rgb::ONE) * scale;
                         st.environment = Some(Environment::Constant(l));
@@ -619,7 +622,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
 /// pbrt-v4's `disk` (`radius`, `innerradius`, `height`, `phimax`) and `cylinder`
 /// (`radius`, `zmin`, `zmax`, `phimax`) as triangle meshes in object space: positions,
 /// indices and, for the cylinder, smooth normals.
-fn tessellate(kind: &str, p: &ParamList, ctx: &Ctx) -> Result<(Vec<f64>, Vec<f64>, Option<Vec<f64>>), SceneError> {
+fn tessellate(kind: &str, p: &ParamList, ctx: &Ctx) -> Result<super::ply::PlyData, SceneError> {
     const SEGMENTS: usize = 128;
     let radius = p.float("radius", 1.0, ctx)?;
     let phimax = p.float("phimax", 360.0, ctx)?.clamp(0.0, 360.0).to_radians();

@@ -5,22 +5,14 @@
 //! line and unsupported directives must warn rather than fail or pass silently; a tokenizer
 //! that keeps line numbers and a directive table are short.
 //!
-//! Supported: `LookAt`, `Camera "perspective"` (`fov`), `Film` (`xresolution`,
-//! `yresolution`, `filename`), `Sampler` (`pixelsamples`; `independent`, or any
-//! low-discrepancy name, `zsobol` (pbrt-v4's default), `sobol`, `paddedsobol`, `halton`,
-//! `pmj02bn`, `stratified`, rendered with [`crate::sampler`]'s Sobol' points),
-//! `PixelFilter` (`box`, `gaussian` (the default), `triangle`, `mitchell` with `xradius`,
-//! `yradius`, `sigma`, `B`, `C`), `Integrator` (`maxdepth`, 0 for emission only),
-//! `WorldBegin`, `AttributeBegin`/`End`, `Identity`, `Translate`, `Rotate`, `Scale`,
-//! `Transform`, `ConcatTransform`, `Include`, `Material` and `MakeNamedMaterial` /
-//! `NamedMaterial` (`conductor`: `spectrum eta`/`k` named `metal-*-eta`/`-k` or `rgb eta`/`k`,
-//! `roughness`, `uroughness`/`vroughness`, `remaproughness`, and our `string multibounce`
-//! (model name, default `cui2023`), `integer maxbounces` and `bool uncorrelated` (G1 G1
-//! for `single` and `wang2022`, as Mitsuba's `roughconductor`); `diffuse`: `rgb reflectance`; `dielectric`:
-//! `float eta`, smooth), `Shape` (`sphere`, `trianglemesh`, `plymesh`), `LightSource`
-//! (`point`, `distant`, `infinite` with `rgb L` or an image `filename`), `AreaLightSource
-//! "diffuse"`. RGB light values are used as RGB radiance (pbrt-v4 would treat them as
-//! illuminant spectra). Anything else warns with its line and is skipped.
+//! Every directive and parameter type of pbrt-v4's format parses (`Texture` with its
+//! three names, `MediumInterface` with one or two, `ActiveTransform` with its word). What
+//! is rendered, approximated or ignored is listed in the README's table; everything not
+//! rendered as pbrt-v4 would warns with its line (`render --list-unsupported`).
+//! Textures are not evaluated per point: a `constant` is exact, any other stands for its
+//! mean value. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
+//! `sampled_spectrum`, `blackbody_rgb`). `ObjectInstance` copies the definition's
+//! primitives with the instance transform applied after the definition's.
 
 mod build;
 mod lexer;
