@@ -41,6 +41,10 @@ pub enum Fresnel {
     Schlick { f0: Rgb },
     /// Exact conductor Fresnel for the complex IOR `eta + i k`.
     Conductor { eta: Rgb, k: Rgb },
+    /// A dielectric interface of relative index `eta` (inside, the `-z` side, over outside):
+    /// the models that have a dielectric version (`single`, `heitz2016`) reflect and
+    /// transmit; `eval` is the reflectance seen from outside.
+    Dielectric { eta: f32 },
 }
 
 impl Fresnel {
@@ -84,8 +88,21 @@ impl Fresnel {
             .ok_or_else(|| ParamError::Unknown {
                 what: "Fresnel preset",
                 value: crate::error::cut(name),
-                accepted: "one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni, schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B",
+                accepted: "one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni, schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, dielectric:ETA",
             })
+    }
+
+    /// A validated dielectric: `eta` finite, in `[1/4, 4]` and not within 1e-4 of 1 (an
+    /// index-matched interface has no microsurface to scatter from).
+    pub fn dielectric(eta: f32) -> Result<Self, ParamError> {
+        if !(eta.is_finite() && (0.25..=4.0).contains(&eta) && (eta - 1.0).abs() > 1e-4) {
+            return Err(ParamError::OutOfRange {
+                name: "dielectric eta",
+                value: f64::from(eta),
+                accepted: "a relative index in [0.25, 4], not 1",
+            });
+        }
+        Ok(Self::Dielectric { eta })
     }
 
     /// Whether this is the furnace material `F = 1`.
@@ -107,6 +124,7 @@ impl Fresnel {
                 f0 + (Rgb::ONE - f0) * t
             }
             Self::Conductor { eta, k } => conductor(c, eta, k),
+            Self::Dielectric { eta } => Rgb::splat(crate::materials::dielectric_fresnel(c, 1.0 / eta).0),
         }
     }
 
@@ -188,9 +206,18 @@ pub fn conductor_f64(c: f32, eta: f32, k: f32) -> f32 {
 
 impl std::str::FromStr for Fresnel {
     type Err = ParamError;
-    /// `one`, a preset name, `schlick:R,G,B` or `conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B`.
+    /// `one`, a preset name, `schlick:R,G,B`, `conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B` or
+    /// `dielectric:ETA`.
     fn from_str(s: &str) -> Result<Self, ParamError> {
         let s = s.trim();
+        if let Some(rest) = s.strip_prefix("dielectric:") {
+            let eta = rest.trim().parse::<f32>().map_err(|_| ParamError::Malformed {
+                what: "Fresnel",
+                value: crate::error::cut(s),
+                expected: "dielectric:ETA, e.g. dielectric:1.5",
+            })?;
+            return Self::dielectric(eta);
+        }
         if s.eq_ignore_ascii_case("one") {
             return Ok(Self::One);
         }
@@ -222,7 +249,8 @@ pub fn parse_rgb(s: &str, expected: &'static str) -> Result<Rgb, ParamError> {
 }
 
 impl std::fmt::Display for Fresnel {
-    /// The command-line spelling: `one`, a preset name, `schlick:...` or `conductor:...`.
+    /// The command-line spelling: `one`, a preset name, `schlick:...`, `conductor:...` or
+    /// `dielectric:...`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::One => write!(f, "one"),
@@ -235,6 +263,7 @@ impl std::fmt::Display for Fresnel {
                 }
                 write!(f, "conductor:{},{},{}:{},{},{}", eta.x, eta.y, eta.z, k.x, k.y, k.z)
             }
+            Self::Dielectric { eta } => write!(f, "dielectric:{eta}"),
         }
     }
 }

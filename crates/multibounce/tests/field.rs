@@ -198,7 +198,7 @@ fn furnace_energy_compensation_is_one_within_table_accuracy() {
 #[test]
 fn kulla_conty_sample_matches_its_pdf() {
     use multibounce::testing::{HemisphereGrid, chi2_sample_vs_pdf};
-    let grid = HemisphereGrid { n_cos: 16, n_phi: 32 };
+    let grid = HemisphereGrid { n_cos: 16, n_phi: 32, below: false };
     let m =
         build(ModelKind::KullaConty, params(ggx(0.5), Fresnel::preset("Au").unwrap(), 1), Options::default()).unwrap();
     let c = chi2_sample_vs_pdf(m.as_ref(), dir(50.0, 0.0), grid, 300_000, &mut stream(440, 0));

@@ -20,7 +20,7 @@ fn surfaces() -> Vec<Microfacet> {
     ]
 }
 
-const GRID: HemisphereGrid = HemisphereGrid { n_cos: 64, n_phi: 128 };
+const GRID: HemisphereGrid = HemisphereGrid { n_cos: 64, n_phi: 128, below: false };
 
 #[test]
 fn d_projects_to_unit_area() {
@@ -55,7 +55,7 @@ fn lambda_sign_convention() {
 
 #[test]
 fn visible_normal_sampling_matches_its_density_for_views_up_and_down() {
-    let grid = HemisphereGrid { n_cos: 16, n_phi: 32 };
+    let grid = HemisphereGrid { n_cos: 16, n_phi: 32, below: false };
     let mut rng = stream(11, 0);
     for mf in surfaces() {
         for theta in [0.0f32, 45.0, 80.0, 100.0, 135.0, 170.0] {

@@ -172,7 +172,7 @@ fn cui2023_eval_is_reciprocal() {
 
 #[test]
 fn weighted_sample_histogram_matches_integrated_eval() {
-    let grid = HemisphereGrid { n_cos: 8, n_phi: 16 };
+    let grid = HemisphereGrid { n_cos: 8, n_phi: 16, below: false };
     for (i, (mf, fresnel, theta)) in cross_configs().into_iter().enumerate() {
         let p = params(mf, fresnel, 10);
         let wi = dir(theta, 0.0);
@@ -224,14 +224,14 @@ fn weighted_histogram_test_catches_a_wrong_sampler() {
         }
     }
     let wrong = Wrong(Cui2023::new(params(ggx(1.0), Fresnel::One, 10)));
-    let grid = HemisphereGrid { n_cos: 8, n_phi: 16 };
+    let grid = HemisphereGrid { n_cos: 8, n_phi: 16, below: false };
     let c = chi2_weighted_sample_vs_eval(&wrong, dir(60.0, 0.0), grid, 400_000, 256, &mut stream(14, 0));
     assert!(c.p_value < 1e-6, "a 10% error in multiple scattering went unnoticed: p = {}", c.p_value);
 }
 
 #[test]
 fn single_sample_matches_its_pdf() {
-    let grid = HemisphereGrid { n_cos: 16, n_phi: 32 };
+    let grid = HemisphereGrid { n_cos: 16, n_phi: 32, below: false };
     for (i, mf) in [ggx(0.3), ggx(1.0), beckmann(0.5), Microfacet::new(Distribution::Ggx, 0.2, 0.7).unwrap()]
         .into_iter()
         .enumerate()
@@ -247,7 +247,7 @@ fn single_sample_matches_its_pdf() {
 #[test]
 fn cui2023_sample_is_not_distributed_by_its_mis_pdf() {
     // By design (MODEL.md section 7): the MIS pdf is an approximation.
-    let grid = HemisphereGrid { n_cos: 16, n_phi: 32 };
+    let grid = HemisphereGrid { n_cos: 16, n_phi: 32, below: false };
     let cui = Cui2023::new(params(ggx(1.0), Fresnel::One, 10));
     let c = chi2_sample_vs_pdf(&cui, dir(60.0, 0.0), grid, 300_000, &mut stream(16, 0));
     assert!(c.p_value < 1e-6, "p = {}", c.p_value);

@@ -3,6 +3,7 @@
 pub mod bitterli2022;
 pub mod compensation;
 pub mod cui2023;
+pub mod dielectric;
 pub mod energy;
 pub mod heitz2016;
 pub mod position_free;
@@ -19,6 +20,8 @@ pub use wang2022::Wang2022;
 
 use crate::bsdf::{Bsdf, Params};
 use crate::error::ParamError;
+use crate::fresnel::Fresnel;
+use dielectric::{Heitz2016Dielectric, SingleDielectric};
 
 /// The models, named after their papers; [`ModelKind::Cui2023`] is the default.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -154,6 +157,22 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
     let (mf, fresnel) = (params.microfacet, params.fresnel);
     let estimator = options.estimator.unwrap_or_default();
     let sampler = options.sampler.unwrap_or_default();
+    if let Fresnel::Dielectric { eta } = fresnel {
+        // A dielectric is the same model with a dielectric Fresnel (docs/MODEL.md).
+        return match kind {
+            ModelKind::Single => {
+                Ok(Box::new(SingleDielectric { microfacet: mf, eta, correlated: !options.uncorrelated }))
+            }
+            ModelKind::Heitz2016 => {
+                Ok(Box::new(Heitz2016Dielectric { microfacet: mf, eta, max_bounces: params.max_bounces() }))
+            }
+            other => Err(ParamError::Unsupported {
+                model: other.name(),
+                option: "a dielectric Fresnel",
+                accepted: "dielectrics: single and heitz2016 (the others are conductor models)",
+            }),
+        };
+    }
     Ok(match kind {
         ModelKind::Cui2023 => {
             Box::new(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })

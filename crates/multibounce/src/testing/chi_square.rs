@@ -7,11 +7,13 @@ use crate::spectrum::mean;
 use glam::Vec3;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-/// A grid over the upper hemisphere in `(cos theta, phi)`: cells of equal solid angle.
+/// A grid over the upper hemisphere (or, `below`, the lower one: transmission) in
+/// `(|cos theta|, phi)`: cells of equal solid angle.
 #[derive(Clone, Copy, Debug)]
 pub struct HemisphereGrid {
     pub n_cos: usize,
     pub n_phi: usize,
+    pub below: bool,
 }
 
 impl HemisphereGrid {
@@ -33,13 +35,14 @@ impl HemisphereGrid {
         2.0 * std::f64::consts::PI / self.len() as f64
     }
 
-    /// The cell of an upward direction.
+    /// The cell of a direction in the grid's hemisphere.
     #[must_use]
     pub fn cell(&self, w: Vec3) -> Option<usize> {
-        if !(w.z > 0.0) {
+        let z = if self.below { -w.z } else { w.z };
+        if !(z > 0.0) {
             return None;
         }
-        let c = ((w.z.min(1.0) * self.n_cos as f32) as usize).min(self.n_cos - 1);
+        let c = ((z.min(1.0) * self.n_cos as f32) as usize).min(self.n_cos - 1);
         let phi = w.y.atan2(w.x).rem_euclid(std::f32::consts::TAU);
         let p = ((phi / std::f32::consts::TAU * self.n_phi as f32) as usize).min(self.n_phi - 1);
         Some(c * self.n_phi + p)
@@ -52,7 +55,7 @@ impl HemisphereGrid {
         let z = ((c as f32 + a) / self.n_cos as f32).clamp(1e-6, 1.0);
         let phi = (p as f32 + b) / self.n_phi as f32 * std::f32::consts::TAU;
         let s = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(s * phi.cos(), s * phi.sin(), z)
+        Vec3::new(s * phi.cos(), s * phi.sin(), if self.below { -z } else { z })
     }
 }
 
@@ -120,11 +123,15 @@ pub fn chi2_sample_vs_pdf(brdf: &dyn Bsdf, wi: Vec3, grid: HemisphereGrid, sampl
     chi2_result(stat, dof.saturating_sub(1))
 }
 
+/// Smallest expected sample count of a cell that the weighted test compares.
+const MIN_EXPECTED: f64 = 20.0;
+
 /// Chi-square of the *weighted* histogram of `sample()` (mean weight per cell, an estimate
 /// of `int_cell f cos`) against `int_cell f cos` from `eval()` (stratified Monte Carlo with
 /// `evals_per_cell` jittered points). Each cell's difference is divided by its combined
 /// standard error, so this works for stochastic eval and sample alike. Cells where both
-/// sides have (numerically) no variance are skipped.
+/// sides have (numerically) no variance, or where eval predicts fewer than 20 samples, are
+/// skipped.
 #[must_use]
 pub fn chi2_weighted_sample_vs_eval(
     brdf: &dyn Bsdf,
@@ -136,6 +143,7 @@ pub fn chi2_weighted_sample_vs_eval(
 ) -> Chi2 {
     let cells = grid.len();
     let (mut h, mut h2) = (vec![0.0f64; cells], vec![0.0f64; cells]);
+    let (mut weight_sum, mut hits) = (0.0f64, 0u64);
     for _ in 0..samples {
         if let Some(s) = brdf.sample_stream(wi, rng)
             && let Some(cell) = grid.cell(s.wo)
@@ -143,9 +151,15 @@ pub fn chi2_weighted_sample_vs_eval(
             let w = mean(s.weight) as f64;
             h[cell] += w;
             h2[cell] += w * w;
+            weight_sum += w;
+            hits += 1;
         }
     }
     let n = samples as f64;
+    // A cell expected to hold few samples has no usable sample variance (often none landed
+    // there at all): such cells are left out, by the count eval predicts with the grid's
+    // mean weight per sample.
+    let mean_weight = if hits > 0 { weight_sum / hits as f64 } else { 1.0 };
     let dw = grid.cell_solid_angle();
     let side = (evals_per_cell as f64).sqrt().ceil() as usize;
     let m = (side * side) as f64;
@@ -157,7 +171,7 @@ pub fn chi2_weighted_sample_vs_eval(
                 let a = (i as f32 + uniform(rng)) / side as f32;
                 let b = (j as f32 + uniform(rng)) / side as f32;
                 let w = grid.point(cell, a, b);
-                let v = mean(brdf.eval(wi, w, rng)) as f64 * w.z as f64 * dw;
+                let v = mean(brdf.eval(wi, w, rng)) as f64 * w.z.abs() as f64 * dw;
                 e += v;
                 e2 += v * v;
             }
@@ -165,7 +179,8 @@ pub fn chi2_weighted_sample_vs_eval(
         let (e_mean, e_var) = (e / m, (e2 / m - (e / m).powi(2)).max(0.0) / (m - 1.0));
         let (h_mean, h_var) = (h[cell] / n, (h2[cell] / n - (h[cell] / n).powi(2)).max(0.0) / (n - 1.0));
         let var = e_var + h_var;
-        if var > 1e-18 {
+        let expected_count = e_mean * n / mean_weight.max(1e-12);
+        if var > 1e-18 && expected_count >= MIN_EXPECTED {
             stat += (h_mean - e_mean).powi(2) / var;
             dof += 1;
         }

@@ -51,7 +51,7 @@ pub fn segment_term_monte_carlo(lambdas: &[f64], lambda_o: f64, samples: u64, rn
 /// with `n x 2n` points (exact in the limit; accurate to ~1e-4 at n = 512 for alpha >= 0.1).
 #[must_use]
 pub fn albedo_quadrature(brdf: &dyn Bsdf, wi: Vec3, n: usize, rng: &mut Stream) -> Rgb {
-    let grid = HemisphereGrid { n_cos: n, n_phi: 2 * n };
+    let grid = HemisphereGrid { n_cos: n, n_phi: 2 * n, below: false };
     let dw = grid.cell_solid_angle();
     let mut s = DVec3::ZERO;
     for cell in 0..grid.len() {

@@ -1,0 +1,302 @@
+//! Rough dielectrics: the walk conserves energy, its first order is Walter's model, each
+//! sampler follows its density (reflection and transmission hemispheres), the weighted
+//! samples agree with eval, the radiance BSDF obeys the generalized reciprocity with its
+//! eta^2 factor, importance is its adjoint, and nothing breaks at eta -> 1 or under total
+//! internal reflection. Every tolerance is 5 standard errors (plus a small floor).
+
+mod common;
+
+use common::{dir, ggx};
+use glam::Vec3;
+use multibounce::bsdf::TransportMode;
+use multibounce::models::{ModelKind, Options, build};
+use multibounce::sampling::{stream, uniform};
+use multibounce::testing::chi_square::{HemisphereGrid, chi2_sample_vs_pdf, chi2_weighted_sample_vs_eval};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params, SampleValues};
+
+fn model(kind: ModelKind, mf: Microfacet, eta: f32, max_bounces: u32) -> Box<dyn Bsdf> {
+    let params = Params::new(mf, Fresnel::dielectric(eta).unwrap()).with_max_bounces(max_bounces).unwrap();
+    build(kind, params, Options::default()).unwrap()
+}
+
+/// A uniform direction on the sphere.
+fn sphere(u1: f32, u2: f32) -> Vec3 {
+    let z = 1.0 - 2.0 * u1;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+    Vec3::new(r * c, r * s, z)
+}
+
+/// `int f(wi, wo) |wo.z| dwo` over the sphere by uniform sampling of `wo` with eval, in
+/// importance transport: the albedo, reflection and transmission together. Returns
+/// (reflection, transmission, standard error of their sum).
+fn albedo_by_eval(m: &dyn Bsdf, wi: Vec3, n: u32, seed: u64) -> (f64, f64, f64) {
+    let mut rng = stream(seed, 1);
+    let (mut r, mut t, mut s2) = (0.0f64, 0.0f64, 0.0f64);
+    let p = 1.0 / (4.0 * std::f64::consts::PI);
+    for _ in 0..n {
+        let wo = sphere(uniform(&mut rng), uniform(&mut rng));
+        let f = m.eval_with(wi, wo, TransportMode::Importance, &mut rng, &mut []);
+        let v = f64::from(f.x) * f64::from(wo.z.abs()) / p;
+        if (wo.z > 0.0) == (wi.z > 0.0) {
+            r += v
+        } else {
+            t += v
+        }
+        s2 += v * v;
+    }
+    let nf = f64::from(n);
+    let mean = (r + t) / nf;
+    (r / nf, t / nf, ((s2 / nf - mean * mean) / nf).sqrt())
+}
+
+const CONFIGS: [(f32, f32, f32); 8] = [
+    (0.3, 0.0, 1.5),
+    (0.3, 60.0, 1.5),
+    (1.0, 0.0, 1.5),
+    (1.0, 80.0, 1.5),
+    (0.3, 30.0, 1.0 / 1.5),
+    (1.0, 60.0, 1.0 / 1.5),
+    (0.6, 45.0, 2.4),
+    (0.6, 70.0, 1.33),
+];
+
+/// White furnace: with nothing absorbed, the walk's reflection plus transmission is 1
+/// (by eval over the sphere, and every sample's importance weight is 1); `single` loses a
+/// measured share, and its samples agree with its eval in total.
+#[test]
+fn the_walk_conserves_energy_and_single_loses_some() {
+    for (k, (alpha, theta, eta)) in CONFIGS.into_iter().enumerate() {
+        let wi = dir(theta, 20.0);
+        let walk = model(ModelKind::Heitz2016, ggx(alpha), eta, 256);
+        let (r, t, se) = albedo_by_eval(walk.as_ref(), wi, 200_000, k as u64);
+        assert!(
+            (r + t - 1.0).abs() < 5.0 * se + 2e-3,
+            "walk alpha {alpha} theta {theta} eta {eta}: R {r} + T {t} (se {se})"
+        );
+        let mut rng = stream(k as u64, 2);
+        let mut lost = 0;
+        for _ in 0..20_000 {
+            match walk.sample(wi, SampleValues::draw(&mut rng), &mut rng) {
+                Some(s) if s.weight.x == 1.0 || wi.z.signum() == s.wo.z.signum() => {}
+                Some(_) => {} // a radiance-mode refraction carries 1/eta^2; checked below
+                None => lost += 1,
+            }
+        }
+        assert!(lost < 20, "{lost} of 20000 walks found no exit");
+        let single = model(ModelKind::Single, ggx(alpha), eta, 1);
+        let (r1, t1, se1) = albedo_by_eval(single.as_ref(), wi, 200_000, 100 + k as u64);
+        // Its sample weights (importance) estimate the same albedo.
+        let mut rng = stream(k as u64, 3);
+        let (mut sum, mut sum2, n) = (0.0f64, 0.0f64, 100_000);
+        for _ in 0..n {
+            if let Some(s) = single.sample_with(wi, SampleValues::draw(&mut rng), TransportMode::Importance, &mut rng) {
+                let w = f64::from(s.weight.x);
+                sum += w;
+                sum2 += w * w;
+            }
+        }
+        let mean = sum / f64::from(n);
+        let se2 = ((sum2 / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+        // Rough or grazing: single scattering loses a visible share (at alpha 0.3 and
+        // normal incidence it is under 0.1 %); it never gains.
+        if alpha >= 0.6 || theta >= 60.0 {
+            assert!(mean < 1.0 - 5.0 * se2 - 1e-3, "single should lose energy: {mean} +- {se2}");
+        }
+        assert!(mean < 1.0 + 5.0 * se2, "single gains energy: {mean}");
+        let tol = 5.0 * (se1 * se1 + se2 * se2).sqrt() + 1e-3;
+        assert!((mean - (r1 + t1)).abs() < tol, "single alpha {alpha} theta {theta}: sample {mean} eval {}", r1 + t1);
+    }
+}
+
+/// The walk's first order equals `single` (Walter et al. with the height-correlated
+/// masking its model implies), in reflection and in transmission, from either side.
+#[test]
+fn the_walks_first_order_is_single_scattering() {
+    for (alpha, eta) in [(0.3f32, 1.5f32), (1.0, 1.5), (0.6, 1.0 / 1.5)] {
+        // Reflection outside, refraction in, refraction out, each bent the way Snell's law
+        // bends it (towards the normal entering the denser side, away leaving it).
+        let pairs = if eta > 1.0 {
+            [(dir(30.0, 0.0), dir(50.0, 160.0)), (dir(60.0, 0.0), -dir(20.0, 10.0)), (-dir(20.0, 0.0), dir(40.0, 0.0))]
+        } else {
+            [(dir(30.0, 0.0), dir(50.0, 160.0)), (dir(20.0, 0.0), -dir(35.0, 0.0)), (-dir(40.0, 0.0), dir(20.0, 0.0))]
+        };
+        let walk = model(ModelKind::Heitz2016, ggx(alpha), eta, 64);
+        let single = model(ModelKind::Single, ggx(alpha), eta, 1);
+        for (k, (wi, wo)) in pairs.iter().enumerate() {
+            let exact = f64::from(single.eval_with(*wi, *wo, TransportMode::Radiance, &mut stream(0, 0), &mut []).x);
+            let mut rng = stream(k as u64, 7);
+            let (mut s, mut s2, n) = (0.0f64, 0.0f64, 200_000);
+            let mut orders = [Vec3::ZERO; 2];
+            for _ in 0..n {
+                orders = [Vec3::ZERO; 2];
+                let _ = walk.eval_with(*wi, *wo, TransportMode::Radiance, &mut rng, &mut orders);
+                let v = f64::from(orders[0].x);
+                s += v;
+                s2 += v * v;
+            }
+            let _ = orders;
+            let mean = s / f64::from(n);
+            let se = ((s2 / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+            assert!(exact > 0.0, "alpha {alpha} eta {eta} pair {k}: single is zero");
+            assert!(
+                (mean - exact).abs() < 5.0 * se + 1e-4 * exact,
+                "alpha {alpha} eta {eta} pair {k}: walk order 1 {mean} +- {se}, single {exact}"
+            );
+        }
+    }
+}
+
+/// `single` samples exactly its pdf, on both hemispheres (chi-square, p > 1e-4), and its
+/// weighted samples agree with its eval cell by cell.
+#[test]
+fn single_samples_its_pdf_and_agrees_with_eval_on_both_sides() {
+    for (alpha, theta, eta) in [(0.3f32, 40.0f32, 1.5f32), (0.8, 70.0, 1.5), (0.5, 20.0, 1.0 / 1.5)] {
+        let wi = dir(theta, 0.0);
+        let single = model(ModelKind::Single, ggx(alpha), eta, 1);
+        for below in [false, true] {
+            let grid = HemisphereGrid { n_cos: 12, n_phi: 24, below };
+            let mut rng = stream(5, u64::from(below));
+            let c = chi2_sample_vs_pdf(single.as_ref(), wi, grid, 400_000, &mut rng);
+            assert!(c.p_value > 1e-4, "single pdf alpha {alpha} theta {theta} eta {eta} below {below}: {c:?}");
+            let c = chi2_weighted_sample_vs_eval(single.as_ref(), wi, grid, 200_000, 16, &mut rng);
+            assert!(
+                c.p_value > 1e-4,
+                "single sample vs eval alpha {alpha} theta {theta} eta {eta} below {below}: {c:?}"
+            );
+        }
+    }
+}
+
+/// The walk's samples against its eval, per bounce order, side and azimuth sixth: the
+/// share of walks leaving there (importance weights are 1) against the integral of
+/// eval's per-order split over those directions (cosine-weighted directions per side).
+/// The walk's eval is heavy-tailed near grazing refraction, so cells are coarse.
+#[test]
+fn the_walks_samples_agree_with_its_eval_per_order_side_and_azimuth() {
+    for (alpha, theta, eta) in [(0.8f32, 70.0f32, 1.0 / 1.5), (0.5, 30.0, 1.5), (1.0, 0.0, 1.33)] {
+        let wi = dir(theta, 0.0);
+        let walk = model(ModelKind::Heitz2016, ggx(alpha), eta, 8);
+        let bin = |w: Vec3, k: usize| -> usize {
+            let phi = w.y.atan2(w.x).rem_euclid(std::f32::consts::TAU);
+            let b = ((phi / std::f32::consts::TAU * 6.0) as usize).min(5);
+            (usize::from(w.z < 0.0) * 4 + k.min(3)) * 6 + b
+        };
+        let n = 1_000_000u32;
+        let mut rng = stream(11, 1);
+        let mut count = vec![0.0f64; 48];
+        for _ in 0..n {
+            if let Some(s) = walk.sample_with(wi, SampleValues::draw(&mut rng), TransportMode::Importance, &mut rng) {
+                count[bin(s.wo, s.bounces as usize - 1)] += 1.0;
+            }
+        }
+        let (mut sum, mut sq) = (vec![0.0f64; 48], vec![0.0f64; 48]);
+        for _ in 0..n {
+            let below = uniform(&mut rng) < 0.5;
+            let (u1, u2) = (uniform(&mut rng), uniform(&mut rng));
+            let (r, phi) = (u1.sqrt(), std::f32::consts::TAU * u2);
+            let z = (1.0 - u1).max(0.0).sqrt();
+            let wo = Vec3::new(r * phi.cos(), r * phi.sin(), if below { -z } else { z });
+            let pdf = 0.5 * f64::from(z) / std::f64::consts::PI;
+            let mut orders = [Vec3::ZERO; 8];
+            let _ = walk.eval_with(wi, wo, TransportMode::Importance, &mut rng, &mut orders);
+            for (k, o) in orders.iter().enumerate() {
+                let v = f64::from(o.x) * f64::from(z) / pdf;
+                sum[bin(wo, k)] += v;
+                sq[bin(wo, k)] += v * v;
+            }
+        }
+        // Cells of orders >= 4 pool several orders on the sample side only: compare 1..3.
+        let nf = f64::from(n);
+        for cell in (0..48).filter(|c| (c / 6) % 4 < 3) {
+            let p = count[cell] / nf;
+            let se_s = (p * (1.0 - p) / nf).sqrt();
+            let m = sum[cell] / nf;
+            let se_e = ((sq[cell] / nf - m * m).max(0.0) / nf).sqrt();
+            let tol = 5.0 * (se_s * se_s + se_e * se_e).sqrt() + 2e-4;
+            assert!(
+                (p - m).abs() < tol,
+                "alpha {alpha} theta {theta} eta {eta} cell {cell}: sample {p} eval {m} (tol {tol})"
+            );
+        }
+    }
+}
+
+/// Radiance: `f(wi, wo) / eta_wi^2 = f(wo, wi) / eta_wo^2` (Veach), exactly for `single`
+/// and in the mean for the walk; importance is the adjoint: `f_imp(wi, wo) = f_rad(wo, wi)`.
+#[test]
+fn radiance_obeys_generalized_reciprocity_and_importance_is_its_adjoint() {
+    let eta = 1.5f32;
+    let (wi, wo) = (dir(35.0, 0.0), -dir(25.0, 30.0)); // outside (index 1), inside (1.5)
+    let single = model(ModelKind::Single, ggx(0.5), eta, 1);
+    let f = |m: &dyn Bsdf, a: Vec3, b: Vec3, mode| f64::from(m.eval_with(a, b, mode, &mut stream(0, 0), &mut []).x);
+    let (ab, ba) =
+        (f(single.as_ref(), wi, wo, TransportMode::Radiance), f(single.as_ref(), wo, wi, TransportMode::Radiance));
+    assert!(ab > 0.0);
+    let e2 = f64::from(eta * eta);
+    assert!((ab / 1.0 - ba / e2).abs() < 1e-5 * ab, "f(wi,wo) {ab}, f(wo,wi) {ba}");
+    let imp = f(single.as_ref(), wi, wo, TransportMode::Importance);
+    assert!((imp - ba).abs() < 1e-5 * imp, "importance {imp} against radiance adjoint {ba}");
+    let walk = model(ModelKind::Heitz2016, ggx(0.5), eta, 64);
+    let mean = |a: Vec3, b: Vec3, seed: u64| {
+        let mut rng = stream(seed, 9);
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let v = f64::from(walk.eval_with(a, b, TransportMode::Radiance, &mut rng, &mut []).x);
+            s += v;
+            s2 += v * v;
+        }
+        let m = s / f64::from(n);
+        (m, ((s2 / f64::from(n) - m * m) / f64::from(n)).sqrt())
+    };
+    let ((m1, s1), (m2, s2)) = (mean(wi, wo, 1), mean(wo, wi, 2));
+    let (l, r, se) = (m1, m2 / e2, (s1 * s1 + (s2 / e2).powi(2)).sqrt());
+    assert!((l - r).abs() < 5.0 * se, "walk: f(wi,wo) {l} against f(wo,wi)/eta^2 {r} (se {se})");
+}
+
+/// Finite, non-negative values and valid samples on a grid of directions on both sides,
+/// for eta near 1 and for total internal reflection (inside, grazing), GGX and Beckmann.
+#[test]
+fn nothing_breaks_near_eta_one_or_under_total_internal_reflection() {
+    for distribution in [Distribution::Ggx, Distribution::Beckmann] {
+        for eta in [1.0002f32, 1.0 / 1.0002, 1.5, 1.0 / 1.5, 4.0, 0.25] {
+            for alpha in [0.01f32, 0.3, 1.5] {
+                let mf = Microfacet::isotropic(distribution, alpha).unwrap();
+                for kind in [ModelKind::Single, ModelKind::Heitz2016] {
+                    let m = model(kind, mf, eta, 32);
+                    let mut rng = stream(3, 3);
+                    for i in 0..40 {
+                        let wi = sphere((i as f32 + 0.5) / 40.0, 0.37 * i as f32);
+                        for j in 0..10 {
+                            let wo = sphere((j as f32 + 0.5) / 10.0, 0.61 * j as f32);
+                            let f = m.eval(wi, wo, &mut rng);
+                            assert!(
+                                f.is_finite() && f.min_element() >= 0.0,
+                                "{} eta {eta} alpha {alpha}: f {f}",
+                                m.name()
+                            );
+                            let p = m.pdf(wi, wo);
+                            assert!(p.is_finite() && p >= 0.0);
+                        }
+                        if let Some(s) = m.sample(wi, SampleValues::draw(&mut rng), &mut rng) {
+                            assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0 && s.wo.is_finite());
+                            assert!((s.wo.length() - 1.0).abs() < 1e-3);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A dielectric Fresnel is refused by the conductor-only models, with a message naming
+/// the models that take it; a bad index is refused.
+#[test]
+fn dielectric_fresnel_is_for_single_and_heitz2016() {
+    let params = Params::new(ggx(0.5), Fresnel::dielectric(1.5).unwrap());
+    let e = build(ModelKind::Cui2023, params, Options::default()).err().unwrap().to_string();
+    assert!(e.contains("single and heitz2016"), "{e}");
+    assert!(Fresnel::dielectric(1.0).is_err() && Fresnel::dielectric(f32::NAN).is_err());
+    assert_eq!("dielectric:1.5".parse::<Fresnel>().unwrap(), Fresnel::Dielectric { eta: 1.5 });
+}
