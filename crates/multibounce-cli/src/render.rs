@@ -19,7 +19,7 @@ use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
-    /// A built-in scene (spheres, furnace, paper, mis) or a pbrt-v4 file.
+    /// A built-in scene (spheres, furnace, paper, mis, glass) or a pbrt-v4 file.
     #[arg(long, default_value = "spheres")]
     pub scene: String,
     /// Conductor model for every metal (overrides the scene's choice): cui2023, heitz2016,
@@ -177,11 +177,12 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
         }
-        if model.is_none() && loaded.default_model_conductors > 0 && !quiet {
+        if model.is_none() && loaded.default_model_materials > 0 && !quiet {
             eprintln!(
-                "note: {} conductor(s) name no \"string multibounce\" and render with {}, which keeps the energy \
-                 of multiple scattering; pbrt-v4 renders single scattering (--model single to match it)",
-                loaded.default_model_conductors,
+                "note: {} material(s) name no \"string multibounce\" and render with multiple scattering (conductors \
+                 with {}, rough dielectrics with heitz2016), which keeps its energy; pbrt-v4 renders single scattering \
+                 (--model single to match it)",
+                loaded.default_model_materials,
                 ModelKind::default()
             );
         }
@@ -206,14 +207,20 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
                 if let Some(k) = a.max_order {
                     params = params.with_max_bounces(k)?;
                 }
-                let kind = model.unwrap_or(c.model);
-                // The scene file's `uncorrelated` stays unless the model does not take it.
+                // A rough dielectric keeps its model when the one asked for has no
+                // dielectric version.
+                let dielectric = matches!(c.params.fresnel, multibounce::Fresnel::Dielectric { .. });
+                let kind = match model {
+                    Some(m) if !dielectric || matches!(m, ModelKind::Single | ModelKind::Heitz2016) => m,
+                    _ => c.model,
+                };
+                // The scene file's `uncorrelated` stays unless the model does not take it;
+                // a dielectric that kept its model keeps the options that model takes.
                 let file = c.options.for_model(kind);
-                Conductor::new(
-                    kind,
-                    params,
-                    Options { uncorrelated: options.uncorrelated || file.uncorrelated, ..options },
-                )
+                let merged = Options { uncorrelated: options.uncorrelated || file.uncorrelated, ..options };
+                let merged =
+                    if kind == c.model && model.is_some_and(|m| m != kind) { merged.for_model(kind) } else { merged };
+                Conductor::new(kind, params, merged)
             })
             .map_err(|e| e.to_string())?;
     }
@@ -327,6 +334,8 @@ fn models_to_render(a: &RenderArgs, is_file: bool) -> Vec<Option<ModelKind>> {
     match (&a.compare, a.model) {
         (Some(list), _) => list.0.iter().map(|m| Some(*m)).collect(),
         (None, Some(m)) => vec![Some(m)],
+        // Glass has no position-free model yet: its exact model is the walk.
+        (None, None) if a.scene == "glass" => vec![Some(ModelKind::Single), Some(ModelKind::Heitz2016)],
         (None, None) if !is_file => vec![Some(ModelKind::Single), Some(ModelKind::Cui2023)],
         (None, None) => vec![None],
     }
@@ -379,10 +388,14 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     let labels: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| label_of(*m, s)).collect();
     let captions = if a.compare.is_none() && a.model.is_none() && labels.len() == 2 {
         // The default pair says what it shows.
-        vec![
-            "single: one bounce, as pbrt-v4 and Mitsuba 3 (energy lost)".into(),
-            "cui2023: every bounce (energy kept)".into(),
-        ]
+        if scenes[0].width >= 500 {
+            vec![
+                "single: one bounce, as pbrt-v4 and Mitsuba 3 (energy lost)".into(),
+                format!("{}: every bounce (energy kept)", labels[1]),
+            ]
+        } else {
+            vec!["single: one bounce (energy lost)".into(), format!("{}: every bounce", labels[1])]
+        }
     } else {
         labels.clone()
     };

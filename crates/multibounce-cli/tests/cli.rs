@@ -207,7 +207,10 @@ fn render_matches_pbrt_and_mitsuba_options_and_says_what_differs() {
         err
     };
     let err = render(&plain, &["--max-depth", "0"], "d0.pfm");
-    assert!(err.contains("render with cui2023") && err.contains("--model single"), "no note on the model: {err}");
+    assert!(
+        err.contains("name no \"string multibounce\"") && err.contains("--model single"),
+        "no note on the model: {err}"
+    );
     render(&plain, &["--model", "single", "--uncorrelated"], "flag.pfm");
     render(&file_uncorrelated, &[], "param.pfm");
     render(&plain, &["--model", "single"], "correlated.pfm");
@@ -216,7 +219,7 @@ fn render_matches_pbrt_and_mitsuba_options_and_says_what_differs() {
     let dark = scene("dark.pbrt", "\"string multibounce\" \"single\"", "LightSource \"spot\" \"rgb I\" [1 1 1]");
     let err = render(&dark, &["--stats", dir.join("st.json").to_str().unwrap()], "dark.pfm");
     assert!(err.contains("no supported light"), "{err}");
-    assert!(!err.contains("render with cui2023"), "the file names its model: {err}");
+    assert!(!err.contains("name no \"string multibounce\""), "the file names its model: {err}");
     let stats = read_stats(&dir);
     assert_eq!(stats["model"], "single", "{stats}");
     std::fs::remove_dir_all(&dir).ok();

@@ -1,4 +1,4 @@
-//! Built-in scenes (no files needed): `spheres`, `furnace`, `paper`, `mis`.
+//! Built-in scenes (no files needed): `spheres`, `furnace`, `paper`, `mis`, `glass`.
 //!
 //! World space is z-up. Every conductor uses the model chosen on the command line; each
 //! scene picks its own metal and roughness (overridden by `--alpha`).
@@ -11,7 +11,7 @@ use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
 
 /// Names of the built-in scenes, default first.
-pub const BUILTIN_SCENES: [&str; 4] = ["spheres", "furnace", "paper", "mis"];
+pub const BUILTIN_SCENES: [&str; 5] = ["spheres", "furnace", "paper", "mis", "glass"];
 
 /// The conductor model every metal of a scene uses.
 #[derive(Clone, Debug)]
@@ -39,6 +39,16 @@ impl ModelChoice {
         let mf = Microfacet::isotropic(self.distribution, alpha).map_err(|e| e.to_string())?;
         let params = Params::new(mf, fresnel).with_max_bounces(self.max_bounces).map_err(|e| e.to_string())?;
         Conductor::new(self.model, params, self.options).map(Material::Conductor).map_err(|e| e.to_string())
+    }
+
+    /// A rough dielectric of relative index `eta`: `single` when that is the model, else
+    /// the random walk (`heitz2016`, the exact multiple-scattering model for dielectrics).
+    pub fn dielectric(&self, eta: f32, alpha: f32) -> Result<Material, String> {
+        let mf = Microfacet::isotropic(self.distribution, alpha).map_err(|e| e.to_string())?;
+        let fresnel = Fresnel::dielectric(eta).map_err(|e| e.to_string())?;
+        let params = Params::new(mf, fresnel).with_max_bounces(self.max_bounces).map_err(|e| e.to_string())?;
+        let model = if self.model == ModelKind::Single { ModelKind::Single } else { ModelKind::Heitz2016 };
+        Conductor::new(model, params, self.options.for_model(model)).map(Material::Conductor).map_err(|e| e.to_string())
     }
 }
 
@@ -183,6 +193,40 @@ pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Sce
             );
             let camera = Camera::look_at(Vec3::new(0.0, -7.0, 2.8), Vec3::new(0.0, 0.0, 1.2), Vec3::Z, 30.0);
             Ok(Scene::new(camera, (320, 240), 32, 8, b.prims, b.objects, b.materials, vec![], Some(sky())))
+        }
+        "glass" => {
+            // Rough glass (eta 1.5): a sphere and a torus over a checkered floor under a
+            // sky, so that what the glass transmits has structure.
+            let (light, dark) = (
+                b.material(Material::diffuse(Rgb::splat(0.7))),
+                b.material(Material::diffuse(Rgb::new(0.08, 0.1, 0.16))),
+            );
+            let n = 16;
+            let size = 1.0;
+            for i in 0..n {
+                for j in 0..n {
+                    let (x, y) = (-8.0 + size * i as f32, -6.0 + size * j as f32);
+                    let c = [
+                        Vec3::new(x, y, 0.0),
+                        Vec3::new(x + size, y, 0.0),
+                        Vec3::new(x + size, y + size, 0.0),
+                        Vec3::new(x, y + size, 0.0),
+                    ];
+                    let m = if (i + j) % 2 == 0 { light } else { dark };
+                    for p in quad(c) {
+                        b.add(p, m, None);
+                    }
+                }
+            }
+            let glass = b.material(choice.dielectric(1.5, alpha.unwrap_or(0.3))?);
+            b.add(Primitive::Sphere { center: Vec3::new(-1.1, 0.0, 0.8), radius: 0.8 }, glass, None);
+            let rough = b.material(choice.dielectric(1.5, alpha.unwrap_or(0.6))?);
+            let rot = Mat3::from_rotation_x(1.3) * Mat3::from_rotation_z(0.5);
+            for p in torus(0.6, 0.25, 64, 32, rot, Vec3::new(1.2, 0.2, 0.75)) {
+                b.add(p, rough, None);
+            }
+            let camera = Camera::look_at(Vec3::new(0.0, -6.0, 3.4), Vec3::new(0.0, 0.4, 0.45), Vec3::Z, 28.0);
+            Ok(Scene::new(camera, (360, 240), 32, 12, b.prims, b.objects, b.materials, vec![], Some(sky())))
         }
         _ => Err(format!("unknown scene '{name}': expected one of {} or a .pbrt file", BUILTIN_SCENES.join(", "))),
     }

@@ -208,3 +208,32 @@ fn image_files_round_trip() {
     assert!(names.iter().all(|n| !n.starts_with(".tmp")), "{names:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A rough glass sphere (heitz2016's walk through both media, eta 1.5) in a white
+/// furnace vanishes: nothing is absorbed and every path leaves; single scattering
+/// darkens it. Also from a scene file, where a rough dielectric renders rough.
+#[test]
+fn a_rough_glass_sphere_vanishes_in_a_white_furnace_with_the_walk() {
+    for (model, vanishes) in [("heitz2016", true), ("single", false)] {
+        let text = format!(
+            "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\nFilm \"rgb\" \"integer xresolution\" 24 \"integer yresolution\" 24\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [1 1 1]\nMaterial \"dielectric\" \"float eta\" 1.5 \"float roughness\" 0.5 \"bool remaproughness\" false \"string multibounce\" \"{model}\"\nShape \"sphere\" \"float radius\" 1\n"
+        );
+        let loaded = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap();
+        assert!(loaded.warnings.iter().all(|w| !w.contains("smooth")), "{:?}", loaded.warnings);
+        let scene = loaded.scene;
+        let pixels = interior(&scene);
+        assert!(pixels.len() > 100);
+        let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth: 100 };
+        let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+        let img = acc.image();
+        let var = acc.variance();
+        let n = pixels.len() as f64;
+        let mean = pixels.iter().map(|&i| f64::from(multibounce_render::luminance(img[i]))).sum::<f64>() / n;
+        let se = (pixels.iter().map(|&i| var[i]).sum::<f64>() / (n * n)).sqrt();
+        if vanishes {
+            assert!((mean - 1.0).abs() < 5.0 * se + 2e-3, "{model}: glass sphere {mean} +- {se} in a furnace of 1");
+        } else {
+            assert!(mean < 1.0 - 5.0 * se - 0.01, "{model}: single scattering should darken it: {mean} +- {se}");
+        }
+    }
+}

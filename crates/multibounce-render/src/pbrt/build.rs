@@ -40,46 +40,18 @@ pub(super) fn make_material(
                 (None, None) => Fresnel::preset("Cu").map_err(|e| ctx.err(line, e.to_string()))?,
                 _ => return Err(ctx.err(line, "conductor: give both eta and k".into())),
             };
-            let rough = float_or_texture(p, "roughness", 0.0, ctx, st)?;
-            let u = float_or_texture(p, "uroughness", rough, ctx, st)?;
-            let v = float_or_texture(p, "vroughness", rough, ctx, st)?;
-            let remap = p.bool("remaproughness", true);
-            let to_alpha = |r: f64| -> f32 { if remap { r.max(0.0).sqrt() as f32 } else { r as f32 } };
-            let (mut ax, mut ay) = (to_alpha(u), to_alpha(v));
-            if ax < 1e-3 || ay < 1e-3 {
+            let (ax, ay) = roughness(p, ctx, st)?;
+            let (ax, ay) = if ax < 1e-3 || ay < 1e-3 {
                 st.warnings.push(format!(
                     "{}:{line}: roughness below alpha 1e-3 (a mirror) is rendered at alpha 1e-3",
                     ctx.file
                 ));
-                ax = ax.max(1e-3);
-                ay = ay.max(1e-3);
-            }
-            let mf = Microfacet::new(Distribution::Ggx, ax, ay).map_err(|e| ctx.err(line, e.to_string()))?;
-            let model: ModelKind = match p.string("multibounce") {
-                Some(s) => {
-                    s.0.parse().map_err(|e: ParamError| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?
-                }
-                None => {
-                    st.default_model_conductors += 1;
-                    ModelKind::default()
-                }
+                (ax.max(1e-3), ay.max(1e-3))
+            } else {
+                (ax, ay)
             };
-            let bounces = p.int("maxbounces", i64::from(DEFAULT_MAX_BOUNCES), ctx)?;
-            let params = Params::new(mf, fresnel)
-                .with_max_bounces(u32::try_from(bounces).unwrap_or(0))
-                .map_err(|e| ctx.err(p.line_of("maxbounces"), e.to_string()))?;
-            let asked = Options { uncorrelated: p.bool("uncorrelated", false), ..Options::default() };
-            let options = asked.for_model(model);
-            if options != asked {
-                st.warnings.push(format!(
-                    "{}:{}: \"bool uncorrelated\" applies to single and wang2022, not {model}; ignored",
-                    ctx.file,
-                    p.line_of("uncorrelated")
-                ));
-            }
-            let c = Conductor::new(model, params, options)
-                .map_err(|e| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?;
-            Ok(Material::Conductor(c))
+            let model = model_param(p, ModelKind::default(), line, ctx, st)?;
+            microfacet_material(p, (ax, ay), fresnel, model, line, ctx, st)
         }
         "diffuse" => Ok(Material::diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
         "dielectric" => {
@@ -89,17 +61,18 @@ pub(super) fn make_material(
                 Some(v) => f64::from(v.y),
                 None => p.float("eta", 1.5, ctx)?,
             };
-            let r = float_or_texture(p, "roughness", 0.0, ctx, st)?
-                .max(float_or_texture(p, "uroughness", 0.0, ctx, st)?)
-                .max(float_or_texture(p, "vroughness", 0.0, ctx, st)?);
-            let _ = p.bool("remaproughness", true);
-            if r > 0.0 {
-                st.warnings.push(format!("{}:{line}: rough dielectric is rendered smooth", ctx.file));
-            }
             if !(eta > 0.0 && eta < 10.0) {
                 return Err(ctx.err(line, format!("dielectric eta {eta}: expected a value in (0, 10)")));
             }
-            Ok(Material::dielectric(eta as f32))
+            let (ax, ay) = roughness(p, ctx, st)?;
+            if ax <= 0.0 && ay <= 0.0 || (eta - 1.0).abs() <= 1e-4 {
+                return Ok(Material::dielectric(eta as f32));
+            }
+            // A rough interface: the random walk (heitz2016, multiple scattering) unless
+            // the file names another model with a dielectric version (single).
+            let fresnel = Fresnel::dielectric(eta as f32).map_err(|e| ctx.err(line, e.to_string()))?;
+            let model = model_param(p, ModelKind::Heitz2016, line, ctx, st)?;
+            microfacet_material(p, (ax.max(1e-3), ay.max(1e-3)), fresnel, model, line, ctx, st)
         }
         other => {
             st.warnings.push(format!("{}:{line}: material \"{other}\" is not supported; using diffuse 0.5", ctx.file));
@@ -109,6 +82,65 @@ pub(super) fn make_material(
             Ok(Material::diffuse(Rgb::splat(0.5)))
         }
     }
+}
+
+/// pbrt's roughness parameters as alphas: `roughness`, or `uroughness` / `vroughness`,
+/// square-rooted unless `remaproughness` is false.
+fn roughness(p: &ParamList, ctx: &Ctx, st: &mut State) -> Result<(f32, f32), SceneError> {
+    let rough = float_or_texture(p, "roughness", 0.0, ctx, st)?;
+    let u = float_or_texture(p, "uroughness", rough, ctx, st)?;
+    let v = float_or_texture(p, "vroughness", rough, ctx, st)?;
+    let remap = p.bool("remaproughness", true);
+    let to_alpha = |r: f64| -> f32 { if remap { r.max(0.0).sqrt() as f32 } else { r.max(0.0) as f32 } };
+    Ok((to_alpha(u), to_alpha(v)))
+}
+
+/// Our `"string multibounce"` model name, or `default` (counted: pbrt-v4 renders single
+/// scattering there).
+fn model_param(
+    p: &ParamList,
+    default: ModelKind,
+    line: usize,
+    ctx: &Ctx,
+    st: &mut State,
+) -> Result<ModelKind, SceneError> {
+    match p.string("multibounce") {
+        Some(s) => s.0.parse().map_err(|e: ParamError| ctx.err(p.line_of("multibounce").max(line), e.to_string())),
+        None => {
+            st.default_model_materials += 1;
+            Ok(default)
+        }
+    }
+}
+
+/// A GGX microfacet material of `model`: a conductor or a rough dielectric, with
+/// `"integer maxbounces"` and `"bool uncorrelated"`.
+fn microfacet_material(
+    p: &ParamList,
+    (ax, ay): (f32, f32),
+    fresnel: Fresnel,
+    model: ModelKind,
+    line: usize,
+    ctx: &Ctx,
+    st: &mut State,
+) -> Result<Material, SceneError> {
+    let mf = Microfacet::new(Distribution::Ggx, ax, ay).map_err(|e| ctx.err(line, e.to_string()))?;
+    let bounces = p.int("maxbounces", i64::from(DEFAULT_MAX_BOUNCES), ctx)?;
+    let params = Params::new(mf, fresnel)
+        .with_max_bounces(u32::try_from(bounces).unwrap_or(0))
+        .map_err(|e| ctx.err(p.line_of("maxbounces"), e.to_string()))?;
+    let asked = Options { uncorrelated: p.bool("uncorrelated", false), ..Options::default() };
+    let options = asked.for_model(model);
+    if options != asked {
+        st.warnings.push(format!(
+            "{}:{}: \"bool uncorrelated\" applies to single and wang2022, not {model}; ignored",
+            ctx.file,
+            p.line_of("uncorrelated")
+        ));
+    }
+    let c = Conductor::new(model, params, options)
+        .map_err(|e| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?;
+    Ok(Material::Conductor(c))
 }
 
 pub(super) fn add_prim(st: &mut State, prim: Primitive) {

@@ -59,9 +59,10 @@ impl std::error::Error for SceneError {}
 pub struct Loaded {
     pub scene: Scene,
     pub warnings: Vec<String>,
-    /// How many conductors name no `"string multibounce"` and render with the default
-    /// model (`cui2023`) where pbrt-v4 renders single scattering.
-    pub default_model_conductors: usize,
+    /// How many conductors and rough dielectrics name no `"string multibounce"` and render
+    /// with multiple scattering (`cui2023`, `heitz2016`) where pbrt-v4 renders single
+    /// scattering.
+    pub default_model_materials: usize,
 }
 
 struct Ctx {
@@ -111,8 +112,9 @@ struct State {
     filename: Option<String>,
     filter: FilterKind,
     sampler: PixelSampler,
-    /// Conductors that name no `"string multibounce"` (rendered with the default model).
-    default_model_conductors: usize,
+    /// Conductors and rough dielectrics that name no `"string multibounce"` (rendered with
+    /// multiple scattering).
+    default_model_materials: usize,
     textures: HashMap<String, TextureValue>,
     /// Named coordinate systems (`CoordinateSystem`), and "camera".
     coordinate_systems: HashMap<String, Mat4>,
@@ -178,7 +180,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
             message: e,
         })?,
         sampler: PixelSampler::Sobol,
-        default_model_conductors: 0,
+        default_model_materials: 0,
         textures: HashMap::new(),
         coordinate_systems: HashMap::new(),
         end_time_only: false,
@@ -229,7 +231,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
     Ok(Loaded {
         scene,
         warnings: st.warnings.into_iter().map(cut_message).collect(),
-        default_model_conductors: st.default_model_conductors,
+        default_model_materials: st.default_model_materials,
     })
 }
 
