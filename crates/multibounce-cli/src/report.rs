@@ -37,6 +37,7 @@ pub struct ReportArgs {
     seed: u64,
 }
 
+#[derive(Clone, Copy)]
 struct Sizes {
     resolution: (u32, u32),
     reference_spp: u32,
@@ -275,6 +276,50 @@ fn samplers(
     Ok(ratios)
 }
 
+/// Reflection and transmission albedo per bounce order of the dielectric walk, and of
+/// `single`, from `samples` importance-transport samples each: rows of (alpha, theta,
+/// walk R by order, walk T by order, single R, single T).
+#[allow(clippy::type_complexity)]
+fn dielectric_albedos(
+    alphas: &[f32],
+    thetas: &[f32],
+    eta: f32,
+    samples: u64,
+    seed: u64,
+) -> Result<Vec<(f32, f32, [f64; 4], [f64; 4], f64, f64)>, String> {
+    use multibounce::bsdf::TransportMode;
+    use multibounce::models::{ModelKind, build};
+    let mut rows = Vec::new();
+    for &alpha in alphas {
+        for &theta in thetas {
+            let mf = Microfacet::isotropic(Distribution::Ggx, alpha).map_err(|e| e.to_string())?;
+            let params = Params::new(mf, Fresnel::dielectric(eta).map_err(|e| e.to_string())?)
+                .with_max_bounces(64)
+                .map_err(|e| e.to_string())?;
+            let walk = build(ModelKind::Heitz2016, params, Options::default()).map_err(|e| e.to_string())?;
+            let single = build(ModelKind::Single, params, Options::default()).map_err(|e| e.to_string())?;
+            let wi = multibounce::direction_deg(theta, 0.0);
+            let mut rng = stream(seed, (alpha * 1000.0) as u64 * 100 + theta as u64);
+            let (mut r, mut t) = ([0.0f64; 4], [0.0f64; 4]);
+            let (mut sr, mut st) = (0.0f64, 0.0f64);
+            for _ in 0..samples {
+                let u = multibounce::SampleValues::draw(&mut rng);
+                if let Some(s) = walk.sample_with(wi, u, TransportMode::Importance, &mut rng) {
+                    let k = (s.bounces as usize).clamp(1, 4) - 1;
+                    if s.wo.z > 0.0 { r[k] += f64::from(s.weight.x) } else { t[k] += f64::from(s.weight.x) }
+                }
+                let u = multibounce::SampleValues::draw(&mut rng);
+                if let Some(s) = single.sample_with(wi, u, TransportMode::Importance, &mut rng) {
+                    if s.wo.z > 0.0 { sr += f64::from(s.weight.x) } else { st += f64::from(s.weight.x) }
+                }
+            }
+            let n = samples as f64;
+            rows.push((alpha, theta, r.map(|x| x / n), t.map(|x| x / n), sr / n, st / n));
+        }
+    }
+    Ok(rows)
+}
+
 /// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
 /// direction pairs, in one run, for `distribution`.
 fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
@@ -427,7 +472,68 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         mis[0].mse.0 / mis[1].mse.0
     );
 
-    // 4. Pixel samplers.
+    // 4. Rough dielectrics.
+    eprintln!("report: rough dielectrics");
+    let alphas: &[f32] = if a.quick { &[0.3, 1.0] } else { &[0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3] };
+    let dsamples = if a.quick { 2_000 } else { 200_000 };
+    let rows = dielectric_albedos(alphas, &[0.0, 60.0], 1.5, dsamples, a.seed)?;
+    let _ = writeln!(
+        md,
+        "## Rough dielectrics (GGX, eta 1.5, light from outside)\n\nAlbedo by bounce order of the walk (`heitz2016` with `--fresnel dielectric:1.5`), reflection R and transmission T, from {dsamples} importance-transport samples per row (the walk's weights are 1: R + T is 1 but for walks longer than 64 collisions); `single` is Walter et al. 2007 with the walk's masking, so its R + T falls short by what the walk's higher orders carry.\n\n| alpha | theta_i | R1 | R2 | R3 | R>3 | T1 | T2 | T3 | T>3 | walk R + T | single R + T | single loses |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for (alpha, theta, r, t, sr, st) in &rows {
+        let total = r.iter().sum::<f64>() + t.iter().sum::<f64>();
+        let _ = writeln!(
+            md,
+            "| {alpha} | {theta} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {total:.4} | {:.4} | {:.1} % |",
+            r[0],
+            r[1],
+            r[2],
+            r[3],
+            t[0],
+            t[1],
+            t[2],
+            t[3],
+            sr + st,
+            100.0 * (1.0 - (sr + st) / total.max(1e-12))
+        );
+    }
+    let series: Vec<crate::plot::Series> = (0..4)
+        .map(|k| crate::plot::Series {
+            name: ["T, 1 bounce", "T, 2 bounces", "T, 3 bounces", "T, more"][k].into(),
+            points: rows.iter().filter(|r| r.1 == 60.0).map(|r| (r.0, r.3[k] as f32)).collect(),
+        })
+        .chain(std::iter::once(crate::plot::Series {
+            name: "single T".into(),
+            points: rows.iter().filter(|r| r.1 == 60.0).map(|r| (r.0, r.5 as f32)).collect(),
+        }))
+        .collect();
+    crate::plot::line_chart(
+        &results.join("dielectric_transmission.png"),
+        "transmission albedo by bounce order, GGX, eta 1.5, theta_i 60",
+        "alpha",
+        "albedo",
+        &series,
+        false,
+    )?;
+    md.push_str("\n![transmission per order](results/dielectric_transmission.png)\n\n");
+    let glass_z = Sizes { reference_spp: (z.reference_spp / 2).max(16), ..z };
+    let walk_choice = ModelChoice { model: multibounce::models::ModelKind::Heitz2016, ..ModelChoice::default() };
+    let single_choice = ModelChoice { model: multibounce::models::ModelKind::Single, ..ModelChoice::default() };
+    md.push_str("Equal time on the `glass` scene (a rough glass sphere, alpha 0.3, and torus, alpha 0.6), against a converged walk: `single` is cheaper per sample but biased (energy lost), so its MSE does not fall with time.\n\n");
+    let glass = equal_time(
+        "glass",
+        &walk_choice,
+        &[("heitz2016".to_string(), walk_choice.clone()), ("single".to_string(), single_choice)],
+        &glass_z,
+        a.seed + 17,
+        &results,
+        "glass",
+        &mut md,
+    )?;
+    let _ = writeln!(md, "MSE ratio single / heitz2016: {:.2}.\n", glass.0[1].mse.0 / glass.0[0].mse.0);
+
+    // 5. Pixel samplers.
     eprintln!("report: pixel samplers");
     let spps: &[u32] = if a.quick { &[2, 4] } else { &[4, 16, 64] };
     let _ = writeln!(
@@ -458,7 +564,7 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
         equal_time_ratio.unwrap_or(f64::NAN)
     );
 
-    // 5. Costs.
+    // 6. Costs.
     eprintln!("report: costs");
     let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
     let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;

@@ -216,7 +216,7 @@ fn render_matches_pbrt_and_mitsuba_options_and_says_what_differs() {
     render(&plain, &["--model", "single"], "correlated.pfm");
     assert!(diff_is_zero(&dir, "flag.pfm", "param.pfm"), "--uncorrelated and the scene parameter differ");
     assert!(!diff_is_zero(&dir, "flag.pfm", "correlated.pfm"), "--uncorrelated changed nothing");
-    let dark = scene("dark.pbrt", "\"string multibounce\" \"single\"", "LightSource \"spot\" \"rgb I\" [1 1 1]");
+    let dark = scene("dark.pbrt", "\"string multibounce\" \"single\"", "LightSource \"goniometric\" \"rgb I\" [1 1 1]");
     let err = render(&dark, &["--stats", dir.join("st.json").to_str().unwrap()], "dark.pfm");
     assert!(err.contains("no supported light"), "{err}");
     assert!(!err.contains("name no \"string multibounce\""), "the file names its model: {err}");
@@ -415,7 +415,14 @@ fn quick_report_runs_and_writes_finite_numbers_into_its_own_folder() {
     assert_eq!(entries, vec![std::ffi::OsString::from("multibounce-report")], "the report wrote elsewhere");
     let dir = cwd.join("multibounce-report");
     let md = std::fs::read_to_string(dir.join("RESULTS.md")).unwrap();
-    for section in ["## Efficiency", "## Equal-time renders", "## MIS pdf", "## Cost of eval and sample"] {
+    for section in [
+        "## Efficiency",
+        "## Equal-time renders",
+        "## MIS pdf",
+        "## Rough dielectrics",
+        "## Pixel samplers",
+        "## Cost of eval and sample",
+    ] {
         assert!(md.contains(section), "missing {section}");
     }
     assert!(!md.contains("NaN") && !md.contains("inf"), "non-finite numbers in the report");
