@@ -1,7 +1,7 @@
 //! Rough dielectrics: `single` (Walter et al. 2007, reflection and transmission through
 //! the generalized half vector) and `heitz2016` (the random walk of Heitz et al. 2016 in
 //! both media), built by [`crate::models::build`] when the Fresnel is
-//! [`Fresnel::Dielectric`] (docs/MODEL.md, "Rough dielectrics").
+//! [`crate::Fresnel::Dielectric`] (docs/MODEL.md section 6b).
 //!
 //! Conventions. The local frame has `+z` outside; `eta` is the index inside relative to
 //! outside. `wi` is the direction the path arrives from (the camera side in radiance
