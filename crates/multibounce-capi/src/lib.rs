@@ -291,7 +291,9 @@ mod tests {
         let (m, d, f) = (CString::new(model).unwrap(), CString::new("ggx").unwrap(), CString::new(fresnel).unwrap());
         let mut out = std::ptr::null_mut();
         let mut err = vec![0 as c_char; 256];
-        let code = unsafe { mb_bsdf_new(m.as_ptr(), d.as_ptr(), alpha, alpha, f.as_ptr(), 10, &mut out, err.as_mut_ptr(), 256) };
+        let code = unsafe {
+            mb_bsdf_new(m.as_ptr(), d.as_ptr(), alpha, alpha, f.as_ptr(), 10, &mut out, err.as_mut_ptr(), 256)
+        };
         if code == MB_OK {
             Ok(out)
         } else {
@@ -332,7 +334,10 @@ mod tests {
         assert_eq!(unsafe { mb_bsdf_sample(b, nan, 0.5, 0.5, 0.5, MB_RADIANCE, 1, 1, &mut s) }, MB_INVALID_ARGUMENT);
         let up = MbVec3 { x: 0.0, y: 0.0, z: 1.0 };
         assert_eq!(unsafe { mb_bsdf_sample(b, up, 1.5, 0.5, 0.5, MB_RADIANCE, 1, 1, &mut s) }, MB_INVALID_ARGUMENT);
-        assert_eq!(unsafe { mb_bsdf_sample(b, up, 0.5, 0.5, 0.5, MB_RADIANCE, 1, 1, std::ptr::null_mut()) }, MB_NULL_POINTER);
+        assert_eq!(
+            unsafe { mb_bsdf_sample(b, up, 0.5, 0.5, 0.5, MB_RADIANCE, 1, 1, std::ptr::null_mut()) },
+            MB_NULL_POINTER
+        );
         assert_eq!(unsafe { mb_bsdf_eval(std::ptr::null(), up, up, MB_RADIANCE, 1, 1) }, MbVec3::default());
         assert_eq!(unsafe { mb_bsdf_eval(b, nan, up, MB_RADIANCE, 1, 1) }, MbVec3::default());
         unsafe { mb_bsdf_free(b) };
@@ -351,7 +356,9 @@ mod tests {
             if std::env::var_os("MULTIBOUNCE_WRITE_HEADER").is_some() {
                 std::fs::write(format!("{dir}/include/multibounce.h"), &generated).unwrap();
             }
-            panic!("include/multibounce.h is stale: rerun with MULTIBOUNCE_WRITE_HEADER=1 cargo test -p multibounce-capi");
+            panic!(
+                "include/multibounce.h is stale: rerun with MULTIBOUNCE_WRITE_HEADER=1 cargo test -p multibounce-capi"
+            );
         }
     }
 }

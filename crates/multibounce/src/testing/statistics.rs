@@ -129,13 +129,28 @@ impl Accumulator {
 }
 
 /// Directional albedo `int f cos dwo` by the model's own `sample()` (mean weight), split
-/// by the sampled paths' bounce counts, accumulated into `acc`.
+/// by the sampled paths' bounce counts, accumulated into `acc`. A transmissive BSDF is
+/// sampled in importance transport, so that its albedo is the share of energy reflected
+/// or transmitted (radiance would divide a refraction by `eta^2`).
 pub fn albedo_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, acc: &mut Accumulator) {
+    let mode = albedo_mode(brdf);
     for _ in 0..samples {
-        match brdf.sample_stream(wi, rng) {
+        let u = crate::bsdf::SampleValues::draw(rng);
+        match brdf.sample_with(wi, u, mode, rng) {
             Some(s) => acc.add_single_order(s.weight, s.bounces),
             None => acc.add_zero(),
         }
+    }
+}
+
+/// The transport mode in which an albedo is the energy share: importance for a
+/// transmissive BSDF, radiance (the same for reflection) otherwise.
+#[must_use]
+pub fn albedo_mode(brdf: &dyn Bsdf) -> crate::bsdf::TransportMode {
+    if brdf.flags().contains(crate::bsdf::BsdfFlags::TRANSMISSION) {
+        crate::bsdf::TransportMode::Importance
+    } else {
+        crate::bsdf::TransportMode::Radiance
     }
 }
 

@@ -1,0 +1,158 @@
+"""Multiple-bounce Smith microfacet BSDFs: Cui et al. 2023 (``cui2023``, the default) and
+the models it is compared with, from Python.
+
+>>> import multibounce as mb, numpy as np
+>>> bsdf = mb.Bsdf("cui2023", alpha=0.5, fresnel="Au")
+>>> wi = mb.direction(30.0, 0.0); wo = mb.direction(60.0, 180.0)
+>>> f = bsdf.eval(np.tile(wi, (1000, 1)), np.tile(wo, (1000, 1)), seed=1).mean(axis=0)
+
+Directions are rows of shape ``(N, 3)`` (or one ``(3,)`` vector) in the local shading
+frame: ``+z`` the normal, ``alpha_x`` along ``x``, every direction pointing away from the
+surface. Any float dtype and memory layout is accepted. Row ``i`` of a call with seed
+``s`` uses the random stream ``(s, i)``, so results are those of the Rust API for that
+stream, bit for bit, on any thread count. The work runs in parallel without the GIL.
+Names, ranges and error messages are the command line's; bad values raise
+``ValueError``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _multibounce
+from ._multibounce import models
+
+__all__ = ["Bsdf", "direction", "render", "models", "__version__"]
+__version__ = _multibounce.__version__
+
+
+def direction(theta_deg, phi_deg):
+    """Unit directions from polar and azimuthal angles in degrees (broadcast), shape (..., 3)."""
+    t, p = np.radians(np.asarray(theta_deg, dtype=np.float64)), np.radians(np.asarray(phi_deg, dtype=np.float64))
+    t, p = np.broadcast_arrays(t, p)
+    return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).astype(np.float32)
+
+
+def _rows(x, name, n=None):
+    """``x`` as a contiguous float32 array of shape (N, 3); a (3,) vector repeats to n rows."""
+    a = np.asarray(x)
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"{name}: expected numbers, got dtype {a.dtype}")
+    a = a.astype(np.float32, copy=False)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (N, 3) or (3,), got {np.shape(x)}")
+    if n is not None and a.shape[0] == 1 and n > 1:
+        a = np.repeat(a, n, axis=0)
+    return np.ascontiguousarray(a)
+
+
+def _pair(wi, wo):
+    a, b = np.asarray(wi), np.asarray(wo)
+    n = max(a.reshape(-1, 3).shape[0] if a.size % 3 == 0 and a.size else 1, b.reshape(-1, 3).shape[0] if b.size % 3 == 0 and b.size else 1)
+    wi, wo = _rows(wi, "wi", n), _rows(wo, "wo", n)
+    if wi.shape[0] != wo.shape[0]:
+        raise ValueError(f"wi and wo: {wi.shape[0]} and {wo.shape[0]} rows")
+    return wi, wo
+
+
+def _fresnel(fresnel):
+    """The CLI's Fresnel spelling from a string, (eta, k) RGB pairs, ("schlick", rgb) or ("dielectric", eta)."""
+    if isinstance(fresnel, str):
+        return fresnel
+    if isinstance(fresnel, tuple) and len(fresnel) == 2 and isinstance(fresnel[0], str):
+        kind, value = fresnel
+        if kind == "dielectric":
+            return f"dielectric:{float(value)}"
+        if kind == "schlick":
+            return "schlick:" + ",".join(str(float(v)) for v in np.broadcast_to(np.asarray(value, dtype=float), (3,)))
+        raise ValueError(f"fresnel: unknown kind '{kind}': expected schlick or dielectric")
+    if isinstance(fresnel, tuple) and len(fresnel) == 2:
+        eta, k = (np.broadcast_to(np.asarray(v, dtype=float), (3,)) for v in fresnel)
+        return "conductor:" + ",".join(map(str, eta)) + ":" + ",".join(map(str, k))
+    raise ValueError(f"fresnel: expected a name, (eta, k), ('schlick', rgb) or ('dielectric', eta), got {fresnel!r}")
+
+
+class Bsdf:
+    """One BSDF model with its parameters.
+
+    model: cui2023 (default), heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin.
+    alpha: roughness, a number or (alpha_x, alpha_y), each in [1e-4, 4].
+    distribution: "ggx" or "beckmann".
+    fresnel: "one", a metal preset ("Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"),
+        (eta, k) RGB triples, ("schlick", f0) or ("dielectric", eta) (single and heitz2016).
+    max_bounces: 1..=256 (default 10).
+    estimator, mis_pdf, sampler, uncorrelated: the models' own options, as on the command line.
+    """
+
+    def __init__(self, model="cui2023", alpha=0.5, distribution="ggx", fresnel="one", max_bounces=10,
+                 estimator=None, mis_pdf=None, sampler=None, uncorrelated=False):
+        ax, ay = (alpha, alpha) if np.isscalar(alpha) else tuple(alpha)
+        if not isinstance(max_bounces, (int, np.integer)) or not 1 <= int(max_bounces) <= 256:
+            raise ValueError(f"max_bounces {max_bounces!r}: expected an integer in 1..=256")
+        self._b = _multibounce.Bsdf(str(model), str(distribution), float(ax), float(ay), _fresnel(fresnel),
+                                    int(max_bounces), estimator, mis_pdf, sampler, bool(uncorrelated))
+
+    def __repr__(self):
+        return repr(self._b)
+
+    @property
+    def name(self) -> str:
+        return self._b.name
+
+    @property
+    def is_stochastic(self) -> bool:
+        return self._b.is_stochastic
+
+    @property
+    def transmits(self) -> bool:
+        return self._b.transmits
+
+    def eval(self, wi, wo, seed=0, mode="radiance", orders=0):
+        """f(wi, wo) (no cosine), RGB of shape (N, 3); with orders=K also the split by bounce
+        count, shape (N, K, 3)."""
+        wi, wo = _pair(wi, wo)
+        f, split = self._b.eval(wi, wo, int(seed), str(mode), int(orders))
+        return (f, split) if orders else f
+
+    def pdf(self, wi, wo):
+        """The MIS density of wo given wi, shape (N,)."""
+        wi, wo = _pair(wi, wo)
+        return self._b.pdf(wi, wo)
+
+    def eval_pdf(self, wi, wo, seed=0, mode="radiance"):
+        """(eval, pdf) of the same rows."""
+        return self.eval(wi, wo, seed, mode), self.pdf(wi, wo)
+
+    def sample(self, wi, u=None, seed=0, mode="radiance"):
+        """Samples per row. u: sample values (uc, u0, u1) in [0, 1), shape (N, 3); drawn from
+        the seed when None. Returns a dict of wo (N, 3), weight (N, 3), pdf (N,),
+        pdf_is_density (N,), bounces (N,) and valid (N,)."""
+        wi = _rows(wi, "wi")
+        if u is None:
+            u = np.random.default_rng(seed).random((wi.shape[0], 3), dtype=np.float32)
+            u = np.minimum(u, np.float32(1.0 - 2 ** -24))
+        u = _rows(u, "u", wi.shape[0])
+        if u.shape[0] != wi.shape[0]:
+            raise ValueError(f"wi and u: {wi.shape[0]} and {u.shape[0]} rows")
+        if not np.all((u >= 0) & (u < 1)):
+            raise ValueError("u: sample values must lie in [0, 1)")
+        wo, weight, pdf, dens, bounces, valid = self._b.sample(wi, u, int(seed), str(mode))
+        return {"wo": wo, "weight": weight, "pdf": pdf, "pdf_is_density": dens, "bounces": bounces, "valid": valid}
+
+    def albedo(self, theta_deg, samples=100_000, seed=0):
+        """Directional albedo (mean sample weight, RGB) for incidence angles theta_deg (degrees,
+        azimuth 0), and its standard error: two arrays of shape (N, 3)."""
+        theta = np.atleast_1d(np.asarray(theta_deg, dtype=np.float64))
+        if not np.all((theta >= 0) & (theta < 90)):
+            raise ValueError("theta_deg: expected angles in [0, 90) degrees")
+        if int(samples) < 1:
+            raise ValueError("samples: expected at least 1")
+        return self._b.albedo(_rows(direction(theta, 0.0), "wi"), int(samples), int(seed))
+
+
+def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_depth=None):
+    """Renders a built-in scene (spheres, furnace, paper, mis, glass) or a pbrt-v4 file with
+    multibounce's path tracer; returns the linear RGB image, shape (height, width, 3)."""
+    return _multibounce.render(str(scene), spp, model, resolution, int(seed), max_depth)

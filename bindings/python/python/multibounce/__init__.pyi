@@ -1,0 +1,46 @@
+from typing import Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = npt.ArrayLike
+Fresnel = Union[str, Tuple[ArrayLike, ArrayLike], Tuple[str, ArrayLike]]
+
+def models() -> list[str]: ...
+def direction(theta_deg: ArrayLike, phi_deg: ArrayLike) -> npt.NDArray[np.float32]: ...
+
+class Bsdf:
+    def __init__(
+        self,
+        model: str = "cui2023",
+        alpha: Union[float, Tuple[float, float]] = 0.5,
+        distribution: str = "ggx",
+        fresnel: Fresnel = "one",
+        max_bounces: int = 10,
+        estimator: Optional[str] = None,
+        mis_pdf: Optional[str] = None,
+        sampler: Optional[str] = None,
+        uncorrelated: bool = False,
+    ) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def is_stochastic(self) -> bool: ...
+    @property
+    def transmits(self) -> bool: ...
+    def eval(self, wi: ArrayLike, wo: ArrayLike, seed: int = 0, mode: str = "radiance", orders: int = 0) -> npt.NDArray[np.float32]: ...
+    def pdf(self, wi: ArrayLike, wo: ArrayLike) -> npt.NDArray[np.float32]: ...
+    def eval_pdf(self, wi: ArrayLike, wo: ArrayLike, seed: int = 0, mode: str = "radiance") -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    def sample(self, wi: ArrayLike, u: Optional[ArrayLike] = None, seed: int = 0, mode: str = "radiance") -> dict: ...
+    def albedo(self, theta_deg: ArrayLike, samples: int = 100000, seed: int = 0) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+
+def render(
+    scene: str = "spheres",
+    spp: Optional[int] = None,
+    model: Optional[str] = None,
+    resolution: Optional[Tuple[int, int]] = None,
+    seed: int = 1,
+    max_depth: Optional[int] = None,
+) -> npt.NDArray[np.float32]: ...

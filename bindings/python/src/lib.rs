@@ -1,0 +1,314 @@
+//! The compiled half of the `multibounce` Python package (`multibounce._multibounce`).
+//! `python/multibounce/__init__.py` turns user input into contiguous `float32` arrays of
+//! shape `(N, 3)` and calls these functions; they release the GIL and run over the rows in
+//! parallel. Row `i` of a call with seed `s` draws from the stream `stream(s, i)`: the
+//! result is the Rust API's for that stream, bit for bit, on any thread count.
+
+use multibounce::models::{Estimator, MisPdf, ModelKind, Options, Sampler, build};
+use multibounce::sampling::stream;
+use multibounce::{BsdfFlags, Distribution, Fresnel, Microfacet, Params, Rgb, SampleValues, TransportMode};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The CLI's `--mis-pdf` names.
+fn parse_mis_pdf(s: &str) -> PyResult<MisPdf> {
+    match s.to_ascii_lowercase().as_str() {
+        "h-function" | "h" | "hfunction" => Ok(MisPdf::HFunction),
+        "lambert" | "single+lambert" => Ok(MisPdf::Lambert),
+        _ => Err(value_error(format!("unknown MIS pdf '{s}': expected h-function or lambert"))),
+    }
+}
+
+fn mode(m: &str) -> PyResult<TransportMode> {
+    match m {
+        "radiance" => Ok(TransportMode::Radiance),
+        "importance" => Ok(TransportMode::Importance),
+        other => Err(value_error(format!("unknown mode '{other}': expected radiance or importance"))),
+    }
+}
+
+fn vec3(row: numpy::ndarray::ArrayView1<f32>) -> glam::Vec3 {
+    glam::Vec3::new(row[0], row[1], row[2])
+}
+
+fn rgb_array(rows: Vec<Rgb>) -> Array2<f32> {
+    let n = rows.len();
+    Array2::from_shape_vec((n, 3), rows.into_iter().flat_map(|c| c.to_array()).collect()).unwrap_or_default()
+}
+
+/// One BSDF (see the package docstring for the parameters).
+#[pyclass(frozen, module = "multibounce._multibounce")]
+struct Bsdf {
+    inner: Box<dyn multibounce::Bsdf>,
+    description: String,
+}
+
+#[pymethods]
+impl Bsdf {
+    #[new]
+    #[pyo3(signature = (model, distribution, alpha_x, alpha_y, fresnel, max_bounces, estimator=None, mis_pdf=None, sampler=None, uncorrelated=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &str,
+        distribution: &str,
+        alpha_x: f32,
+        alpha_y: f32,
+        fresnel: &str,
+        max_bounces: u32,
+        estimator: Option<&str>,
+        mis_pdf: Option<&str>,
+        sampler: Option<&str>,
+        uncorrelated: bool,
+    ) -> PyResult<Self> {
+        let kind: ModelKind = model.parse().map_err(value_error)?;
+        let d: Distribution = distribution.parse().map_err(value_error)?;
+        let f: Fresnel = fresnel.parse().map_err(value_error)?;
+        let mf = Microfacet::new(d, alpha_x, alpha_y).map_err(value_error)?;
+        let params = Params::new(mf, f).with_max_bounces(max_bounces).map_err(value_error)?;
+        let options = Options {
+            estimator: estimator.map(str::parse::<Estimator>).transpose().map_err(value_error)?,
+            mis_pdf: mis_pdf.map(parse_mis_pdf).transpose()?,
+            sampler: sampler.map(str::parse::<Sampler>).transpose().map_err(value_error)?,
+            uncorrelated,
+        };
+        let inner = build(kind, params, options).map_err(value_error)?;
+        let description = format!(
+            "Bsdf(model='{kind}', distribution='{}', alpha=({alpha_x}, {alpha_y}), fresnel='{f}', max_bounces={max_bounces})",
+            d.name()
+        );
+        Ok(Self { inner, description })
+    }
+
+    fn __repr__(&self) -> String {
+        self.description.clone()
+    }
+
+    /// The model's name.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    /// Whether eval and sample are Monte Carlo estimates (the walks and position-free models).
+    #[getter]
+    fn is_stochastic(&self) -> bool {
+        self.inner.flags().contains(BsdfFlags::STOCHASTIC)
+    }
+
+    /// Whether the BSDF transmits (a rough dielectric).
+    #[getter]
+    fn transmits(&self) -> bool {
+        self.inner.flags().contains(BsdfFlags::TRANSMISSION)
+    }
+
+    /// `f(wi, wo)` per row, RGB `(N, 3)`, and with `orders > 0` the split by bounce count
+    /// `(N, orders, 3)` as well.
+    #[pyo3(signature = (wi, wo, seed, mode_name, orders))]
+    fn eval<'py>(
+        &self,
+        py: Python<'py>,
+        wi: PyReadonlyArray2<'py, f32>,
+        wo: PyReadonlyArray2<'py, f32>,
+        seed: u64,
+        mode_name: &str,
+        orders: usize,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray3<f32>>>)> {
+        let m = mode(mode_name)?;
+        let (wi, wo) = (wi.as_array(), wo.as_array());
+        let bsdf = self.inner.as_ref();
+        let rows: Vec<(Rgb, Vec<Rgb>)> = py.detach(|| {
+            (0..wi.nrows())
+                .into_par_iter()
+                .map(|i| {
+                    let mut rng = stream(seed, i as u64);
+                    let mut split = vec![Rgb::ZERO; orders];
+                    let f = bsdf.eval_with(vec3(wi.row(i)), vec3(wo.row(i)), m, &mut rng, &mut split);
+                    (f, split)
+                })
+                .collect()
+        });
+        let split = (orders > 0).then(|| {
+            let n = rows.len();
+            Array3::from_shape_vec(
+                (n, orders, 3),
+                rows.iter().flat_map(|(_, s)| s.iter().flat_map(|c| c.to_array())).collect(),
+            )
+            .unwrap_or_else(|_| Array3::zeros((n, orders, 3)))
+            .into_pyarray(py)
+        });
+        Ok((rgb_array(rows.into_iter().map(|r| r.0).collect()).into_pyarray(py), split))
+    }
+
+    /// The MIS density of `wo` given `wi`, per row.
+    fn pdf<'py>(
+        &self,
+        py: Python<'py>,
+        wi: PyReadonlyArray2<'py, f32>,
+        wo: PyReadonlyArray2<'py, f32>,
+    ) -> Bound<'py, PyArray1<f32>> {
+        let (wi, wo) = (wi.as_array(), wo.as_array());
+        let bsdf = self.inner.as_ref();
+        let p: Vec<f32> =
+            py.detach(|| (0..wi.nrows()).into_par_iter().map(|i| bsdf.pdf(vec3(wi.row(i)), vec3(wo.row(i)))).collect());
+        Array1::from(p).into_pyarray(py)
+    }
+
+    /// Samples per row from the sample values `u` (`uc, u0, u1` in `[0, 1)`): `wo`,
+    /// `weight` (RGB), `pdf`, `pdf_is_density`, `bounces`, and `valid` (False: no sample;
+    /// the other entries are zero).
+    #[allow(clippy::type_complexity)]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        wi: PyReadonlyArray2<'py, f32>,
+        u: PyReadonlyArray2<'py, f32>,
+        seed: u64,
+        mode_name: &str,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<u32>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let m = mode(mode_name)?;
+        let (wi, u) = (wi.as_array(), u.as_array());
+        let bsdf = self.inner.as_ref();
+        let rows: Vec<Option<multibounce::BsdfSample>> = py.detach(|| {
+            (0..wi.nrows())
+                .into_par_iter()
+                .map(|i| {
+                    let mut rng = stream(seed, i as u64);
+                    let v = SampleValues { uc: u[(i, 0)], u: [u[(i, 1)], u[(i, 2)]] };
+                    if !v.is_valid() {
+                        return None;
+                    }
+                    bsdf.sample_with(vec3(wi.row(i)), v, m, &mut rng)
+                })
+                .collect()
+        });
+        let wo = rgb_array(rows.iter().map(|s| s.map_or(Rgb::ZERO, |s| s.wo)).collect());
+        let weight = rgb_array(rows.iter().map(|s| s.map_or(Rgb::ZERO, |s| s.weight)).collect());
+        let pdf = Array1::from(rows.iter().map(|s| s.map_or(0.0, |s| s.pdf)).collect::<Vec<_>>());
+        let dens = Array1::from(rows.iter().map(|s| s.is_some_and(|s| s.pdf_is_density)).collect::<Vec<_>>());
+        let bounces = Array1::from(rows.iter().map(|s| s.map_or(0, |s| s.bounces)).collect::<Vec<_>>());
+        let valid = Array1::from(rows.iter().map(Option::is_some).collect::<Vec<_>>());
+        Ok((
+            wo.into_pyarray(py),
+            weight.into_pyarray(py),
+            pdf.into_pyarray(py),
+            dens.into_pyarray(py),
+            bounces.into_pyarray(py),
+            valid.into_pyarray(py),
+        ))
+    }
+
+    /// Directional albedo per incident direction: the mean sample weight over `samples`
+    /// samples (row `i` on stream `(seed, i)`), RGB, and its standard error per channel; a
+    /// transmissive BSDF in importance transport (the energy share).
+    fn albedo<'py>(
+        &self,
+        py: Python<'py>,
+        wi: PyReadonlyArray2<'py, f32>,
+        samples: u64,
+        seed: u64,
+    ) -> (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>) {
+        let wi = wi.as_array();
+        let bsdf = self.inner.as_ref();
+        let m = multibounce::testing::albedo_mode(bsdf);
+        let rows: Vec<(Rgb, Rgb)> = py.detach(|| {
+            (0..wi.nrows())
+                .into_par_iter()
+                .map(|i| {
+                    let w = vec3(wi.row(i));
+                    let mut rng = stream(seed, i as u64);
+                    let (mut s, mut s2) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+                    for _ in 0..samples {
+                        let v = SampleValues::draw(&mut rng);
+                        if let Some(smp) = bsdf.sample_with(w, v, m, &mut rng) {
+                            let x = smp.weight.as_dvec3();
+                            s += x;
+                            s2 += x * x;
+                        }
+                    }
+                    let n = samples.max(1) as f64;
+                    let mean = s / n;
+                    let se = ((s2 / n - mean * mean).max(glam::DVec3::ZERO) / n).powf(0.5);
+                    (mean.as_vec3(), se.as_vec3())
+                })
+                .collect()
+        });
+        let (m, e): (Vec<Rgb>, Vec<Rgb>) = rows.into_iter().unzip();
+        (rgb_array(m).into_pyarray(py), rgb_array(e).into_pyarray(py))
+    }
+}
+
+/// Renders a built-in scene or a pbrt-v4 file; returns the linear RGB image `(H, W, 3)`.
+#[pyfunction]
+#[pyo3(signature = (scene, spp=None, model=None, resolution=None, seed=1, max_depth=None))]
+fn render<'py>(
+    py: Python<'py>,
+    scene: &str,
+    spp: Option<u32>,
+    model: Option<&str>,
+    resolution: Option<(u32, u32)>,
+    seed: u64,
+    max_depth: Option<u32>,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    use multibounce_render::builtin::{self, ModelChoice};
+    let kind: Option<ModelKind> = model.map(str::parse).transpose().map_err(value_error)?;
+    let mut s = if scene.ends_with(".pbrt") || std::path::Path::new(scene).is_file() {
+        let mut loaded = multibounce_render::pbrt::load(std::path::Path::new(scene)).map_err(value_error)?.scene;
+        if let Some(k) = kind {
+            loaded
+                .override_conductors(&|c| multibounce_render::Conductor::new(k, c.params, c.options.for_model(k)))
+                .map_err(value_error)?;
+        }
+        loaded
+    } else {
+        let choice = ModelChoice { model: kind.unwrap_or_default(), ..ModelChoice::default() };
+        builtin::scene(scene, &choice, None).map_err(value_error)?
+    };
+    if let Some((w, h)) = resolution {
+        if !(1..=8192).contains(&w) || !(1..=8192).contains(&h) {
+            return Err(value_error(format!("resolution {w}x{h}: expected sides in 1..=8192")));
+        }
+        (s.width, s.height) = (w, h);
+    }
+    let spp = spp.unwrap_or(s.spp).clamp(1, 1_000_000);
+    let settings = multibounce_render::RenderSettings {
+        spp,
+        time: None,
+        seed,
+        max_depth: max_depth.unwrap_or(s.max_depth).min(1000),
+    };
+    let (acc, _) = py.detach(|| multibounce_render::render(&s, &settings, &|_| {}, &AtomicBool::new(false)));
+    let (w, h) = (acc.width as usize, acc.height as usize);
+    let img: Vec<f32> = acc.image().into_iter().flat_map(|c| c.to_array()).collect();
+    let arr = Array3::from_shape_vec((h, w, 3), img).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(arr.into_pyarray(py))
+}
+
+/// Names of the models, the default first.
+#[pyfunction]
+fn models() -> Vec<&'static str> {
+    ModelKind::ALL.iter().map(|m| m.name()).collect()
+}
+
+#[pymodule]
+fn _multibounce(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Bsdf>()?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
