@@ -4,9 +4,9 @@
 //! parallel. Row `i` of a call with seed `s` draws from the stream `stream(s, i)`: the
 //! result is the Rust API's for that stream, bit for bit, on any thread count.
 
-use multibounce::models::{Estimator, MisPdf, ModelKind, Options, Sampler, build};
+use multibounce::models::{Estimator, MisPdf, ModelKind, Options, Sampler, build_named};
 use multibounce::sampling::stream;
-use multibounce::{BsdfFlags, Distribution, Fresnel, Microfacet, Params, Rgb, SampleValues, TransportMode};
+use multibounce::{BsdfFlags, Rgb, SampleValues, TransportMode};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -68,21 +68,16 @@ impl Bsdf {
         sampler: Option<&str>,
         uncorrelated: bool,
     ) -> PyResult<Self> {
-        let kind: ModelKind = model.parse().map_err(value_error)?;
-        let d: Distribution = distribution.parse().map_err(value_error)?;
-        let f: Fresnel = fresnel.parse().map_err(value_error)?;
-        let mf = Microfacet::new(d, alpha_x, alpha_y).map_err(value_error)?;
-        let params = Params::new(mf, f).with_max_bounces(max_bounces).map_err(value_error)?;
         let options = Options {
             estimator: estimator.map(str::parse::<Estimator>).transpose().map_err(value_error)?,
             mis_pdf: mis_pdf.map(parse_mis_pdf).transpose()?,
             sampler: sampler.map(str::parse::<Sampler>).transpose().map_err(value_error)?,
             uncorrelated,
         };
-        let inner = build(kind, params, options).map_err(value_error)?;
+        let inner =
+            build_named(model, distribution, (alpha_x, alpha_y), fresnel, max_bounces, options).map_err(value_error)?;
         let description = format!(
-            "Bsdf(model='{kind}', distribution='{}', alpha=({alpha_x}, {alpha_y}), fresnel='{f}', max_bounces={max_bounces})",
-            d.name()
+            "Bsdf(model='{model}', distribution='{distribution}', alpha=({alpha_x}, {alpha_y}), fresnel='{fresnel}', max_bounces={max_bounces})"
         );
         Ok(Self { inner, description })
     }
@@ -112,6 +107,7 @@ impl Bsdf {
     /// `f(wi, wo)` per row, RGB `(N, 3)`, and with `orders > 0` the split by bounce count
     /// `(N, orders, 3)` as well.
     #[pyo3(signature = (wi, wo, seed, mode_name, orders))]
+    #[allow(clippy::type_complexity)]
     fn eval<'py>(
         &self,
         py: Python<'py>,

@@ -14,9 +14,9 @@
 //! buffer; no function panics across the boundary (a panic would abort, and none is
 //! reachable from valid or invalid input: inputs are checked by the library's `Bsdf`).
 
-use multibounce::models::{ModelKind, Options, build};
+use multibounce::models::{Options, build_named};
 use multibounce::sampling::stream;
-use multibounce::{Bsdf, BsdfFlags, Distribution, Fresnel, Microfacet, Params, SampleValues, TransportMode};
+use multibounce::{Bsdf, BsdfFlags, SampleValues, TransportMode};
 use std::ffi::{CStr, c_char};
 
 /// Success.
@@ -109,12 +109,8 @@ fn make(
     fresnel: &str,
     max_bounces: u32,
 ) -> Result<MbBsdf, String> {
-    let kind: ModelKind = model.parse().map_err(|e: multibounce::ParamError| e.to_string())?;
-    let distribution: Distribution = distribution.parse().map_err(|e: multibounce::ParamError| e.to_string())?;
-    let fresnel: Fresnel = fresnel.parse().map_err(|e: multibounce::ParamError| e.to_string())?;
-    let mf = Microfacet::new(distribution, alpha_x, alpha_y).map_err(|e| e.to_string())?;
-    let params = Params::new(mf, fresnel).with_max_bounces(max_bounces).map_err(|e| e.to_string())?;
-    let bsdf = build(kind, params, Options::default()).map_err(|e| e.to_string())?;
+    let bsdf = build_named(model, distribution, (alpha_x, alpha_y), fresnel, max_bounces, Options::default())
+        .map_err(|e| e.to_string())?;
     Ok(MbBsdf { bsdf })
 }
 
@@ -285,6 +281,8 @@ pub extern "C" fn mb_version() -> *const c_char {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use multibounce::models::{ModelKind, build};
+    use multibounce::{Distribution, Fresnel, Microfacet, Params};
     use std::ffi::CString;
 
     fn new(model: &str, fresnel: &str, alpha: f32) -> Result<*mut MbBsdf, String> {

@@ -151,6 +151,24 @@ impl Options {
     }
 }
 
+/// Builds a model from the names and values the command line, the C API and the Python
+/// package share: `model` (see [`MODEL_LIST`]), `distribution` (`ggx`, `beckmann`),
+/// roughness, `fresnel` as [`Fresnel`]'s `FromStr` spells it, and the bounce limit.
+pub fn build_named(
+    model: &str,
+    distribution: &str,
+    (alpha_x, alpha_y): (f32, f32),
+    fresnel: &str,
+    max_bounces: u32,
+    options: Options,
+) -> Result<Box<dyn Bsdf>, ParamError> {
+    let kind: ModelKind = model.parse()?;
+    let distribution: crate::Distribution = distribution.parse()?;
+    let fresnel: Fresnel = fresnel.parse()?;
+    let mf = crate::Microfacet::new(distribution, alpha_x, alpha_y)?;
+    build(kind, Params::new(mf, fresnel).with_max_bounces(max_bounces)?, options)
+}
+
 /// Builds `kind`; an option it does not take is an error.
 pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
     options.check(kind)?;
