@@ -342,3 +342,14 @@ Shape "trianglemesh" "point3 P" [-50 -50 0 50 -50 0 50 50 0 -50 50 0] "integer i
     assert!((got - expect).abs() < 5.0 * se + 2e-3 * expect, "{got} +- {se} against {expect}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// pbrt-v4's `interface` material (a medium boundary) lets light through unchanged: a
+/// sphere of it in front of the sky is invisible at any depth.
+#[test]
+fn an_interface_material_is_a_pass_through_boundary() {
+    let scene = parse(
+        "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 20\nFilm \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 8\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [0.3 0.3 0.3]\nMaterial \"interface\"\nShape \"sphere\" \"float radius\" 1\n",
+    )
+    .scene;
+    assert!((mean_image(&scene, 4, 5) - 0.3).abs() < 1e-5);
+}

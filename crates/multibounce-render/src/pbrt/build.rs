@@ -74,6 +74,19 @@ pub(super) fn make_material(
             let model = model_param(p, ModelKind::Heitz2016, line, ctx, st)?;
             microfacet_material(p, (ax.max(1e-3), ay.max(1e-3)), fresnel, model, line, ctx, st)
         }
+        "interface" => {
+            // A medium boundary: media are not rendered, so light passes straight through
+            // (a smooth interface of index 1; each crossing counts as a path vertex).
+            warn_once(
+                st,
+                "interface",
+                format!(
+                    "{}:{line}: material \"interface\" is a pass-through boundary (media are not rendered)",
+                    ctx.file
+                ),
+            );
+            Ok(Material::dielectric(1.0))
+        }
         other => {
             st.warnings.push(format!("{}:{line}: material \"{other}\" is not supported; using diffuse 0.5", ctx.file));
             for q in &p.0 {
