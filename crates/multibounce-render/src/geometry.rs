@@ -39,6 +39,9 @@ pub struct Hit {
     /// Shading normal (interpolated where the mesh has normals), same side as `ng`.
     pub ns: Vec3,
     pub prim: u32,
+    /// Barycentric coordinates `(b1, b2)` of a triangle hit (weights of vertices 1 and 2);
+    /// zero for spheres.
+    pub bary: glam::Vec2,
 }
 
 /// An orthonormal frame around a unit normal (Duff et al. 2017, "Building an Orthonormal
@@ -163,7 +166,7 @@ impl Primitive {
                 }
                 let p = ray.o + t * ray.d;
                 let n = ((p - *center) / *radius).normalize();
-                Some(Hit { t, p, ng: n, ns: n, prim })
+                Some(Hit { t, p, ng: n, ns: n, prim, bary: glam::Vec2::ZERO })
             }
             Self::Triangle { p, n } => {
                 // Moller-Trumbore.
@@ -196,7 +199,7 @@ impl Primitive {
                     }
                     None => ng,
                 };
-                Some(Hit { t, p: ray.o + t * ray.d, ng, ns, prim })
+                Some(Hit { t, p: ray.o + t * ray.d, ng, ns, prim, bary: glam::Vec2::new(u, v) })
             }
         }
     }

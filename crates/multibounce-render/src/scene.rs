@@ -4,6 +4,7 @@ use crate::envmap::EnvMap;
 use crate::filter::Filter;
 use crate::geometry::{Bvh, Hit, Primitive, Ray};
 use crate::sampler::PixelSampler;
+use crate::texture::Texture;
 use glam::{Mat4, Vec3};
 use multibounce::materials::{Lambertian, SmoothDielectric};
 use multibounce::models::{ModelKind, Options, build};
@@ -68,6 +69,9 @@ impl Conductor {
     }
 }
 
+/// What [`Material::bsdf`] gives for a textured diffuse material away from a hit.
+static MID_GREY: Lambertian = Lambertian { albedo: Rgb::splat(0.5) };
+
 /// How a surface scatters. Every kind is a [`Bsdf`] ([`Material::bsdf`]): the integrator
 /// never looks at the kind.
 #[derive(Clone)]
@@ -78,6 +82,8 @@ pub enum Material {
     Diffuse(Lambertian),
     /// A smooth dielectric interface (glass).
     Dielectric(SmoothDielectric),
+    /// A Lambertian reflector whose albedo is a texture.
+    TexturedDiffuse(Arc<Texture>),
 }
 
 impl Material {
@@ -93,7 +99,7 @@ impl Material {
         Self::Dielectric(SmoothDielectric { eta })
     }
 
-    /// The material's BSDF.
+    /// The material's BSDF (a textured one at its mean: use [`Material::bsdf_at`] at a hit).
     #[must_use]
     #[inline]
     pub fn bsdf(&self) -> &dyn Bsdf {
@@ -101,6 +107,21 @@ impl Material {
             Self::Conductor(c) => c.brdf.as_ref(),
             Self::Diffuse(d) => d,
             Self::Dielectric(d) => d,
+            Self::TexturedDiffuse(_) => &MID_GREY,
+        }
+    }
+
+    /// The material's BSDF at surface coordinates `uv()` (asked only for a textured
+    /// material), built in `slot` when it varies over the surface.
+    #[must_use]
+    #[inline]
+    pub fn bsdf_at<'a>(&'a self, uv: impl FnOnce() -> glam::Vec2, slot: &'a mut Lambertian) -> &'a dyn Bsdf {
+        match self {
+            Self::TexturedDiffuse(t) => {
+                slot.albedo = t.eval(uv()).clamp(Rgb::ZERO, Rgb::ONE);
+                slot
+            }
+            other => other.bsdf(),
         }
     }
 }
@@ -111,6 +132,7 @@ impl std::fmt::Debug for Material {
             Self::Conductor(c) => write!(f, "Conductor({}, {:?})", c.model, c.params.microfacet.alpha()),
             Self::Diffuse(d) => write!(f, "Diffuse({})", d.albedo),
             Self::Dielectric(d) => write!(f, "Dielectric({})", d.eta),
+            Self::TexturedDiffuse(_) => write!(f, "TexturedDiffuse"),
         }
     }
 }
@@ -209,6 +231,9 @@ pub struct Scene {
     pub filter: Filter,
     /// Where the paths' sample values come from (default: independent uniforms).
     pub sampler: PixelSampler,
+    /// Per-vertex surface coordinates of the triangles that have them, by primitive
+    /// (empty: none in the scene).
+    pub uvs: Vec<Option<[glam::Vec2; 3]>>,
     bvh: Bvh,
 }
 
@@ -251,6 +276,7 @@ impl Scene {
             filename: None,
             filter: Filter::default(),
             sampler: PixelSampler::default(),
+            uvs: Vec::new(),
             bvh,
         }
     }
@@ -259,6 +285,13 @@ impl Scene {
     #[must_use]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.bvh.intersect(&self.primitives, ray, f32::INFINITY)
+    }
+
+    /// The surface coordinates of a hit (for textures).
+    #[must_use]
+    pub fn uv(&self, hit: &Hit) -> glam::Vec2 {
+        let uv = self.uvs.get(hit.prim as usize).and_then(Option::as_ref);
+        crate::texture::surface_uv(&self.primitives[hit.prim as usize], hit, uv)
     }
 
     /// The material of primitive `prim`.

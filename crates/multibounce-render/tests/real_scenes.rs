@@ -73,21 +73,22 @@ Shape "sphere"
     for needle in [
         "t.pbrt:1: Option \"bool disablepixeljitter\"",
         "t.pbrt:8: Attribute \"shape\"",
-        "t.pbrt:9: texture \"checks\" (checkerboard) is rendered as its mean",
         "t.pbrt:12: participating media",
         "t.pbrt:16: ActiveTransform StartTime",
     ] {
         assert!(all.contains(needle), "missing '{needle}' in:\n{all}");
     }
-    let diffuse: Vec<_> = loaded
+    // The checkerboard and half of it through the scale texture, evaluated per point.
+    let textured: Vec<_> = loaded
         .scene
         .materials
         .iter()
-        .filter_map(|m| if let Material::Diffuse(l) = m { Some(l.albedo) } else { None })
+        .filter_map(|m| if let Material::TexturedDiffuse(t) = m { Some(t.clone()) } else { None })
         .collect();
-    // The checkerboard's mean, and half of it through the scale texture.
-    assert!(diffuse.iter().any(|a| (*a - Vec3::new(0.5, 0.0, 0.5)).abs().max_element() < 1e-6), "{diffuse:?}");
-    assert!(diffuse.iter().any(|a| (*a - Vec3::new(0.25, 0.0, 0.25)).abs().max_element() < 1e-6), "{diffuse:?}");
+    assert_eq!(textured.len(), 2);
+    let at = |u: f32| textured.iter().map(|t| t.eval(glam::Vec2::new(u, 0.01))).collect::<Vec<_>>();
+    assert_eq!(at(0.01), vec![Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.5, 0.0, 0.0)]);
+    assert_eq!(at(0.13), vec![Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 0.5)]);
     let alpha = loaded.scene.materials.iter().find_map(|m| match m {
         Material::Conductor(c) => Some(c.params.microfacet.alpha()),
         _ => None,
@@ -352,4 +353,45 @@ fn an_interface_material_is_a_pass_through_boundary() {
     )
     .scene;
     assert!((mean_image(&scene, 4, 5) - 0.3).abs() < 1e-5);
+}
+
+/// A checkerboard texture on a mesh with `uv` shows its two values where the mapping puts
+/// them: each pixel of a floor under a constant sky (depth 1: the pixel is the albedo)
+/// against the check its centre's hit point lies in, by the mesh's uv.
+#[test]
+fn a_checkerboard_floor_shows_its_two_values_in_the_expected_pixels() {
+    let scene = parse(
+        r#"LookAt 0 0 10  0 0 0  0 1 0
+Camera "perspective" "float fov" 12
+Film "rgb" "integer xresolution" 16 "integer yresolution" 16
+PixelFilter "box"
+WorldBegin
+LightSource "infinite" "rgb L" [1 1 1]
+Texture "checks" "spectrum" "checkerboard" "float uscale" 2 "float vscale" 2 "rgb tex1" [0.8 0.8 0.8] "rgb tex2" [0.1 0.1 0.1]
+Material "diffuse" "texture reflectance" "checks"
+Shape "trianglemesh" "point3 P" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] "integer indices" [0 1 2 0 2 3] "point2 uv" [0 0 1 0 1 1 0 1]
+"#,
+    )
+    .scene;
+    let settings = RenderSettings { spp: 16, time: None, seed: 2, max_depth: 1 };
+    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let img = acc.image();
+    let (mut light, mut dark) = (0, 0);
+    for y in 0..16u32 {
+        for x in 0..16u32 {
+            let Some(hit) = scene.intersect(&scene.camera.ray(16, 16, x as f32 + 0.5, y as f32 + 0.5)) else {
+                continue;
+            };
+            let (u, v) = ((hit.p.x + 1.0) / 2.0, (hit.p.y + 1.0) / 2.0);
+            // Skip pixels that straddle a check boundary (u or v near 0.5) or the edge.
+            if (u - 0.5).abs() < 0.06 || (v - 0.5).abs() < 0.06 || u.min(v) < 0.04 || u.max(v) > 0.96 {
+                continue;
+            }
+            let expect = if ((2.0 * u).floor() + (2.0 * v).floor()) as i32 % 2 == 0 { 0.8 } else { 0.1 };
+            let got = img[(y * 16 + x) as usize].x;
+            assert!((got - expect).abs() < 1e-3, "pixel ({x}, {y}) at uv ({u}, {v}): {got}, expected {expect}");
+            if expect > 0.5 { light += 1 } else { dark += 1 }
+        }
+    }
+    assert!(light > 20 && dark > 20, "{light} light and {dark} dark pixels checked");
 }

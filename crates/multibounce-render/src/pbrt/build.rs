@@ -1,7 +1,9 @@
 //! Scene building: directives, materials, shapes and lights into the scene under construction.
 
 use super::ObjectDef;
-use super::params::{ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_value};
+use super::params::{
+    ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_value, varying_texture,
+};
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State, run};
 use crate::envmap::{EnvMap, Layout};
@@ -53,7 +55,10 @@ pub(super) fn make_material(
             let model = model_param(p, ModelKind::default(), line, ctx, st)?;
             microfacet_material(p, (ax, ay), fresnel, model, line, ctx, st)
         }
-        "diffuse" => Ok(Material::diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
+        "diffuse" => match varying_texture(p, "reflectance", ctx, st)? {
+            Some(t) => Ok(Material::TexturedDiffuse(t)),
+            None => Ok(Material::diffuse(rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)))),
+        },
         "dielectric" => {
             // A spectral eta (a named glass, a file, pairs) is rendered at 550 nm: one
             // refractive index for every channel (no dispersion).
@@ -156,7 +161,7 @@ fn microfacet_material(
     Ok(Material::Conductor(c))
 }
 
-pub(super) fn add_prim(st: &mut State, prim: Primitive) {
+pub(super) fn add_prim(st: &mut State, prim: Primitive, uv: Option<[Vec2; 3]>) {
     let a = &st.attrs;
     let object = Object {
         material: a.material,
@@ -165,12 +170,13 @@ pub(super) fn add_prim(st: &mut State, prim: Primitive) {
         reverse: a.reverse,
     };
     // Inside ObjectBegin the shape joins the definition, not the scene.
-    let (prims, objects) = match &mut st.defining {
-        Some((_, def)) => (&mut def.prims, &mut def.objects),
-        None => (&mut st.prims, &mut st.objects),
+    let (prims, objects, uvs) = match &mut st.defining {
+        Some((_, def)) => (&mut def.prims, &mut def.objects, &mut def.uvs),
+        None => (&mut st.prims, &mut st.objects, &mut st.uvs),
     };
     prims.push(prim);
     objects.push(object);
+    uvs.push(uv);
 }
 
 /// `prim` moved by `m` (a sphere keeps its roundness: its radius scales by the mean axis
@@ -458,9 +464,9 @@ pub(super) fn directive_do(
         "Texture" => {
             let (name, class) = (names[0].clone(), names[2].as_str());
             let v = texture_value(class, p, line, ctx, st)?;
-            if !v.exact {
+            if !v.exact && names[1] == "float" {
                 st.warnings.push(format!(
-                    "{}:{line}: texture \"{name}\" ({class}) is rendered as its mean value (textures are not evaluated per point yet)",
+                    "{}:{line}: float texture \"{name}\" ({class}) is rendered as its mean value (roughness maps are not evaluated per point)",
                     ctx.file
                 ));
             }
@@ -524,9 +530,10 @@ pub(super) fn directive_do(
             // renderFromInstance); the copies are flattened into the scene's BVH.
             let m = st.attrs.ctm;
             let prims: Vec<Primitive> = def.prims.iter().map(|q| transform_prim(q, m)).collect();
-            let objects = def.objects.clone();
+            let (objects, uvs) = (def.objects.clone(), def.uvs.clone());
             st.prims.extend(prims);
             st.objects.extend(objects);
+            st.uvs.extend(uvs);
         }
         "MakeNamedMedium" | "MediumInterface" => {
             warn_once(st, "media", format!("{}:{line}: participating media are not rendered; {d} ignored", ctx.file));
@@ -583,7 +590,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
             if (scales[0] - scales[1]).abs() > 1e-4 * scales[0] || (scales[0] - scales[2]).abs() > 1e-4 * scales[0] {
                 st.warnings.push(format!("{}:{line}: sphere under a non-uniform scale is rendered round", ctx.file));
             }
-            add_prim(st, Primitive::Sphere { center: ctm.transform_point3(Vec3::ZERO), radius: r * scales[0] });
+            add_prim(st, Primitive::Sphere { center: ctm.transform_point3(Vec3::ZERO), radius: r * scales[0] }, None);
         }
         "trianglemesh" => {
             let Some((pos, pline)) = p.floats("P") else {
@@ -596,7 +603,8 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 None => return Err(ctx.err(line, "trianglemesh needs \"integer indices\"".into())),
             };
             let normals = p.floats("N").map(|(n, _)| n.to_vec());
-            mesh(&pos, &indices, normals.as_deref(), pline, ctx, st)?;
+            let uv = p.floats("uv").or_else(|| p.floats("st")).map(|(u, _)| u.to_vec());
+            mesh(&pos, &indices, normals.as_deref(), uv.as_deref(), pline, ctx, st)?;
         }
         "plymesh" => {
             let Some((name, fline)) = p.string("filename") else {
@@ -605,7 +613,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
             let path = ctx.dir.join(&name);
             let (pos, indices, normals) =
                 read_ply(&path).map_err(|e| ctx.err(fline, format!("{}: {e}", path.display())))?;
-            mesh(&pos, &indices, normals.as_deref(), fline, ctx, st)?;
+            mesh(&pos, &indices, normals.as_deref(), None, fline, ctx, st)?;
         }
         "bilinearmesh" => {
             // Each quad (vertices 0 1 2 3 in pbrt's bilinear order) as two triangles: exact
@@ -629,7 +637,8 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 "bilinear",
                 format!("{}:{line}: bilinear patches are rendered as two triangles each", ctx.file),
             );
-            mesh(&pos, &tris, normals.as_deref(), pline, ctx, st)?;
+            let uv = p.floats("uv").map(|(u, _)| u.to_vec());
+            mesh(&pos, &tris, normals.as_deref(), uv.as_deref(), pline, ctx, st)?;
         }
         "loopsubdiv" => {
             let Some((pos, pline)) = p.floats("P") else {
@@ -643,7 +652,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
             let _ = p.int("levels", 3, ctx)?;
             st.warnings
                 .push(format!("{}:{line}: loopsubdiv is rendered as its control mesh (not subdivided)", ctx.file));
-            mesh(&pos, &indices, None, pline, ctx, st)?;
+            mesh(&pos, &indices, None, None, pline, ctx, st)?;
         }
         "disk" | "cylinder" => {
             let (pos, indices, normals) = tessellate(kind, p, ctx)?;
@@ -652,7 +661,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 "tessellated",
                 format!("{}:{line}: disks and cylinders are rendered as 128-segment triangle meshes", ctx.file),
             );
-            mesh(&pos, &indices, normals.as_deref(), line, ctx, st)?;
+            mesh(&pos, &indices, normals.as_deref(), None, line, ctx, st)?;
         }
         other => {
             st.warnings.push(format!("{}:{line}: shape \"{other}\" is not supported; ignored", ctx.file));
@@ -711,6 +720,7 @@ pub(super) fn mesh(
     pos: &[f64],
     indices: &[f64],
     normals: Option<&[f64]>,
+    uv: Option<&[f64]>,
     line: usize,
     ctx: &Ctx,
     st: &mut State,
@@ -726,6 +736,11 @@ pub(super) fn mesh(
         && nr.len() != pos.len()
     {
         return Err(ctx.err(line, "mesh normals: one per vertex expected".into()));
+    }
+    if let Some(u) = uv
+        && (u.len() != 2 * n || u.iter().any(|v| !v.is_finite()))
+    {
+        return Err(ctx.err(line, "mesh uv: one finite (u, v) pair per vertex expected".into()));
     }
     let ctm = st.attrs.ctm;
     let normal_m = ctm.inverse().transpose();
@@ -747,7 +762,8 @@ pub(super) fn mesh(
             continue; // degenerate
         }
         let nn = normals.map(|nr| [normal(nr, idx[0]), normal(nr, idx[1]), normal(nr, idx[2])]);
-        add_prim(st, Primitive::Triangle { p, n: nn });
+        let tuv = uv.map(|u| idx.map(|i| Vec2::new(u[2 * i] as f32, u[2 * i + 1] as f32)));
+        add_prim(st, Primitive::Triangle { p, n: nn }, tuv);
     }
     Ok(())
 }

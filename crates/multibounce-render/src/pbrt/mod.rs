@@ -9,8 +9,9 @@
 //! three names, `MediumInterface` with one or two, `ActiveTransform` with its word). What
 //! is rendered, approximated or ignored is listed in the README's table; everything not
 //! rendered as pbrt-v4 would warns with its line (`render --list-unsupported`).
-//! Textures are not evaluated per point: a `constant` is exact, any other stands for its
-//! mean value. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
+//! Textures ([`crate::texture`]) are evaluated per point on a diffuse `reflectance`;
+//! elsewhere (roughness, lights) a texture stands for one value: exact for a `constant`,
+//! its mean otherwise. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
 //! `sampled_spectrum`, `blackbody_rgb`). `ObjectInstance` copies the definition's
 //! primitives with the instance transform applied after the definition's.
 
@@ -85,13 +86,16 @@ struct Attributes {
     reverse: bool,
 }
 
-/// What a `Texture` evaluates to here: textures are not applied per point yet, so each
-/// stands for one value (exact for `constant`, the mean for the rest).
-#[derive(Clone, Copy, Debug)]
+/// A `Texture`: its tree, evaluated per point by a diffuse reflectance, and one value
+/// standing for it where a parameter takes a single value (exact for `constant`, the mean
+/// for the rest: roughness, lights).
+#[derive(Clone, Debug)]
 struct TextureValue {
     value: Rgb,
     /// Whether `value` is the texture itself (a constant) rather than its mean.
     exact: bool,
+    /// The texture, evaluated per point where a material takes it (diffuse reflectance).
+    tex: std::sync::Arc<crate::texture::Texture>,
 }
 
 /// An `ObjectBegin` definition: its primitives and objects, in world space of the
@@ -100,6 +104,7 @@ struct TextureValue {
 struct ObjectDef {
     prims: Vec<Primitive>,
     objects: Vec<Object>,
+    uvs: Vec<Option<[glam::Vec2; 3]>>,
 }
 
 struct State {
@@ -132,6 +137,8 @@ struct State {
     materials: Vec<Material>,
     prims: Vec<Primitive>,
     objects: Vec<Object>,
+    /// Per-primitive surface coordinates (triangles of meshes with `uv`).
+    uvs: Vec<Option<[glam::Vec2; 3]>>,
     lights: Vec<Light>,
     environment: Option<Environment>,
     camera_seen: bool,
@@ -193,6 +200,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         materials: vec![Material::diffuse(Rgb::splat(0.5))],
         prims: Vec::new(),
         objects: Vec::new(),
+        uvs: Vec::new(),
         lights: Vec::new(),
         environment: None,
         camera_seen: false,
@@ -223,6 +231,9 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         st.environment,
     );
     scene.filename = st.filename;
+    if st.uvs.iter().any(Option::is_some) {
+        scene.uvs = st.uvs;
+    }
     scene.filter = Filter::new(st.filter).map_err(|e| SceneError { file: file.into(), line: 0, message: e })?;
     scene.sampler = st.sampler;
     if scene.lights.is_empty() {

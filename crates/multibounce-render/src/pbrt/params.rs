@@ -2,8 +2,11 @@
 
 use super::lexer::{Tok, Token, describe};
 use super::{Ctx, SceneError, State, TextureValue};
+use crate::texture::{Texture, UvMapping};
+use glam::Vec2;
 use glam::Vec3;
 use multibounce::{Fresnel, Rgb};
+use std::sync::Arc;
 
 /// One parameter: type, name, values.
 #[derive(Clone, Debug)]
@@ -315,7 +318,7 @@ fn texture_ref(param: &Param, ctx: &Ctx, st: &State) -> Result<TextureValue, Sce
     let Some(tex) = param.strs.first() else {
         return Err(ctx.err(param.line, format!("parameter \"texture {}\" needs a texture name", param.name)));
     };
-    st.textures.get(tex).copied().ok_or_else(|| ctx.err(param.line, format!("texture \"{tex}\" was never defined")))
+    st.textures.get(tex).cloned().ok_or_else(|| ctx.err(param.line, format!("texture \"{tex}\" was never defined")))
 }
 
 /// A float parameter that may also name a texture (roughness maps): the texture's value
@@ -336,6 +339,27 @@ pub(super) fn float_or_texture(
     }
 }
 
+/// A spectrum parameter that may name a texture: the texture itself when it varies over the
+/// surface, else `None` (the caller reads the value).
+pub(super) fn varying_texture(
+    p: &ParamList,
+    name: &str,
+    ctx: &Ctx,
+    st: &State,
+) -> Result<Option<Arc<Texture>>, SceneError> {
+    match p.get(name) {
+        Some(q) if q.ty == "texture" => {
+            let t = texture_ref(q, ctx, st)?;
+            Ok((!t.tex.is_constant()).then_some(t.tex))
+        }
+        _ => Ok(None),
+    }
+}
+
+fn constant(value: Rgb) -> TextureValue {
+    TextureValue { value, exact: true, tex: Arc::new(Texture::Constant(value)) }
+}
+
 /// A texture's parameter: a number, an RGB value or another texture; `default` when absent.
 fn texture_input(
     p: &ParamList,
@@ -345,16 +369,25 @@ fn texture_input(
     st: &mut State,
 ) -> Result<TextureValue, SceneError> {
     match p.get(name) {
-        None => Ok(TextureValue { value: Rgb::splat(default), exact: true }),
+        None => Ok(constant(Rgb::splat(default))),
         Some(q) if q.ty == "texture" => texture_ref(q, ctx, st),
-        Some(q) if q.nums.len() == 1 => Ok(TextureValue { value: Rgb::splat(q.nums[0] as f32), exact: true }),
-        Some(_) => Ok(TextureValue { value: rgb_param(p, name, ctx, st)?.unwrap_or(Rgb::splat(default)), exact: true }),
+        Some(q) if q.nums.len() == 1 => Ok(constant(Rgb::splat(q.nums[0] as f32))),
+        Some(_) => Ok(constant(rgb_param(p, name, ctx, st)?.unwrap_or(Rgb::splat(default)))),
     }
 }
 
-/// The value a `Texture` of `class` stands for: exact for `constant` (and `scale` / `mix`
-/// of constants), the mean over the texture for the others (`checkerboard`: of its two
-/// values; `imagemap`: of its texels).
+/// pbrt-v4's UV mapping parameters of a texture.
+fn mapping(p: &ParamList, ctx: &Ctx) -> Result<UvMapping, SceneError> {
+    let f = |n: &str, d: f64| p.float(n, d, ctx).map(|v| v as f32);
+    Ok(UvMapping {
+        scale: Vec2::new(f("uscale", 1.0)?, f("vscale", 1.0)?),
+        delta: Vec2::new(f("udelta", 0.0)?, f("vdelta", 0.0)?),
+    })
+}
+
+/// A `Texture` of `class`: its tree and the value standing for it (exact for `constant`
+/// and `scale` / `mix` of constants, the mean over the texture for the others:
+/// `checkerboard` of its two values, `imagemap` of its texels).
 pub(super) fn texture_value(
     class: &str,
     p: &ParamList,
@@ -362,26 +395,38 @@ pub(super) fn texture_value(
     ctx: &Ctx,
     st: &mut State,
 ) -> Result<TextureValue, SceneError> {
-    let mean = |a: TextureValue, b: TextureValue| TextureValue { value: 0.5 * (a.value + b.value), exact: false };
     Ok(match class {
         "constant" => texture_input(p, "value", 1.0, ctx, st)?,
-        "checkerboard" => mean(texture_input(p, "tex1", 1.0, ctx, st)?, texture_input(p, "tex2", 0.0, ctx, st)?),
+        "checkerboard" => {
+            let (a, b) = (texture_input(p, "tex1", 1.0, ctx, st)?, texture_input(p, "tex2", 0.0, ctx, st)?);
+            let dims = p.int("dimension", 2, ctx)?;
+            if dims != 2 {
+                st.warnings.push(format!("{}:{line}: a {dims}D checkerboard is rendered as 2D", ctx.file));
+            }
+            let tex =
+                Arc::new(Texture::Checkerboard { tex1: a.tex.clone(), tex2: b.tex.clone(), mapping: mapping(p, ctx)? });
+            TextureValue { value: 0.5 * (a.value + b.value), exact: false, tex }
+        }
         "scale" => {
             let (t, s) = (texture_input(p, "tex", 1.0, ctx, st)?, texture_input(p, "scale", 1.0, ctx, st)?);
-            TextureValue { value: t.value * s.value, exact: t.exact && s.exact }
+            let tex = Arc::new(Texture::Scale { tex: t.tex.clone(), scale: s.tex.clone() });
+            TextureValue { value: t.value * s.value, exact: t.exact && s.exact, tex }
         }
         "mix" | "directionmix" => {
             let (a, b) = (texture_input(p, "tex1", 0.0, ctx, st)?, texture_input(p, "tex2", 1.0, ctx, st)?);
             let t = texture_input(p, "amount", 0.5, ctx, st)?;
             let exact = a.exact && b.exact && t.exact && class == "mix";
-            TextureValue { value: a.value + (b.value - a.value) * t.value, exact }
+            let tex = Arc::new(Texture::Mix { tex1: a.tex.clone(), tex2: b.tex.clone(), amount: t.tex.clone() });
+            TextureValue { value: a.value + (b.value - a.value) * t.value, exact, tex }
         }
         "bilerp" => {
             let v: Vec<Rgb> = [("v00", 0.0), ("v01", 1.0), ("v10", 0.0), ("v11", 1.0)]
                 .iter()
                 .map(|(n, d)| texture_input(p, n, *d, ctx, st).map(|t| t.value))
                 .collect::<Result<_, _>>()?;
-            TextureValue { value: 0.25 * (v[0] + v[1] + v[2] + v[3]), exact: false }
+            let tex =
+                Arc::new(Texture::Bilerp { v00: v[0], v01: v[1], v10: v[2], v11: v[3], mapping: mapping(p, ctx)? });
+            TextureValue { value: 0.25 * (v[0] + v[1] + v[2] + v[3]), exact: false, tex }
         }
         "imagemap" => {
             let Some((file, fline)) = p.string("filename") else {
@@ -390,16 +435,18 @@ pub(super) fn texture_value(
             let path = ctx.dir.join(&file);
             let img = crate::image_io::read_texture(&path).map_err(|e| ctx.err(fline, e))?;
             let n = img.pixels.len().max(1) as f32;
-            let mut value = img.pixels.iter().fold(Rgb::ZERO, |a, b| a + *b) / n;
-            value *= p.float("scale", 1.0, ctx)? as f32;
-            if p.bool("invert", false) {
+            let scale = p.float("scale", 1.0, ctx)? as f32;
+            let invert = p.bool("invert", false);
+            let mut value = img.pixels.iter().fold(Rgb::ZERO, |a, b| a + *b) / n * scale;
+            if invert {
                 value = (Rgb::ONE - value).max(Rgb::ZERO);
             }
-            TextureValue { value, exact: false }
+            let tex = Arc::new(Texture::Image { image: Arc::new(img), mapping: mapping(p, ctx)?, scale, invert });
+            TextureValue { value, exact: false, tex }
         }
         _ => {
             st.warnings.push(format!("{}:{line}: texture class \"{class}\" is not supported; using 0.5", ctx.file));
-            TextureValue { value: Rgb::splat(0.5), exact: true }
+            constant(Rgb::splat(0.5))
         }
     })
 }
