@@ -1,0 +1,71 @@
+"""The Mitsuba 3 plugin (``multibounce.mitsuba``) in Mitsuba 3.9's ``scalar_rgb``
+variant: a white furnace where ``cui2023`` vanishes and Mitsuba's ``roughconductor``
+darkens, and the plugin's ``single`` with uncorrelated G against ``roughconductor`` in the
+same render (per-pixel relMSE at the noise level of two roughconductor renders)."""
+
+import numpy as np
+import pytest
+
+mi = pytest.importorskip("mitsuba")  # scripts/python_tests.sh installs it: CI runs these
+mi.set_variant("scalar_rgb")
+
+import multibounce.mitsuba as mbm  # noqa: E402
+
+mbm.register()
+
+
+def render(bsdf, spp=16, res=24, seed=0, emitter=None):
+    scene = mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": 32},
+        "sensor": {
+            "type": "perspective",
+            "fov": 30,
+            "to_world": mi.ScalarTransform4f().look_at(origin=[0, -4, 0], target=[0, 0, 0], up=[0, 0, 1]),
+            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+            "sampler": {"type": "independent", "sample_count": spp},
+        },
+        "emitter": emitter or {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
+        "sphere": {"type": "sphere", "bsdf": bsdf},
+    })
+    return np.array(mi.render(scene, seed=seed))[..., :3]
+
+
+def interior(res=24):
+    """Pixels well inside the sphere (radius 1 at distance 4, fov 30: about 0.48 of the frame)."""
+    y, x = np.mgrid[0:res, 0:res]
+    r = np.hypot(x + 0.5 - res / 2, y + 0.5 - res / 2) / (res / 2)
+    return r < 0.6
+
+
+def test_cui2023_vanishes_in_a_white_furnace_and_roughconductor_does_not():
+    m = interior()
+    img = render({"type": "multibounce", "model": "cui2023", "alpha": 1.0, "material": "none",
+                  "distribution": "ggx", "max_bounces": 64})
+    v = img[m].mean(axis=1)
+    mean, se = v.mean(), v.std() / np.sqrt(v.size)
+    assert abs(mean - 1.0) < 5 * se + 2e-3, (mean, se)
+    rc = render({"type": "roughconductor", "alpha": 1.0, "material": "none", "distribution": "ggx"})
+    assert rc[m].mean() < 0.8, rc[m].mean()
+
+
+def test_single_uncorrelated_matches_roughconductor():
+    # A directional light gives the sphere structure; F = 1 avoids the metals' spectra.
+    sun = {"type": "directional", "direction": [0.4, 0.5, -0.77], "irradiance": {"type": "rgb", "value": 3.0}}
+    common = {"alpha": 0.4, "material": "none", "distribution": "ggx"}
+    ours = render({"type": "multibounce", "model": "single", "uncorrelated": True, **common}, spp=32, seed=1, emitter=sun)
+    rc1 = render({"type": "roughconductor", **common}, spp=32, seed=2, emitter=sun)
+    rc2 = render({"type": "roughconductor", **common}, spp=32, seed=3, emitter=sun)
+    m = interior()
+
+    def rel_mse(a, b):
+        return float(np.mean((a[m] - b[m]) ** 2 / (0.5 * (a[m] + b[m]) ** 2 + 1e-2)))
+
+    noise = rel_mse(rc1, rc2)
+    assert rel_mse(ours, rc1) < 2.0 * noise + 1e-5, (rel_mse(ours, rc1), noise)
+    assert abs(ours[m].mean() - rc1[m].mean()) < 0.02 * rc1[m].mean()
+
+
+def test_unknown_material_is_a_clear_error():
+    with pytest.raises(Exception, match="unobtainium"):
+        render({"type": "multibounce", "material": "unobtainium"})
