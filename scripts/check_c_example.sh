@@ -3,7 +3,7 @@
 # single's f exactly (deterministic), cui2023's mean within 5 combined standard errors.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --locked -p multibounce-capi -p multibounce-cli
+cargo build --release --locked --workspace
 out="$(mktemp -d)"
 cc -std=c99 -Wall -Wextra -Werror examples/c/eval.c -I crates/multibounce-capi/include \
   target/release/libmultibounce_capi.a -lm -lpthread -ldl -o "$out/mb_eval"

@@ -11,7 +11,7 @@ out="$(mktemp -d)"
 "$venv/bin/maturin" build --release --locked --manifest-path bindings/python/Cargo.toml --out "$out/wheels" --quiet
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$out"/wheels/*.whl
 # The C example's output: the package must give the same numbers for the same streams.
-cargo build --release --locked -p multibounce-capi -p multibounce-cli
+cargo build --release --locked --workspace
 cc -std=c99 examples/c/eval.c -I crates/multibounce-capi/include target/release/libmultibounce_capi.a \
   -lm -lpthread -ldl -o "$out/mb_eval"
 "$out/mb_eval" > "$out/c.txt"
