@@ -313,8 +313,8 @@ fn trace(
         if depth == max_depth {
             break;
         }
-        let mut textured = multibounce::materials::Lambertian { albedo: Rgb::ZERO };
-        let bsdf = scene.material_of(hit.prim).bsdf_at(|| scene.uv(&hit), &mut textured);
+        let mut slot = crate::scene::BsdfSlot::default();
+        let bsdf = scene.material_of(hit.prim).bsdf_at(|| scene.uv(&hit), &mut slot);
         let flags = bsdf.flags();
         let transmits = flags.contains(BsdfFlags::TRANSMISSION);
         // Opaque surfaces are two-sided: the shading frame faces the arriving ray.

@@ -84,6 +84,55 @@ pub enum Material {
     Dielectric(SmoothDielectric),
     /// A Lambertian reflector whose albedo is a texture.
     TexturedDiffuse(Arc<Texture>),
+    /// A microfacet material whose roughness is a texture.
+    TexturedRoughness(TexturedRoughness),
+}
+
+/// A conductor or rough dielectric whose roughness is a texture (a roughness map): its
+/// model is built by value at each hit ([`multibounce::models::Model`], no allocation).
+#[derive(Clone)]
+pub struct TexturedRoughness {
+    /// The material at its mean roughness (used away from hits), and the model, options and
+    /// Fresnel every hit shares.
+    pub base: Conductor,
+    /// Roughness along x and y (pbrt's `uroughness`, `vroughness`).
+    pub u: Arc<Texture>,
+    pub v: Arc<Texture>,
+    /// pbrt's `remaproughness`: alpha = sqrt(roughness).
+    pub remap: bool,
+}
+
+impl TexturedRoughness {
+    /// The model at surface coordinates `uv`; `None` where the texture's value is not a
+    /// usable roughness (the caller keeps the mean material).
+    #[must_use]
+    pub fn model_at(&self, uv: glam::Vec2) -> Option<multibounce::models::Model> {
+        let alpha = |t: &Texture| {
+            let c = t.eval(uv);
+            let r = (c.x + c.y + c.z) / 3.0;
+            let a = if self.remap { r.max(0.0).sqrt() } else { r };
+            a.clamp(1e-3, 4.0)
+        };
+        let mf =
+            multibounce::Microfacet::new(self.base.params.microfacet.distribution(), alpha(&self.u), alpha(&self.v))
+                .ok()?;
+        let mut params = self.base.params;
+        params.microfacet = mf;
+        multibounce::models::build_value(self.base.model, params, self.base.options).ok().flatten()
+    }
+}
+
+/// Room for the BSDF a textured material builds at a hit.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSlot {
+    pub lambertian: Lambertian,
+    pub model: Option<multibounce::models::Model>,
+}
+
+impl Default for BsdfSlot {
+    fn default() -> Self {
+        Self { lambertian: Lambertian { albedo: Rgb::ZERO }, model: None }
+    }
 }
 
 impl Material {
@@ -108,6 +157,7 @@ impl Material {
             Self::Diffuse(d) => d,
             Self::Dielectric(d) => d,
             Self::TexturedDiffuse(_) => &MID_GREY,
+            Self::TexturedRoughness(t) => t.base.brdf.as_ref(),
         }
     }
 
@@ -115,11 +165,18 @@ impl Material {
     /// material), built in `slot` when it varies over the surface.
     #[must_use]
     #[inline]
-    pub fn bsdf_at<'a>(&'a self, uv: impl FnOnce() -> glam::Vec2, slot: &'a mut Lambertian) -> &'a dyn Bsdf {
+    pub fn bsdf_at<'a>(&'a self, uv: impl FnOnce() -> glam::Vec2, slot: &'a mut BsdfSlot) -> &'a dyn Bsdf {
         match self {
             Self::TexturedDiffuse(t) => {
-                slot.albedo = t.eval(uv()).clamp(Rgb::ZERO, Rgb::ONE);
-                slot
+                slot.lambertian.albedo = t.eval(uv()).clamp(Rgb::ZERO, Rgb::ONE);
+                &slot.lambertian
+            }
+            Self::TexturedRoughness(t) => {
+                slot.model = t.model_at(uv());
+                match &slot.model {
+                    Some(m) => m,
+                    None => t.base.brdf.as_ref(),
+                }
             }
             other => other.bsdf(),
         }
@@ -133,6 +190,7 @@ impl std::fmt::Debug for Material {
             Self::Diffuse(d) => write!(f, "Diffuse({})", d.albedo),
             Self::Dielectric(d) => write!(f, "Dielectric({})", d.eta),
             Self::TexturedDiffuse(_) => write!(f, "TexturedDiffuse"),
+            Self::TexturedRoughness(t) => write!(f, "TexturedRoughness({})", t.base.model),
         }
     }
 }

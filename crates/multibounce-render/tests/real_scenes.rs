@@ -395,3 +395,69 @@ Shape "trianglemesh" "point3 P" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] "integer indices" 
     }
     assert!(light > 20 && dark > 20, "{light} light and {dark} dark pixels checked");
 }
+
+/// A roughness map: a conductor whose roughness is a checkerboard of 0.05 and 0.6 renders,
+/// inside each check, exactly what the uniform material of that roughness renders (same
+/// seed and streams; the model is built at each hit by value).
+#[test]
+fn a_roughness_map_renders_each_check_as_the_uniform_material() {
+    let scene = |rough: &str| {
+        parse(&format!(
+            r#"LookAt 0 -3 8  0 0 0  0 0 1
+Camera "perspective" "float fov" 14
+Film "rgb" "integer xresolution" 16 "integer yresolution" 16
+PixelFilter "box"
+Sampler "independent"
+WorldBegin
+LightSource "infinite" "rgb L" [0.2 0.25 0.3]
+LightSource "distant" "point3 from" [0 3 8] "point3 to" [0 0 0] "rgb L" [2 2 2]
+Texture "r" "float" "checkerboard" "float uscale" 2 "float vscale" 2 "float tex1" 0.05 "float tex2" 0.6
+Material "conductor" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k" {rough} "bool remaproughness" false
+Shape "trianglemesh" "point3 P" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] "integer indices" [0 1 2 0 2 3] "point2 uv" [0 0 1 0 1 1 0 1]
+"#
+        ))
+        .scene
+    };
+    let textured = scene("\"texture roughness\" \"r\"");
+    assert!(matches!(textured.materials.last(), Some(Material::TexturedRoughness(_))));
+    let settings = RenderSettings { spp: 4, time: None, seed: 7, max_depth: 2 };
+    let img = |s: &Scene| render(s, &settings, &|_| {}, &AtomicBool::new(false)).0.image();
+    let (tex, smooth, rough) =
+        (img(&textured), img(&scene("\"float roughness\" 0.05")), img(&scene("\"float roughness\" 0.6")));
+    let mut checked = [0, 0];
+    for y in 0..16u32 {
+        for x in 0..16u32 {
+            // The pixel's footprint must lie inside one check.
+            let corners: Vec<Option<(f32, f32)>> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                .iter()
+                .map(|(dx, dy)| {
+                    textured
+                        .intersect(&textured.camera.ray(16, 16, x as f32 + dx, y as f32 + dy))
+                        .map(|h| ((h.p.x + 1.0) / 2.0, (h.p.y + 1.0) / 2.0))
+                })
+                .collect();
+            let Some(cells) = corners
+                .iter()
+                .map(|c| c.map(|(u, v)| ((2.0 * u).floor() + (2.0 * v).floor()) as i32 % 2))
+                .collect::<Option<Vec<i32>>>()
+            else {
+                continue;
+            };
+            if cells.iter().any(|c| *c != cells[0]) {
+                continue;
+            }
+            let i = (y * 16 + x) as usize;
+            let expect = if cells[0] == 0 { smooth[i] } else { rough[i] };
+            assert!(
+                (tex[i] - expect).abs().max_element() <= 1e-6 * expect.max_element().max(1e-3),
+                "pixel ({x}, {y}): {} against {}",
+                tex[i],
+                expect
+            );
+            checked[cells[0] as usize] += 1;
+        }
+    }
+    assert!(checked[0] > 10 && checked[1] > 10, "pixels checked: {checked:?}");
+    // And the two uniform renders differ there: the test can fail.
+    assert!(smooth.iter().zip(&rough).any(|(a, b)| (*a - *b).abs().max_element() > 1e-2));
+}

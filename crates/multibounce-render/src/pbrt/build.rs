@@ -11,7 +11,7 @@ use crate::filter::{Filter, FilterKind};
 use crate::geometry::Primitive;
 use crate::image_io;
 use crate::sampler::PixelSampler;
-use crate::scene::{Conductor, Environment, Light, Material, Object};
+use crate::scene::{Conductor, Environment, Light, Material, Object, TexturedRoughness};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
@@ -158,6 +158,25 @@ fn microfacet_material(
     }
     let c = Conductor::new(model, params, options)
         .map_err(|e| ctx.err(p.line_of("multibounce").max(line), e.to_string()))?;
+    // A roughness map: the model is built at each hit from the texture (its mean above).
+    let rough = varying_texture(p, "roughness", ctx, st)?;
+    let (u, v) = (varying_texture(p, "uroughness", ctx, st)?, varying_texture(p, "vroughness", ctx, st)?);
+    if let Some(any) = u.clone().or(v.clone()).or(rough.clone()) {
+        let constant = |a: f32| std::sync::Arc::new(crate::texture::Texture::Constant(Rgb::splat(a)));
+        // A roughness given as a number is pbrt's, before remapping: undo the alpha.
+        let remap = p.bool("remaproughness", true);
+        let raw = |a: f32| if remap { a * a } else { a };
+        let u = u.or(rough.clone()).unwrap_or_else(|| if v.is_some() { constant(raw(ax)) } else { any.clone() });
+        let v = v.or(rough).unwrap_or_else(|| constant(raw(ay)));
+        if multibounce::models::build_value(model, params, options).ok().flatten().is_none() {
+            st.warnings.push(format!(
+                "{}:{line}: a roughness map on {model} (a compensation model) is rendered at its mean roughness",
+                ctx.file
+            ));
+            return Ok(Material::Conductor(c));
+        }
+        return Ok(Material::TexturedRoughness(TexturedRoughness { base: c, u, v, remap }));
+    }
     Ok(Material::Conductor(c))
 }
 
@@ -464,12 +483,6 @@ pub(super) fn directive_do(
         "Texture" => {
             let (name, class) = (names[0].clone(), names[2].as_str());
             let v = texture_value(class, p, line, ctx, st)?;
-            if !v.exact && names[1] == "float" {
-                st.warnings.push(format!(
-                    "{}:{line}: float texture \"{name}\" ({class}) is rendered as its mean value (roughness maps are not evaluated per point)",
-                    ctx.file
-                ));
-            }
             for q in &p.0 {
                 q.used.set(true);
             }

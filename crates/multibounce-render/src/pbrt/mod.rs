@@ -9,9 +9,10 @@
 //! three names, `MediumInterface` with one or two, `ActiveTransform` with its word). What
 //! is rendered, approximated or ignored is listed in the README's table; everything not
 //! rendered as pbrt-v4 would warns with its line (`render --list-unsupported`).
-//! Textures ([`crate::texture`]) are evaluated per point on a diffuse `reflectance`;
-//! elsewhere (roughness, lights) a texture stands for one value: exact for a `constant`,
-//! its mean otherwise. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
+//! Textures ([`crate::texture`]) are evaluated per point on a diffuse `reflectance` and
+//! on a conductor's or rough dielectric's roughness (the model built at each hit);
+//! elsewhere (lights, a compensation model's roughness) a texture stands for one value:
+//! exact for a `constant`, its mean otherwise. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
 //! `sampled_spectrum`, `blackbody_rgb`). `ObjectInstance` copies the definition's
 //! primitives with the instance transform applied after the definition's.
 

@@ -169,8 +169,72 @@ pub fn build_named(
     build(kind, Params::new(mf, fresnel).with_max_bounces(max_bounces)?, options)
 }
 
-/// Builds `kind`; an option it does not take is an error.
-pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
+/// A model held by value: what a renderer builds at each shading point, without
+/// allocation, when a parameter varies over the surface (a roughness map). Every model but
+/// the two compensation models (whose tables make them large) has one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    Cui2023(Cui2023),
+    Heitz2016(Heitz2016),
+    Bitterli2022(Bitterli2022),
+    Wang2022(Wang2022),
+    Single(Single),
+    SingleDielectric(SingleDielectric),
+    Heitz2016Dielectric(Heitz2016Dielectric),
+}
+
+/// Calls `$body` with the model inside `$self` bound to `$m`.
+macro_rules! with_model {
+    ($self:expr, $m:ident => $body:expr) => {
+        match $self {
+            Model::Cui2023($m) => $body,
+            Model::Heitz2016($m) => $body,
+            Model::Bitterli2022($m) => $body,
+            Model::Wang2022($m) => $body,
+            Model::Single($m) => $body,
+            Model::SingleDielectric($m) => $body,
+            Model::Heitz2016Dielectric($m) => $body,
+        }
+    };
+}
+
+impl Bsdf for Model {
+    fn name(&self) -> &'static str {
+        with_model!(self, m => m.name())
+    }
+    fn flags(&self) -> crate::bsdf::BsdfFlags {
+        with_model!(self, m => m.flags())
+    }
+    fn max_bounces(&self) -> u32 {
+        with_model!(self, m => m.max_bounces())
+    }
+    fn eval_local(
+        &self,
+        wi: glam::Vec3,
+        wo: glam::Vec3,
+        mode: crate::bsdf::TransportMode,
+        rng: &mut crate::sampling::Stream,
+        orders: &mut [crate::spectrum::Rgb],
+    ) -> crate::spectrum::Rgb {
+        with_model!(self, m => m.eval_local(wi, wo, mode, rng, orders))
+    }
+    fn sample_local(
+        &self,
+        wi: glam::Vec3,
+        u: crate::bsdf::SampleValues,
+        mode: crate::bsdf::TransportMode,
+        rng: &mut crate::sampling::Stream,
+    ) -> Option<crate::bsdf::BsdfSample> {
+        with_model!(self, m => m.sample_local(wi, u, mode, rng))
+    }
+    fn pdf_local(&self, wi: glam::Vec3, wo: glam::Vec3) -> f32 {
+        with_model!(self, m => m.pdf_local(wi, wo))
+    }
+}
+
+/// `kind` by value ([`Model`]); `None` for the compensation models. An option the model
+/// does not take is an error.
+pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<Option<Model>, ParamError> {
     options.check(kind)?;
     let (mf, fresnel) = (params.microfacet, params.fresnel);
     let estimator = options.estimator.unwrap_or_default();
@@ -178,12 +242,16 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
     if let Fresnel::Dielectric { eta } = fresnel {
         // A dielectric is the same model with a dielectric Fresnel (docs/MODEL.md).
         return match kind {
-            ModelKind::Single => {
-                Ok(Box::new(SingleDielectric { microfacet: mf, eta, correlated: !options.uncorrelated }))
-            }
-            ModelKind::Heitz2016 => {
-                Ok(Box::new(Heitz2016Dielectric { microfacet: mf, eta, max_bounces: params.max_bounces() }))
-            }
+            ModelKind::Single => Ok(Some(Model::SingleDielectric(SingleDielectric {
+                microfacet: mf,
+                eta,
+                correlated: !options.uncorrelated,
+            }))),
+            ModelKind::Heitz2016 => Ok(Some(Model::Heitz2016Dielectric(Heitz2016Dielectric {
+                microfacet: mf,
+                eta,
+                max_bounces: params.max_bounces(),
+            }))),
             other => Err(ParamError::Unsupported {
                 model: other.name(),
                 option: "a dielectric Fresnel",
@@ -191,15 +259,27 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
             }),
         };
     }
-    Ok(match kind {
+    Ok(Some(match kind {
         ModelKind::Cui2023 => {
-            Box::new(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })
+            Model::Cui2023(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })
         }
-        ModelKind::Heitz2016 => Box::new(Heitz2016::new(params)),
-        ModelKind::Bitterli2022 => Box::new(Bitterli2022 { params, sampler }),
-        ModelKind::Wang2022 => Box::new(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
-        ModelKind::Single => Box::new(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
+        ModelKind::Heitz2016 => Model::Heitz2016(Heitz2016::new(params)),
+        ModelKind::Bitterli2022 => Model::Bitterli2022(Bitterli2022 { params, sampler }),
+        ModelKind::Wang2022 => Model::Wang2022(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
+        ModelKind::Single => Model::Single(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
+        ModelKind::KullaConty | ModelKind::Turquin => return Ok(None),
+    }))
+}
+
+/// Builds `kind`; an option it does not take is an error.
+pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
+    // Each model boxed as itself: no enum dispatch in the hot path.
+    if let Some(m) = build_value(kind, params, options)? {
+        return Ok(with_model!(m, x => Box::new(x) as Box<dyn Bsdf>));
+    }
+    let (mf, fresnel) = (params.microfacet, params.fresnel);
+    Ok(match kind {
         ModelKind::KullaConty => Box::new(KullaConty::new(mf, fresnel)),
-        ModelKind::Turquin => Box::new(Turquin::new(mf, fresnel)),
+        _ => Box::new(Turquin::new(mf, fresnel)),
     })
 }
