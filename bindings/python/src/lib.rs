@@ -18,15 +18,6 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// The CLI's `--mis-pdf` names.
-fn parse_mis_pdf(s: &str) -> PyResult<MisPdf> {
-    match s.to_ascii_lowercase().as_str() {
-        "h-function" | "h" | "hfunction" => Ok(MisPdf::HFunction),
-        "lambert" | "single+lambert" => Ok(MisPdf::Lambert),
-        _ => Err(value_error(format!("unknown MIS pdf '{s}': expected h-function or lambert"))),
-    }
-}
-
 fn mode(m: &str) -> PyResult<TransportMode> {
     match m {
         "radiance" => Ok(TransportMode::Radiance),
@@ -70,7 +61,7 @@ impl Bsdf {
     ) -> PyResult<Self> {
         let options = Options {
             estimator: estimator.map(str::parse::<Estimator>).transpose().map_err(value_error)?,
-            mis_pdf: mis_pdf.map(parse_mis_pdf).transpose()?,
+            mis_pdf: mis_pdf.map(str::parse::<MisPdf>).transpose().map_err(value_error)?,
             sampler: sampler.map(str::parse::<Sampler>).transpose().map_err(value_error)?,
             uncorrelated,
         };

@@ -151,11 +151,7 @@ pub fn parse_sampler(s: &str) -> Result<Sampler, String> {
 
 /// A clap value parser.
 pub fn parse_mis_pdf(s: &str) -> Result<MisPdf, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "h-function" | "h" | "hfunction" => Ok(MisPdf::HFunction),
-        "lambert" | "single+lambert" => Ok(MisPdf::Lambert),
-        _ => Err(format!("unknown MIS pdf '{s}': expected h-function or lambert")),
-    }
+    s.parse().map_err(|e: multibounce::ParamError| e.to_string())
 }
 
 /// Parses an incidence angle in degrees, in [0, 90).

@@ -624,9 +624,9 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 return Err(ctx.err(line, "plymesh needs \"string filename\"".into()));
             };
             let path = ctx.dir.join(&name);
-            let (pos, indices, normals) =
+            let (pos, indices, normals, uv) =
                 read_ply(&path).map_err(|e| ctx.err(fline, format!("{}: {e}", path.display())))?;
-            mesh(&pos, &indices, normals.as_deref(), None, fline, ctx, st)?;
+            mesh(&pos, &indices, normals.as_deref(), uv.as_deref(), fline, ctx, st)?;
         }
         "bilinearmesh" => {
             // Each quad (vertices 0 1 2 3 in pbrt's bilinear order) as two triangles: exact
@@ -668,7 +668,7 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
             mesh(&pos, &indices, None, None, pline, ctx, st)?;
         }
         "disk" | "cylinder" => {
-            let (pos, indices, normals) = tessellate(kind, p, ctx)?;
+            let (pos, indices, normals, _) = tessellate(kind, p, ctx)?;
             warn_once(
                 st,
                 "tessellated",
@@ -719,13 +719,13 @@ fn tessellate(kind: &str, p: &ParamList, ctx: &Ctx) -> Result<super::ply::PlyDat
         // normal is +z, as pbrt's.
         let mut pos = ring(radius, h);
         pos.extend(ring(inner.max(1e-9 * radius), h));
-        Ok((pos, quads(0, n), None))
+        Ok((pos, quads(0, n), None, None))
     } else {
         let (z0, z1) = (p.float("zmin", -1.0, ctx)?, p.float("zmax", 1.0, ctx)?);
         let mut pos = ring(radius, z0);
         pos.extend(ring(radius, z1));
         let normals: Vec<f64> = pos.chunks(3).flat_map(|v| [v[0] / radius, v[1] / radius, 0.0]).collect();
-        Ok((pos, quads(0, n), Some(normals)))
+        Ok((pos, quads(0, n), Some(normals), None))
     }
 }
 

@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-pub(super) type PlyData = (Vec<f64>, Vec<f64>, Option<Vec<f64>>);
+/// Positions, triangle indices, and optional per-vertex normals and `(u, v)`.
+pub(super) type PlyData = (Vec<f64>, Vec<f64>, Option<Vec<f64>>, Option<Vec<f64>>);
 /// A PLY property: name, scalar type, and for lists (count type, item type).
 pub(super) type PlyProperty = (String, String, Option<(String, String)>);
 /// A PLY element: name, count, properties.
@@ -92,14 +93,20 @@ pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
             _ => f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]),
         })
     };
-    let (mut pos, mut idx, mut nrm) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut pos, mut idx, mut nrm, mut uvs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // Texture coordinates go by several names.
+    let uv_slot = |n: &str| match n {
+        "u" | "s" | "texture_u" | "texture_s" => Some(6),
+        "v" | "t" | "texture_v" | "texture_t" => Some(7),
+        _ => None,
+    };
     for (name, count, props) in &elements {
         if *count > 50_000_000 {
             return Err(format!("{count} {name} elements is implausible"));
         }
         for _ in 0..*count {
             let mut face = Vec::new();
-            let mut v = [0.0f64; 6];
+            let mut v = [0.0f64; 8];
             for (pname, ty, list) in props {
                 if let Some((ct, it)) = list {
                     let k = read(ct)? as usize;
@@ -113,13 +120,18 @@ pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
                     let x = read(ty)?;
                     if let Some(slot) = ["x", "y", "z", "nx", "ny", "nz"].iter().position(|n| n == pname) {
                         v[slot] = x;
+                    } else if let Some(slot) = uv_slot(pname) {
+                        v[slot] = x;
                     }
                 }
             }
             if name == "vertex" {
                 pos.extend_from_slice(&v[..3]);
                 if props.iter().any(|p| p.0 == "nx") {
-                    nrm.extend_from_slice(&v[3..]);
+                    nrm.extend_from_slice(&v[3..6]);
+                }
+                if props.iter().any(|p| uv_slot(&p.0) == Some(6)) && props.iter().any(|p| uv_slot(&p.0) == Some(7)) {
+                    uvs.extend_from_slice(&v[6..8]);
                 }
             } else if name == "face" {
                 for k in 1..face.len().saturating_sub(1) {
@@ -129,7 +141,8 @@ pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
         }
     }
     let normals = (!nrm.is_empty()).then_some(nrm);
-    Ok((pos, idx, normals))
+    let uv = (!uvs.is_empty()).then_some(uvs);
+    Ok((pos, idx, normals, uv))
 }
 
 #[cfg(test)]
@@ -148,7 +161,7 @@ mod tests {
                     property float nx\nproperty float ny\nproperty float nz\nelement face 1\n\
                     property list uchar int vertex_indices\nend_header\n\
                     0 0 0 0 0 1\n1 0 0 0 0 1\n1 1 0 0 0 1\n0 1 0 0 0 1\n4 0 1 2 3\n";
-        let (p, idx, n) = read_ply(&write("a.ply", text.as_bytes())).unwrap();
+        let (p, idx, n, _) = read_ply(&write("a.ply", text.as_bytes())).unwrap();
         assert_eq!(p.len(), 12);
         assert_eq!(idx, vec![0.0, 1.0, 2.0, 0.0, 2.0, 3.0]);
         assert_eq!(n.map(|n| n.len()), Some(12));
@@ -166,7 +179,7 @@ mod tests {
         for i in [0u32, 1, 2] {
             b.extend_from_slice(&i.to_le_bytes());
         }
-        let (p, idx, n) = read_ply(&write("b.ply", &b)).unwrap();
+        let (p, idx, n, _) = read_ply(&write("b.ply", &b)).unwrap();
         assert_eq!(p, vec![0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0, 0.5]);
         assert_eq!(idx, vec![0.0, 1.0, 2.0]);
         assert!(n.is_none());
@@ -180,6 +193,20 @@ mod tests {
             ("e.ply", "ply\nformat binary_big_endian 1.0\nend_header\n"),
         ] {
             assert!(read_ply(&write(name, text.as_bytes())).is_err(), "{name} accepted");
+        }
+    }
+
+    /// Texture coordinates by any of their names (`u v`, `s t`, `texture_u texture_v`).
+    #[test]
+    fn texture_coordinates_are_read_by_any_name() {
+        for (u, v) in [("u", "v"), ("s", "t"), ("texture_u", "texture_v")] {
+            let text = format!(
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                 property float {u}\nproperty float {v}\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n\
+                 0 0 0 0 0\n1 0 0 1 0\n0 1 0 0.5 1\n3 0 1 2\n"
+            );
+            let (_, _, _, uv) = read_ply(&write(&format!("uv-{u}.ply"), text.as_bytes())).unwrap();
+            assert_eq!(uv, Some(vec![0.0, 0.0, 1.0, 0.0, 0.5, 1.0]), "{u} {v}");
         }
     }
 }

@@ -51,6 +51,23 @@ pub enum MisPdf {
     Lambert,
 }
 
+impl std::str::FromStr for MisPdf {
+    type Err = crate::ParamError;
+    /// The command line's names: `h-function` (also `h`, `hfunction`) or `lambert` (also
+    /// `single+lambert`), any case.
+    fn from_str(s: &str) -> Result<Self, crate::ParamError> {
+        match s.to_ascii_lowercase().as_str() {
+            "h-function" | "h" | "hfunction" => Ok(Self::HFunction),
+            "lambert" | "single+lambert" => Ok(Self::Lambert),
+            _ => Err(crate::ParamError::Unknown {
+                what: "MIS pdf",
+                value: crate::error::cut(s),
+                accepted: "h-function, lambert",
+            }),
+        }
+    }
+}
+
 impl std::fmt::Display for MisPdf {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
