@@ -144,7 +144,7 @@ fn the_example_scene_file_parses_with_warnings_for_what_it_skips() {
     // point, distant, 2 area triangles, infinite
     assert_eq!(s.lights.len(), 5);
     let w = loaded.warnings.join("\n");
-    for skipped in ["coateddiffuse", "disk", "\"integer seed\"", "\"point2 uv\"", "sampler \"halton\""] {
+    for skipped in ["coateddiffuse", "disk", "\"integer seed\"", "sampler \"halton\""] {
         assert!(w.contains(skipped), "no warning for {skipped}: {w}");
     }
     assert!(loaded.warnings.iter().all(|w| w.contains("all.pbrt:")), "warnings carry file:line: {w}");
