@@ -64,20 +64,8 @@ fn choice(v: &Variant) -> ModelChoice {
     ModelChoice { model: v.model, options: v.options, ..ModelChoice::default() }
 }
 
-/// Renders `scene` with `c` for `spp` passes or `budget` seconds.
+/// Renders `scene` with `c` for `spp` passes or `budget` seconds, with `sampler`.
 fn shoot(
-    scene: &str,
-    c: &ModelChoice,
-    res: (u32, u32),
-    spp: u32,
-    budget: Option<f64>,
-    seed: u64,
-) -> Result<(Image, u32, f64), String> {
-    shoot_with(scene, c, res, spp, budget, seed, PixelSampler::Independent)
-}
-
-/// [`shoot`] with the given pixel sampler.
-fn shoot_with(
     scene: &str,
     c: &ModelChoice,
     res: (u32, u32),
@@ -139,8 +127,10 @@ fn equal_time(
     // Two independent references: their mean is the reference, and a quarter of their MSE
     // to each other is its own variance, subtracted from every MSE below (the expected
     // squared error of an image against a noisy reference is the sum of both variances).
-    let (r1, ref_spp, t1) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed)?;
-    let (r2, _, t2) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed ^ 0xa11)?;
+    let (r1, ref_spp, t1) =
+        shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed, PixelSampler::Independent)?;
+    let (r2, _, t2) =
+        shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed ^ 0xa11, PixelSampler::Independent)?;
     let reference_noise = image_io::metrics(&r1, &r2)?.0 / 4.0;
     let refimg = Image {
         width: r1.width,
@@ -165,7 +155,15 @@ fn equal_time(
     let mut flies = vec![0usize; variants.len()];
     for r in 0..z.repeats {
         for (i, (label, c)) in variants.iter().enumerate() {
-            let (img, spp, _) = shoot(scene, c, z.resolution, 1_000_000, Some(z.budget), seed + 101 * r as u64)?;
+            let (img, spp, _) = shoot(
+                scene,
+                c,
+                z.resolution,
+                1_000_000,
+                Some(z.budget),
+                seed + 101 * r as u64,
+                PixelSampler::Independent,
+            )?;
             let mse = image_io::metrics(&img, &refimg)?.0 - reference_noise;
             if !mse.is_finite() {
                 return Err(format!("{label}: MSE is not finite"));
@@ -247,7 +245,7 @@ fn samplers(
         let mut reached = [0u32; 2];
         for r in 0..z.repeats {
             for (k, sampler) in [PixelSampler::Independent, PixelSampler::Sobol].into_iter().enumerate() {
-                let (img, n, _) = shoot_with(scene, c, z.resolution, spp, time, seed + 31 * r as u64, sampler)?;
+                let (img, n, _) = shoot(scene, c, z.resolution, spp, time, seed + 31 * r as u64, sampler)?;
                 let e = image_io::metrics(&img, &reference.image)?.0 - reference.noise;
                 if !e.is_finite() {
                     return Err(format!("{scene} {sampler}: MSE is not finite"));

@@ -309,6 +309,10 @@ mod tests {
             let total: f64 = fine.iter().sum();
             for (b, h) in hist.iter().enumerate() {
                 let expect = fine[b * m..(b + 1) * m].iter().sum::<f64>() / total;
+                // Not a Monte Carlo error: the uniforms are a midpoint grid, so the
+                // histogram is off by the grid's 1/n at each bin edge and by the table's
+                // piecewise-constant density inside a bin (under 1e-3 of a bin's mass here);
+                // a wrong sampler (a flat or shifted density) is off by 1e-2 and more.
                 assert!((h - expect).abs() < 2e-3, "{} bin {b}: {h} against {expect}", f.kind().name());
             }
         }

@@ -77,9 +77,21 @@ fn the_walk_conserves_energy_and_single_loses_some() {
         let mut rng = stream(k as u64, 2);
         let mut lost = 0;
         for _ in 0..20_000 {
-            match walk.sample(wi, SampleValues::draw(&mut rng), &mut rng) {
-                Some(s) if s.weight.x == 1.0 || wi.z.signum() == s.wo.z.signum() => {}
-                Some(_) => {} // a radiance-mode refraction carries 1/eta^2; checked below
+            // Radiance weights: 1 for a reflection, (eta_wi / eta_wo)^2 for a refraction
+            // (wi is outside, index 1; inside is eta); importance weights are always 1.
+            let u = SampleValues::draw(&mut rng);
+            let mut copy = rng.clone();
+            match walk.sample(wi, u, &mut rng) {
+                Some(s) => {
+                    let expect = if s.wo.z > 0.0 { 1.0 } else { 1.0 / (eta * eta) };
+                    assert!(
+                        (s.weight.x - expect).abs() < 1e-6 * expect,
+                        "radiance weight {} against {expect}",
+                        s.weight.x
+                    );
+                    let i = walk.sample_with(wi, u, TransportMode::Importance, &mut copy).unwrap();
+                    assert_eq!((i.wo, i.weight.x), (s.wo, 1.0), "importance: the same walk with weight 1");
+                }
                 None => lost += 1,
             }
         }

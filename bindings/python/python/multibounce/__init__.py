@@ -49,8 +49,9 @@ def _rows(x, name, n=None):
 
 
 def _pair(wi, wo):
-    a, b = np.asarray(wi), np.asarray(wo)
-    n = max(a.reshape(-1, 3).shape[0] if a.size % 3 == 0 and a.size else 1, b.reshape(-1, 3).shape[0] if b.size % 3 == 0 and b.size else 1)
+    """wi and wo as (N, 3) rows; a single vector repeats to the other's count."""
+    wi, wo = _rows(wi, "wi"), _rows(wo, "wo")
+    n = max(wi.shape[0], wo.shape[0])
     wi, wo = _rows(wi, "wi", n), _rows(wo, "wo", n)
     if wi.shape[0] != wo.shape[0]:
         raise ValueError(f"wi and wo: {wi.shape[0]} and {wo.shape[0]} rows")
