@@ -3,6 +3,7 @@
 
 pub mod material;
 pub mod output;
+pub mod table_files;
 
 /// Fuzz body for the command line's value parsers: each line of `data` goes through every
 /// parser. They must return `Ok` or `Err`, never panic.

@@ -54,7 +54,8 @@ enum Command {
     Report(report::ReportArgs),
     /// The properties table of every model: energy, bias, reciprocity, cost (one run).
     Compare(compare::CompareArgs),
-    /// Regenerate the single-scattering energy tables of kulla-conty and turquin.
+    /// Energy tables: those kulla-conty and turquin compile in, or (--export) the
+    /// ground-truth tables of the exact model as npy, csv, exr or a C header.
     Tables(tables::TablesArgs),
 }
 

@@ -1,10 +1,14 @@
 //! `multibounce tables`: regenerates the single-scattering energy tables that
-//! `kulla-conty` and `turquin` compile in.
+//! `kulla-conty` and `turquin` compile in, or, with `--export`, writes the ground-truth
+//! tables of the exact model ([`multibounce::tables`]) as npy, csv, exr or a C header.
 
 use multibounce::Distribution;
 use multibounce::models::energy::{EnergyTable, N_ALPHA, N_MU};
+use multibounce::tables::{self, Families, Resolution, Table};
+use multibounce_cli::table_files::{self, Format};
 use rayon::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Points per side of the midpoint rule the committed tables were made with.
 pub const TABLE_RESOLUTION: usize = 256;
@@ -19,9 +23,90 @@ pub struct TablesArgs {
     /// Points per side of the quadrature over the visible-normal sampling square.
     #[arg(long, default_value_t = TABLE_RESOLUTION as u32, value_parser = clap::value_parser!(u32).range(8..=4096))]
     resolution: u32,
+    /// Write the ground-truth tables of the exact multiple-bounce model into this folder
+    /// instead: albedo (single, total), its average, E_ms over Schlick F0 and per metal,
+    /// rough dielectrics (entering, leaving) and the multiple-scattering lobe, GGX and
+    /// Beckmann, each entry with its estimated error. About 10 minutes on 2 cores.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    export: Option<PathBuf>,
+    /// File formats of --export (comma-separated): npy (+ .stderr.npy + .json), csv, exr,
+    /// header (one C header with a lookup function).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "npy,csv", requires = "export")]
+    format: Vec<Format>,
+    /// Table families of --export (comma-separated): conductor, dielectric, lobe.
+    #[arg(long, value_delimiter = ',', default_value = "conductor,dielectric,lobe", value_parser = ["conductor", "dielectric", "lobe"], requires = "export")]
+    only: Vec<String>,
+    /// Multiplies every walk count of --export (their errors scale as 1/sqrt of it).
+    #[arg(long, default_value_t = 1.0, value_parser = parse_effort, requires = "export")]
+    effort: f64,
+    /// A small, fast set (a few nodes per axis) for trying the formats out.
+    #[arg(long, requires = "export")]
+    quick: bool,
+    /// Seed of --export (job i uses stream (seed, i): the same tables on any thread count).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn parse_effort(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (1e-3..=1e3).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}': expected a factor in [0.001, 1000]")),
+    }
+}
+
+/// Computes a table set, the jobs in parallel with a progress bar.
+pub fn compute(res: &Resolution, families: Families, seed: u64) -> Vec<Table> {
+    let jobs = tables::jobs(res, families);
+    let bar = crate::estimate::progress(jobs.len() as u64, "tables");
+    let results: Vec<_> = jobs
+        .par_iter()
+        .enumerate()
+        .map(|(i, job)| {
+            let r = tables::run_job(*job, i, res, seed);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    tables::assemble(res, &jobs, &results)
+}
+
+fn export(a: &TablesArgs, dir: &Path) -> Result<(), String> {
+    let mut res = if a.quick { Resolution::quick() } else { Resolution::default() };
+    let scale = |w: u64| ((w as f64 * a.effort).round() as u64).max(16);
+    res.walks = scale(res.walks);
+    res.dielectric_walks = scale(res.dielectric_walks);
+    res.lobe_walks = scale(res.lobe_walks);
+    res.validate()?;
+    let has = |f: &str| a.only.iter().any(|x| x == f);
+    let families = Families { conductor: has("conductor"), dielectric: has("dielectric"), lobe: has("lobe") };
+    multibounce_cli::output::prepare_folder(dir)?;
+    let started = Instant::now();
+    let set = compute(&res, families, a.seed);
+    let seconds = started.elapsed().as_secs_f64();
+    let mut formats = a.format.clone();
+    formats.dedup();
+    let mut count = 0;
+    for f in formats {
+        count += table_files::write(dir, &set, f)?.len();
+    }
+    eprintln!(
+        "wrote {count} files for {} tables into {} (computed in {seconds:.0} s on {} threads)",
+        set.len(),
+        dir.display(),
+        rayon::current_num_threads()
+    );
+    for t in &set {
+        let lost = t.metadata.iter().find(|(k, _)| k == "lost").map_or(String::new(), |(_, v)| format!(", lost {v}"));
+        eprintln!("  {:<22} {:>14} entries, max error {:.2e}{lost}", t.name, format!("{:?}", t.shape()), t.max_stderr());
+    }
+    Ok(())
 }
 
 pub fn run(a: TablesArgs) -> Result<(), String> {
+    if let Some(dir) = &a.export {
+        return export(&a, dir);
+    }
     multibounce_cli::output::prepare_folder(&a.out)?;
     let jobs = [(Distribution::Ggx, "energy_ggx.csv"), (Distribution::Beckmann, "energy_beckmann.csv")];
     let n = a.resolution as usize;

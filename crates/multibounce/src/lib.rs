@@ -39,6 +39,7 @@ pub mod models;
 pub mod sampling;
 pub mod segment;
 pub mod spectrum;
+pub mod tables;
 pub mod testing;
 
 pub use bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
