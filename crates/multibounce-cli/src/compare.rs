@@ -1,6 +1,8 @@
 //! `multibounce compare`: the properties table of every model, measured in one run:
 //! energy conservation (white furnace), bias against the random walk, reciprocity,
-//! anisotropy, and cost per eval relative to `single`.
+//! anisotropy, and cost per eval relative to `single`; then the lobe *shape* of the
+//! deterministic models against `cui2023` (total-variation distance of the normalised
+//! lobes, whole and multiple-scattering part).
 
 use crate::estimate::{self, Job};
 use crate::variants::{self, Variant};
@@ -158,6 +160,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             .unwrap_or_default();
         println!("| {} | {} |", r["model"].as_str().unwrap_or("?"), o.join(" | "));
     }
+    shape_table(&a)?;
     println!(
         "\n{} samples per estimate, reference 4x that; measured in {:.0} s on {} threads by `multibounce compare`.",
         a.samples,
@@ -165,4 +168,128 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
         rayon::current_num_threads()
     );
     Ok(())
+}
+
+/// Bins of the lobe-shape comparison: equal projected solid angle in `mu^2`, and the
+/// folded azimuth over [0, pi].
+const SHAPE_MU: usize = 8;
+const SHAPE_PHI: usize = 8;
+
+/// Bin averages of `f cos` (whole lobe and multiple-scattering part, mean over channels)
+/// at directions drawn uniformly in each bin's projected solid angle, `n` per bin, from
+/// stream `seed`; `multiple` gives `f` and its multiple-scattering part at one direction.
+fn bin_masses(
+    n: u64,
+    seed: u64,
+    multiple: &(dyn Fn(Vec3, &mut multibounce::sampling::Stream) -> (f32, f32) + Sync),
+) -> (Vec<f64>, Vec<f64>) {
+    use rayon::prelude::*;
+    (0..SHAPE_MU * SHAPE_PHI)
+        .into_par_iter()
+        .map(|b| {
+            let (j, k) = (b / SHAPE_PHI, b % SHAPE_PHI);
+            let mut rng = stream(seed, b as u64);
+            let (mut whole, mut ms) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let mu2 = (j as f32 + uniform(&mut rng)) / SHAPE_MU as f32;
+                let mu = mu2.sqrt().max(1e-4);
+                let phi = (k as f32 + uniform(&mut rng)) / SHAPE_PHI as f32 * std::f32::consts::PI;
+                let st = (1.0 - mu * mu).max(0.0).sqrt();
+                let wo = Vec3::new(st * phi.cos(), st * phi.sin(), mu);
+                let (f, f_ms) = multiple(wo, &mut rng);
+                whole += f64::from(f * mu);
+                ms += f64::from(f_ms * mu);
+            }
+            // Every bin has the same projected solid angle: the mean is the mass up to a constant.
+            (whole / n as f64, ms / n as f64)
+        })
+        .unzip()
+}
+
+/// Half the L1 distance between two lobes normalised to unit mass.
+fn total_variation(a: &[f64], b: &[f64]) -> f64 {
+    let (sa, sb) = (a.iter().sum::<f64>(), b.iter().sum::<f64>());
+    if !(sa > 0.0 && sb > 0.0) {
+        return 1.0;
+    }
+    0.5 * a.iter().zip(b).map(|(x, y)| (x / sa - y / sb).abs()).sum::<f64>()
+}
+
+/// The lobe-shape table: each deterministic model against `cui2023` (two independent
+/// reference runs give the noise floor).
+fn shape_table(a: &CompareArgs) -> Result<(), String> {
+    let ggx = |alpha: f32| Microfacet::new(Distribution::Ggx, alpha, alpha).map_err(|e| e.to_string());
+    let configs = [
+        ("gold, a = 1, 60 deg", Params::new(ggx(1.0)?, Fresnel::preset("Au").map_err(|e| e.to_string())?), 60.0),
+        ("F = 1, a = 0.5, 0 deg", Params::new(ggx(0.5)?, Fresnel::One), 0.0),
+        ("Cu, a = 0.3, 75 deg", Params::new(ggx(0.3)?, Fresnel::preset("Cu").map_err(|e| e.to_string())?), 75.0),
+    ];
+    let n = (a.samples / (SHAPE_MU * SHAPE_PHI) as u64).max(64);
+    println!(
+        "\nLobe shape against cui2023: total-variation distance of the normalised lobes f cos (0 = same shape, 1 = disjoint), over {SHAPE_MU} x {SHAPE_PHI} bins of equal projected solid angle, {n} directions per bin; whole lobe / multiple-scattering part (orders >= 2; for the compensation models their lobe minus single scattering), and the relative error of the energy of each part:\n"
+    );
+    let mut header = String::from("| model |");
+    let mut rule = String::from("|---|");
+    for (name, ..) in &configs {
+        header += &format!(" {name}: TV whole / ms; energy whole / ms |");
+        rule += "---|";
+    }
+    println!("{header}\n{rule}");
+    let mut refs = Vec::new();
+    for (c, (_, params, theta)) in configs.iter().enumerate() {
+        let wi = multibounce::direction_deg(*theta, 0.0);
+        let params = params.with_max_bounces(MAX_BOUNCES as u32).map_err(|e| e.to_string())?;
+        let cui = build("cui2023 pt", params)?;
+        let orders_of = |m: &dyn Bsdf, wo: Vec3, rng: &mut multibounce::sampling::Stream| {
+            let mut o = [multibounce::Rgb::ZERO; 2];
+            let f = m.eval_orders(wi, wo, rng, &mut o);
+            (multibounce::spectrum::mean(f), multibounce::spectrum::mean(f - o[0]))
+        };
+        let r1 = bin_masses(n, a.seed + 100 + c as u64, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
+        let r2 = bin_masses(n, a.seed + 200 + c as u64, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
+        refs.push((wi, params, r1, r2));
+    }
+    let mut row = String::from("| cui2023 (second run: the noise floor) |");
+    for (_, _, r1, r2) in &refs {
+        row += &format!(
+            " {:.3} / {:.3}; {:+.3} / {:+.3} |",
+            total_variation(&r1.0, &r2.0),
+            total_variation(&r1.1, &r2.1),
+            rel(&r2.0, &r1.0),
+            rel(&r2.1, &r1.1)
+        );
+    }
+    println!("{row}");
+    for label in ["tabulated", "kulla-conty", "turquin", "single"] {
+        let mut row = format!("| {label} |");
+        for (wi, params, r1, _) in &refs {
+            let m = build(label, *params)?;
+            let single = build("single", *params)?;
+            let wi = *wi;
+            let parts = |wo: Vec3, rng: &mut multibounce::sampling::Stream| {
+                let f = multibounce::spectrum::mean(m.eval(wi, wo, rng));
+                (f, f - multibounce::spectrum::mean(single.eval(wi, wo, rng)))
+            };
+            let b = bin_masses(n, a.seed + 300, &parts);
+            let ms_tv = if b.1.iter().sum::<f64>() > 0.0 {
+                format!("{:.3}", total_variation(&b.1, &r1.1))
+            } else {
+                "none".into()
+            };
+            row += &format!(
+                " {:.3} / {ms_tv}; {:+.3} / {:+.3} |",
+                total_variation(&b.0, &r1.0),
+                rel(&b.0, &r1.0),
+                rel(&b.1, &r1.1)
+            );
+        }
+        println!("{row}");
+    }
+    Ok(())
+}
+
+/// Relative difference of the sums of two bin lists.
+fn rel(a: &[f64], b: &[f64]) -> f64 {
+    let (sa, sb) = (a.iter().sum::<f64>(), b.iter().sum::<f64>());
+    (sa - sb) / sb.max(1e-12)
 }

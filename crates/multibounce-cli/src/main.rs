@@ -2,6 +2,7 @@
 //! tables, and the directional albedo, evaluation and lobe plots of multiple-bounce Smith
 //! microfacet conductors.
 
+mod check;
 mod compare;
 mod diagnose;
 mod diff;
@@ -57,6 +58,10 @@ enum Command {
     /// Energy tables: those kulla-conty and turquin compile in, or (--export) the
     /// ground-truth tables of the exact model as npy, csv, exr or a C header.
     Tables(tables::TablesArgs),
+    /// An engine's energy-compensation table (CSV) against the exact model, per entry and
+    /// as a plot. Columns: mu, alpha or roughness (= sqrt alpha), optionally f0, and the
+    /// value (E_ms, E_single, E_total, E_avg, E or value).
+    CheckCompensation(check::CheckArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -132,6 +137,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Lobe(a) => lobe::run(a),
         Command::Diagnose(a) => diagnose::run(a),
         Command::Tables(a) => tables::run(a),
+        Command::CheckCompensation(a) => check::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Efficiency(a) => efficiency::run(a),
         Command::Report(a) => report::run(a),

@@ -101,7 +101,11 @@ fn grid(axes: &[Axis]) -> impl Iterator<Item = Vec<usize>> + '_ {
 pub fn to_csv(t: &Table) -> String {
     let mut s = format!("# {}: {}\n", t.name, t.description);
     for a in &t.axes {
-        let _ = writeln!(s, "# axis {}: {} nodes over [{}, {}], computed at >= {}; {}", a.name, a.n, a.lo, a.hi, a.floor, a.meaning);
+        let _ = writeln!(
+            s,
+            "# axis {}: {} nodes over [{}, {}], computed at >= {}; {}",
+            a.name, a.n, a.lo, a.hi, a.floor, a.meaning
+        );
     }
     for (k, v) in &t.metadata {
         let _ = writeln!(s, "# {k}: {v}");
@@ -134,16 +138,21 @@ impl Csv {
     /// Parses a CSV with a header row of column names and numeric rows; `#` lines and
     /// blank lines are skipped.
     pub fn parse(text: &str, what: &str) -> Result<Self, String> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let mut lines =
+            text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         let (_, header) = lines.next().ok_or_else(|| format!("{what}: no header row (column names)"))?;
         let columns: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
         let mut rows = Vec::new();
         for (n, line) in lines {
-            let row: Vec<f64> = line
-                .split(',')
-                .map(|v| v.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| format!("{what}, line {}: expected {} numbers, found '{}'", n + 1, columns.len(), multibounce::error::cut(line)))?;
+            let row: Vec<f64> =
+                line.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| {
+                    format!(
+                        "{what}, line {}: expected {} numbers, found '{}'",
+                        n + 1,
+                        columns.len(),
+                        multibounce::error::cut(line)
+                    )
+                })?;
             if row.len() != columns.len() {
                 return Err(format!("{what}, line {}: {} values for {} columns", n + 1, row.len(), columns.len()));
             }
@@ -208,7 +217,8 @@ fn write_exr(path: &Path, t: &Table) -> Result<(), String> {
     }
     let layer = Layer::new((width, height), attributes, Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
     let tmp = path.with_extension("exr.partial");
-    let result = Image::from_layer(layer).write().to_file(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()));
+    let result =
+        Image::from_layer(layer).write().to_file(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()));
     match result {
         Ok(()) => std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display())),
         Err(e) => {
@@ -265,7 +275,11 @@ pub fn to_header(tables: &[Table]) -> String {
         let id = c_name(&t.name);
         let _ = writeln!(s, "\n/* {}: {}", t.name, t.description);
         for (d, a) in t.axes.iter().enumerate() {
-            let _ = writeln!(s, " * axis {d}: {} ({} nodes over [{}, {}], computed at >= {}): {}", a.name, a.n, a.lo, a.hi, a.floor, a.meaning);
+            let _ = writeln!(
+                s,
+                " * axis {d}: {} ({} nodes over [{}, {}], computed at >= {}): {}",
+                a.name, a.n, a.lo, a.hi, a.floor, a.meaning
+            );
         }
         let _ = writeln!(s, " * channels: {}", t.channels.join(", "));
         for (k, v) in &t.metadata {

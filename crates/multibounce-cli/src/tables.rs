@@ -98,7 +98,12 @@ fn export(a: &TablesArgs, dir: &Path) -> Result<(), String> {
     );
     for t in &set {
         let lost = t.metadata.iter().find(|(k, _)| k == "lost").map_or(String::new(), |(_, v)| format!(", lost {v}"));
-        eprintln!("  {:<22} {:>14} entries, max error {:.2e}{lost}", t.name, format!("{:?}", t.shape()), t.max_stderr());
+        eprintln!(
+            "  {:<22} {:>14} entries, max error {:.2e}{lost}",
+            t.name,
+            format!("{:?}", t.shape()),
+            t.max_stderr()
+        );
     }
     Ok(())
 }

@@ -35,10 +35,11 @@ pub const STOCHASTIC: [Variant; 7] = [
 ];
 
 /// The deterministic models.
-pub const DETERMINISTIC: [Variant; 3] = [
+pub const DETERMINISTIC: [Variant; 4] = [
     variant(ModelKind::Single, None, None, "single"),
     variant(ModelKind::KullaConty, None, None, "kulla-conty"),
     variant(ModelKind::Turquin, None, None, "turquin"),
+    variant(ModelKind::Tabulated, None, None, "tabulated"),
 ];
 
 /// The variant called `label` in [`STOCHASTIC`] or [`DETERMINISTIC`].

@@ -197,7 +197,14 @@ impl Resolution {
     #[must_use]
     pub fn phi_axis(n: usize) -> Axis {
         let h = 0.5 * std::f32::consts::PI / n as f32;
-        Axis::new("phi", h, std::f32::consts::PI - h, n, 0.0, "azimuth of wo from wi's azimuth (0: wi's side): centres of equal bins over [0, pi]")
+        Axis::new(
+            "phi",
+            h,
+            std::f32::consts::PI - h,
+            n,
+            0.0,
+            "azimuth of wo from wi's azimuth (0: wi's side): centres of equal bins over [0, pi]",
+        )
     }
 
     /// Checks the sizes: at least two nodes per axis, at least 16 walks per entry.
@@ -319,7 +326,12 @@ fn incident(mu: f32, below: bool) -> Vec3 {
 /// The conductor walk from `wi` with the cosines `|d.m|` of its collisions written to
 /// `cosines`: the number of collisions when it escapes upwards, `None` when it is lost
 /// (more than [`MAX_BOUNCES`] collisions, or a numerically horizontal direction).
-fn conductor_walk(mf: &Microfacet, wi: Vec3, rng: &mut Stream, cosines: &mut [f32; MAX_BOUNCES]) -> Option<(usize, Vec3)> {
+fn conductor_walk(
+    mf: &Microfacet,
+    wi: Vec3,
+    rng: &mut Stream,
+    cosines: &mut [f32; MAX_BOUNCES],
+) -> Option<(usize, Vec3)> {
     let mut d = -wi;
     let mut tau = exponential(rng, -mf.lambda(d));
     for (k, slot) in cosines.iter_mut().enumerate() {
@@ -388,10 +400,13 @@ pub fn jobs(res: &Resolution, families: Families) -> Vec<Job> {
             for leaving in [false, true] {
                 for eta in 0..res.eta {
                     for roughness in 0..res.dielectric_roughness {
-                        out.extend(
-                            (0..res.dielectric_mu)
-                                .map(|mu| Job::Dielectric { distribution, leaving, eta, roughness, mu }),
-                        );
+                        out.extend((0..res.dielectric_mu).map(|mu| Job::Dielectric {
+                            distribution,
+                            leaving,
+                            eta,
+                            roughness,
+                            mu,
+                        }));
                     }
                 }
             }
@@ -414,8 +429,10 @@ fn conductor_job(distribution: Distribution, r: f32, mu: f32, res: &Resolution, 
     let single = compute_albedo(distribution, alpha, wi.z, n);
     let single_coarse = compute_albedo(distribution, alpha, wi.z, n / 2);
     let f0s: Vec<f32> = (0..res.f0).map(|j| res.f0_axis().node(j)).collect();
-    let metals: Vec<Fresnel> =
-        PRESETS.iter().map(|(_, e, k)| Fresnel::Conductor { eta: Rgb::from_array(*e), k: Rgb::from_array(*k) }).collect();
+    let metals: Vec<Fresnel> = PRESETS
+        .iter()
+        .map(|(_, e, k)| Fresnel::Conductor { eta: Rgb::from_array(*e), k: Rgb::from_array(*k) })
+        .collect();
     let mut total = Moments::default();
     let mut schlick = vec![Moments::default(); f0s.len()];
     let mut metal = vec![[Moments::default(); 3]; metals.len()];
@@ -456,7 +473,15 @@ fn conductor_job(distribution: Distribution, r: f32, mu: f32, res: &Resolution, 
 
 /// Channels of a dielectric job: `R_single`, `R_total`, `T_single`, `T_total`, as
 /// fractions of the incident energy (importance transport: every walk weighs 1).
-fn dielectric_job(distribution: Distribution, r: f32, mu: f32, eta: f32, leaving: bool, walks: u64, rng: &mut Stream) -> JobResult {
+fn dielectric_job(
+    distribution: Distribution,
+    r: f32,
+    mu: f32,
+    eta: f32,
+    leaving: bool,
+    walks: u64,
+    rng: &mut Stream,
+) -> JobResult {
     let model = Heitz2016Dielectric { microfacet: surface(distribution, r), eta, max_bounces: MAX_BOUNCES as u32 };
     let wi = incident(mu, leaving);
     let mut m = [Moments::default(); 4];
@@ -610,7 +635,8 @@ impl Builder {
     fn new(name: String, description: String, axes: Vec<Axis>, channels: Vec<String>, method: &str) -> Self {
         let len = axes.iter().map(|a| a.n).product::<usize>() * channels.len();
         let metadata = vec![("method".to_string(), method.to_string())];
-        let table = Table { name, description, axes, channels, values: vec![0.0; len], stderr: vec![0.0; len], metadata };
+        let table =
+            Table { name, description, axes, channels, values: vec![0.0; len], stderr: vec![0.0; len], metadata };
         Self { table, lost: 0, walks: 0 }
     }
 
@@ -677,7 +703,9 @@ pub fn assemble(res: &Resolution, jobs: &[Job], results: &[JobResult]) -> Vec<Ta
             PRESETS.iter().flat_map(|(n, ..)| ["R", "G", "B"].map(|c| format!("{n}.{c}"))).collect();
         let mut metals = Builder::new(
             format!("ms_metals_{dn}"),
-            format!("multiple-scattering albedo E_ms(roughness, mu) of {dn}, orders >= 2, per metal preset (650, 550, 450 nm)"),
+            format!(
+                "multiple-scattering albedo E_ms(roughness, mu) of {dn}, orders >= 2, per metal preset (650, 550, 450 nm)"
+            ),
             vec![r_axis.clone(), mu_axis.clone()],
             metal_channels,
             "the random walk, product of the exact conductor Fresnel over every collision",
@@ -701,7 +729,9 @@ pub fn assemble(res: &Resolution, jobs: &[Job], results: &[JobResult]) -> Vec<Ta
         });
         let mut lobe = Builder::new(
             format!("ms_lobe_{dn}"),
-            format!("shape of the multiple-scattering lobe of {dn}, orders >= 2, F = 1: f_ms(wi, wo) / E_ms(wi), per steradian; int shape cos dwo = 1 for the bilinear interpolant between bin centres (constant beyond them)"),
+            format!(
+                "shape of the multiple-scattering lobe of {dn}, orders >= 2, F = 1: f_ms(wi, wo) / E_ms(wi), per steradian; int shape cos dwo = 1 for the bilinear interpolant between bin centres (constant beyond them)"
+            ),
             vec![
                 Resolution::lobe_roughness_axis(res.lobe_roughness),
                 Resolution::lobe_mu_i_axis(res.lobe_mu_i),
@@ -713,7 +743,9 @@ pub fn assemble(res: &Resolution, jobs: &[Job], results: &[JobResult]) -> Vec<Ta
         );
         let mut lobe_energy = Builder::new(
             format!("ms_lobe_energy_{dn}"),
-            format!("E_ms(roughness, mu_i) of {dn}, F = 1: the fraction of walks leaving after two or more collisions (the lobe table's energy)"),
+            format!(
+                "E_ms(roughness, mu_i) of {dn}, F = 1: the fraction of walks leaving after two or more collisions (the lobe table's energy)"
+            ),
             vec![Resolution::lobe_roughness_axis(res.lobe_roughness), Resolution::lobe_mu_i_axis(res.lobe_mu_i)],
             vec!["E_ms".into()],
             "the random walk, the lobe table's walks",
@@ -795,6 +827,85 @@ fn average_table(albedo: &Table, res: &Resolution, dn: &str) -> Table {
     }
     b.table.metadata.extend(albedo.metadata.iter().filter(|(k, _)| k != "method" && k != "max_stderr").cloned());
     b.finish(None)
+}
+
+/// A quantity an engine tabulates, computed afresh at any coordinate by
+/// [`reference_value`] (what `multibounce check-compensation` compares a table with).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// `E_single(alpha, mu)`, F = 1.
+    Single,
+    /// `E_total(alpha, mu)`, F = 1 (1 up to the walks lost).
+    Total,
+    /// `E_ms(alpha, mu, f0)`: orders >= 2 with Schlick `f0` at every collision.
+    Multiple,
+    /// `E_avg(alpha) = 2 int E mu dmu` of single scattering.
+    AverageSingle,
+    /// `E_avg` of multiple scattering with Schlick `f0`.
+    AverageMultiple,
+}
+
+impl Quantity {
+    /// Whether the quantity depends on `mu`.
+    #[must_use]
+    pub const fn has_mu(self) -> bool {
+        matches!(self, Self::Single | Self::Total | Self::Multiple)
+    }
+}
+
+/// `quantity` at `(alpha, mu, f0)` with its estimated error: single scattering by the
+/// midpoint rule (`quadrature` points per side; error `n` against `n/2`), the rest by
+/// `walks` random walks (standard error). Averages draw `mu` with density `2 mu`.
+#[must_use]
+pub fn reference_value(
+    quantity: Quantity,
+    distribution: Distribution,
+    alpha: f32,
+    mu: f32,
+    f0: f32,
+    (walks, quadrature): (u64, usize),
+    rng: &mut Stream,
+) -> (f64, f64) {
+    let alpha = alpha.clamp(1e-4, 4.0);
+    let mu = mu.clamp(1e-4, 1.0);
+    let n = quadrature.max(8);
+    match quantity {
+        Quantity::Single => {
+            let (a, b) = (compute_albedo(distribution, alpha, mu, n), compute_albedo(distribution, alpha, mu, n / 2));
+            (a, (a - b).abs())
+        }
+        Quantity::AverageSingle => {
+            // 2 int E mu dmu by the midpoint rule in mu^2 (64 points), each E by quadrature.
+            let m = 64;
+            let avg = |q: usize| {
+                (0..m)
+                    .map(|i| compute_albedo(distribution, alpha, ((i as f32 + 0.5) / m as f32).sqrt(), q))
+                    .sum::<f64>()
+                    / m as f64
+            };
+            let (a, b) = (avg(n), avg(n / 2));
+            (a, (a - b).abs())
+        }
+        Quantity::Total | Quantity::Multiple | Quantity::AverageMultiple => {
+            let mf = surface(distribution, alpha.sqrt());
+            let mut cosines = [0.0f32; MAX_BOUNCES];
+            let mut m = Moments::default();
+            for _ in 0..walks {
+                let cos_i = if quantity == Quantity::AverageMultiple { uniform(rng).max(1e-8).sqrt() } else { mu };
+                let x = match conductor_walk(&mf, incident(cos_i, false), rng, &mut cosines) {
+                    None => 0.0,
+                    Some(_) if quantity == Quantity::Total => 1.0,
+                    Some((k, _)) if k < 2 => 0.0,
+                    Some((k, _)) => {
+                        cosines[..k].iter().fold(1.0f64, |p, c| p * f64::from(f0 + (1.0 - f0) * (1.0 - c).powi(5)))
+                    }
+                };
+                m.add(x);
+            }
+            let (v, e) = m.mean_err(walks);
+            (f64::from(v), f64::from(e))
+        }
+    }
 }
 
 /// NumPy `.npy` (format 1.0, little-endian f32, C order) as bytes.

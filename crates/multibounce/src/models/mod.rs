@@ -8,6 +8,7 @@ pub mod energy;
 pub mod heitz2016;
 pub mod position_free;
 pub mod single;
+pub mod tabulated;
 pub mod wang2022;
 
 pub use bitterli2022::Bitterli2022;
@@ -16,6 +17,7 @@ pub use cui2023::{Cui2023, MisPdf};
 pub use heitz2016::Heitz2016;
 pub use position_free::{Estimator, Sampler};
 pub use single::Single;
+pub use tabulated::Tabulated;
 pub use wang2022::Wang2022;
 
 use crate::bsdf::{Bsdf, Params};
@@ -41,14 +43,16 @@ pub enum ModelKind {
     KullaConty,
     /// Turquin 2019 energy compensation.
     Turquin,
+    /// Single scattering plus this project's tables of the exact multiple scattering.
+    Tabulated,
 }
 
 /// Comma-separated list of the accepted model names, for messages and `--help`.
-pub const MODEL_LIST: &str = "cui2023, heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin";
+pub const MODEL_LIST: &str = "cui2023, heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin, tabulated";
 
 impl ModelKind {
     /// Every model, the default first.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Cui2023,
         Self::Heitz2016,
         Self::Bitterli2022,
@@ -56,6 +60,7 @@ impl ModelKind {
         Self::Single,
         Self::KullaConty,
         Self::Turquin,
+        Self::Tabulated,
     ];
 
     /// The command-line name.
@@ -69,6 +74,7 @@ impl ModelKind {
             Self::Single => "single",
             Self::KullaConty => "kulla-conty",
             Self::Turquin => "turquin",
+            Self::Tabulated => "tabulated",
         }
     }
 
@@ -80,7 +86,7 @@ impl ModelKind {
             Self::Bitterli2022 => "sampler",
             Self::Wang2022 => "estimator, uncorrelated",
             Self::Single => "uncorrelated",
-            Self::Heitz2016 | Self::KullaConty | Self::Turquin => "none",
+            Self::Heitz2016 | Self::KullaConty | Self::Turquin | Self::Tabulated => "none",
         }
     }
 }
@@ -232,7 +238,8 @@ impl Bsdf for Model {
     }
 }
 
-/// `kind` by value ([`Model`]); `None` for the compensation models. An option the model
+/// `kind` by value ([`Model`]); `None` for the table-driven models (kulla-conty,
+/// turquin, tabulated). An option the model
 /// does not take is an error.
 pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<Option<Model>, ParamError> {
     options.check(kind)?;
@@ -267,7 +274,7 @@ pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<
         ModelKind::Bitterli2022 => Model::Bitterli2022(Bitterli2022 { params, sampler }),
         ModelKind::Wang2022 => Model::Wang2022(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
         ModelKind::Single => Model::Single(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
-        ModelKind::KullaConty | ModelKind::Turquin => return Ok(None),
+        ModelKind::KullaConty | ModelKind::Turquin | ModelKind::Tabulated => return Ok(None),
     }))
 }
 
@@ -280,6 +287,7 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
     let (mf, fresnel) = (params.microfacet, params.fresnel);
     Ok(match kind {
         ModelKind::KullaConty => Box::new(KullaConty::new(mf, fresnel)),
+        ModelKind::Tabulated => Box::new(Tabulated::new(mf, fresnel)),
         _ => Box::new(Turquin::new(mf, fresnel)),
     })
 }

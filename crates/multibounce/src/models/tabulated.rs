@@ -1,0 +1,240 @@
+//! `tabulated`: a noise-free preview of the exact model from this crate's own tables
+//! ([`crate::tables`], docs/MODEL.md section 7).
+//!
+//! | parameter | default | meaning |
+//! |-----------|---------|---------|
+//! | `microfacet` | | GGX or Beckmann; anisotropic surfaces look up `r = (alpha_x alpha_y)^(1/4)` |
+//! | `fresnel` | | Fresnel of the single-scattering lobe; the multiple-scattering colour uses its `F0 = F(1)` |
+//!
+//! `f(wi, wo) = f_single(wi, wo) + E_ms(r, mu_i, F0) * shape(r, mu_i, mu_o, |phi_o - phi_i|)`:
+//! the exact single-scattering lobe, plus the energy single scattering misses,
+//! `E_ms` from the walk with Schlick `F0` at every collision (per channel), spread with
+//! the *shape* of the exact multiple-scattering lobe (the walk's exit directions, F = 1),
+//! not the cosine lobe of Kulla and Conty. Deterministic. With `F = 1` it conserves energy
+//! to the tables' error (their metadata; `tests/tables.rs` checks the furnace). Its error
+//! against `cui2023` in energy and in shape is measured by `multibounce compare`.
+//!
+//! Approximations, each stated: the Fresnel of multiple scattering is Schlick's with the
+//! surface's `F0` (for a conductor preset the exact-Fresnel table `ms_metals` shows the
+//! difference); the lobe shape is that of `F = 1`; roughness beyond `alpha = 1` uses the
+//! `alpha = 1` entries; the tables are interpolated linearly. Not reciprocal (`E_ms`
+//! depends on `mu_i` only): importance transport evaluates the adjoint `f(wo, wi)`.
+//!
+//! The tables are compiled in (`crates/multibounce/data/tabulated/`, written by
+//! `scripts/tables.sh`) and parsed once per distribution.
+
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
+use crate::fresnel::Fresnel;
+use crate::microfacet::{Distribution, Microfacet};
+use crate::models::energy::{EnergyTable, table};
+use crate::models::single::Single;
+use crate::sampling::{Stream, cosine_hemisphere};
+use crate::spectrum::Rgb;
+use crate::tables::{lobe_value, npy};
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+use std::sync::OnceLock;
+
+/// The compiled-in tables of one distribution.
+#[derive(Debug, PartialEq)]
+pub struct Data {
+    /// `E_ms[r][mu][f0]`, uniform nodes over [0, 1] each.
+    ms: Vec<f32>,
+    ms_stderr: Vec<f32>,
+    ms_dims: [usize; 3],
+    /// `shape[r][mu_i][mu_o][phi]`: r and mu_i uniform nodes over [0, 1], mu_o and phi
+    /// bin centres (see [`lobe_value`]).
+    lobe: Vec<f32>,
+    lobe_dims: [usize; 4],
+}
+
+fn parse(values: &[u8], stderr: &[u8], lobe: &[u8]) -> Result<Data, String> {
+    let (ms, shape) = npy::decode(values)?;
+    let (ms_stderr, shape_e) = npy::decode(stderr)?;
+    let (lobe, lobe_shape) = npy::decode(lobe)?;
+    let ms_dims: [usize; 3] = match shape[..] {
+        [r, m, f, 1] if shape_e == shape && r >= 2 && m >= 2 && f >= 2 => [r, m, f],
+        _ => return Err(format!("ms_schlick: shape {shape:?}, expected [r, mu, f0, 1]")),
+    };
+    let lobe_dims: [usize; 4] = match lobe_shape[..] {
+        [r, mi, mo, p, 1] if r >= 2 && mi >= 2 && mo >= 2 && p >= 2 => [r, mi, mo, p],
+        _ => return Err(format!("ms_lobe: shape {lobe_shape:?}, expected [r, mu_i, mu_o, phi, 1]")),
+    };
+    Ok(Data { ms, ms_stderr, ms_dims, lobe, lobe_dims })
+}
+
+/// The compiled-in tables of `distribution` (parsed on first use; read-only after).
+#[must_use]
+pub fn data(distribution: Distribution) -> &'static Data {
+    static GGX: OnceLock<Data> = OnceLock::new();
+    static BECKMANN: OnceLock<Data> = OnceLock::new();
+    let (cell, bytes): (_, [&[u8]; 3]) = match distribution {
+        Distribution::Ggx => (
+            &GGX,
+            [
+                include_bytes!("../../data/tabulated/ms_schlick_ggx.npy"),
+                include_bytes!("../../data/tabulated/ms_schlick_ggx.stderr.npy"),
+                include_bytes!("../../data/tabulated/ms_lobe_ggx.npy"),
+            ],
+        ),
+        Distribution::Beckmann => (
+            &BECKMANN,
+            [
+                include_bytes!("../../data/tabulated/ms_schlick_beckmann.npy"),
+                include_bytes!("../../data/tabulated/ms_schlick_beckmann.stderr.npy"),
+                include_bytes!("../../data/tabulated/ms_lobe_beckmann.npy"),
+            ],
+        ),
+    };
+    // The files are generated and tested; a parse failure is a build defect.
+    cell.get_or_init(|| parse(bytes[0], bytes[1], bytes[2]).unwrap_or_else(|e| panic!("compiled-in table: {e}")))
+}
+
+/// The cell of `x` on `n` uniform nodes over [0, 1] and the weight of its upper node.
+#[inline]
+fn locate(x: f32, n: usize) -> (usize, f32) {
+    let t = (x * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
+    let t = if t.is_nan() { 0.0 } else { t };
+    let i = (t as usize).min(n - 2);
+    (i, t - i as f32)
+}
+
+impl Data {
+    /// `E_ms(r, mu, f0)`, trilinear; and its tabulated error at the nearest node.
+    #[must_use]
+    pub fn e_ms(&self, r: f32, mu: f32, f0: f32) -> f32 {
+        let [nr, nm, nf] = self.ms_dims;
+        let ((i, a), (j, b), (k, c)) = (locate(r, nr), locate(mu, nm), locate(f0, nf));
+        let at = |i: usize, j: usize, k: usize| self.ms[(i * nm + j) * nf + k];
+        let mut sum = 0.0;
+        for (di, wi) in [(0, 1.0 - a), (1, a)] {
+            for (dj, wj) in [(0, 1.0 - b), (1, b)] {
+                for (dk, wk) in [(0, 1.0 - c), (1, c)] {
+                    sum += wi * wj * wk * at(i + di, j + dj, k + dk);
+                }
+            }
+        }
+        sum
+    }
+
+    /// The estimated error of the `E_ms` entry nearest to `(r, mu, f0)`.
+    #[must_use]
+    pub fn e_ms_stderr(&self, r: f32, mu: f32, f0: f32) -> f32 {
+        let [nr, nm, nf] = self.ms_dims;
+        let near = |x: f32, n: usize| ((x.clamp(0.0, 1.0) * (n - 1) as f32).round() as usize).min(n - 1);
+        self.ms_stderr[(near(r, nr) * nm + near(mu, nm)) * nf + near(f0, nf)]
+    }
+
+    /// `shape(r, mu_i, mu_o, phi)`: bilinear in `(r, mu_i)` between slices, each slice
+    /// interpolated by [`lobe_value`]. Every slice integrates to 1, so every blend does.
+    #[must_use]
+    pub fn shape(&self, r: f32, mu_i: f32, mu_o: f32, phi: f32) -> f32 {
+        let [nr, ni, no, np] = self.lobe_dims;
+        let ((i, a), (j, b)) = (locate(r, nr), locate(mu_i, ni));
+        let slice = |i: usize, j: usize| {
+            let start = (i * ni + j) * no * np;
+            lobe_value(&self.lobe[start..start + no * np], no, np, mu_o, phi)
+        };
+        (slice(i, j) * (1.0 - b) + slice(i, j + 1) * b) * (1.0 - a)
+            + (slice(i + 1, j) * (1.0 - b) + slice(i + 1, j + 1) * b) * a
+    }
+}
+
+/// The tabulated preview model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tabulated {
+    single: Single,
+    data: &'static Data,
+    energy: EnergyTable,
+    /// `r = sqrt(alpha)` of the tables, and `alpha` of the energy table.
+    r: f32,
+    alpha: f32,
+    f0: Rgb,
+}
+
+impl Tabulated {
+    /// The model for a microsurface and Fresnel term.
+    #[must_use]
+    pub fn new(microfacet: Microfacet, fresnel: Fresnel) -> Self {
+        let (ax, ay) = microfacet.alpha();
+        let alpha = (ax * ay).sqrt();
+        let f0 = fresnel.f0();
+        Self {
+            single: Single::new(microfacet, fresnel),
+            data: data(microfacet.distribution()),
+            energy: table(microfacet.distribution()),
+            r: alpha.sqrt(),
+            alpha,
+            f0: Rgb::new(f0.x.clamp(0.0, 1.0), f0.y.clamp(0.0, 1.0), f0.z.clamp(0.0, 1.0)),
+        }
+    }
+
+    /// `E_ms(mu)` per channel.
+    fn e_ms(&self, mu: f32) -> Rgb {
+        let d = self.data;
+        Rgb::new(d.e_ms(self.r, mu, self.f0.x), d.e_ms(self.r, mu, self.f0.y), d.e_ms(self.r, mu, self.f0.z))
+    }
+
+    /// The tabulated error of `E_ms` at `wi` (largest channel): what a furnace may miss by.
+    #[must_use]
+    pub fn stated_error(&self, mu_i: f32) -> f32 {
+        let d = self.data;
+        [self.f0.x, self.f0.y, self.f0.z].iter().map(|f| d.e_ms_stderr(self.r, mu_i, *f)).fold(0.0, f32::max)
+    }
+
+    /// The multiple-scattering part from `a` (whose `E_ms` is used) towards `b`.
+    fn multiple(&self, a: Vec3, b: Vec3) -> Rgb {
+        if !(a.z > 0.0 && b.z > 0.0) {
+            return Rgb::ZERO;
+        }
+        // |phi_b - phi_a| folded into [0, pi].
+        let (pa, pb) = (a.y.atan2(a.x), b.y.atan2(b.x));
+        let mut phi = (pb - pa).abs();
+        if phi > std::f32::consts::PI {
+            phi = 2.0 * std::f32::consts::PI - phi;
+        }
+        self.e_ms(a.z) * self.data.shape(self.r, a.z, b.z, phi)
+    }
+
+    fn single_probability(&self, wi: Vec3) -> f32 {
+        let es = self.energy.e(self.alpha, wi.z);
+        let em = self.e_ms(wi.z).max_element();
+        (es / (es + em).max(1e-6)).clamp(0.05, 0.95)
+    }
+}
+
+impl Bsdf for Tabulated {
+    fn name(&self) -> &'static str {
+        "tabulated"
+    }
+
+    fn flags(&self) -> BsdfFlags {
+        BsdfFlags::REFLECTION | BsdfFlags::GLOSSY
+    }
+
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let single = self.single.eval_local(wi, wo, mode, rng, &mut []);
+        let ms = if mode == TransportMode::Importance { self.multiple(wo, wi) } else { self.multiple(wi, wo) };
+        add_order(orders, 1, single);
+        add_order(orders, 2, ms); // every order >= 2 together
+        single + ms
+    }
+
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        let p = self.single_probability(wi);
+        let wo =
+            if u.uc < p { self.single.sample_from(wi, u.u[0], u.u[1])?.wo } else { cosine_hemisphere(u.u[0], u.u[1]) };
+        if !upward(wo) {
+            return None;
+        }
+        let pdf = self.pdf_local(wi, wo);
+        let weight = self.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
+        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
+        (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+    }
+
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+        let p = self.single_probability(wi);
+        p * self.single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+    }
+}
