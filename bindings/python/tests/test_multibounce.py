@@ -129,3 +129,22 @@ def test_render_returns_an_image():
     with pytest.raises(ValueError, match="unknown scene"):
         mb.render("no-such-scene")
     assert "cui2023" in mb.models()
+
+
+def test_exported_tables_load_in_numpy_and_match_their_csv(tmp_path):
+    # `tables --export` writes .npy that NumPy reads as written (shape, dtype, values),
+    # and the tabulated model is a model by name like the others.
+    out = tmp_path / "tables"
+    subprocess.run([CLI, "tables", "--export", str(out), "--quick", "--only", "conductor",
+                    "--format", "npy,csv"], check=True, capture_output=True)
+    values = np.load(out / "ms_schlick_ggx.npy")
+    stderr = np.load(out / "ms_schlick_ggx.stderr.npy")
+    meta = json.loads((out / "ms_schlick_ggx.json").read_text())
+    assert values.dtype == np.float32 and list(values.shape) == meta["shape"] == list(stderr.shape)
+    lines = [l for l in (out / "ms_schlick_ggx.csv").read_text().splitlines() if not l.startswith("#")]
+    rows = np.genfromtxt(lines, delimiter=",", names=True)
+    assert np.array_equal(values.reshape(-1), rows["E_ms"].astype(np.float32))
+    assert np.array_equal(stderr.reshape(-1), rows["E_ms_stderr"].astype(np.float32))
+    bsdf = mb.Bsdf("tabulated", alpha=0.5, fresnel="one")
+    wi = np.array([[0.0, 0.0, 1.0]])
+    assert np.all(bsdf.eval(wi, wi) > 0)

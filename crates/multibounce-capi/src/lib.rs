@@ -115,7 +115,7 @@ fn make(
 }
 
 /// Creates a BSDF: `model` one of cui2023, heitz2016, bitterli2022, wang2022, single,
-/// kulla-conty, turquin; `distribution` ggx or beckmann; roughness `alpha_x`, `alpha_y` in
+/// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`, `alpha_y` in
 /// [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni,
 /// schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, dielectric:ETA for single and
 /// heitz2016); `max_bounces` in 1..=256 (10 is the default elsewhere).

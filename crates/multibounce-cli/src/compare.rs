@@ -114,7 +114,7 @@ pub fn run(a: CompareArgs) -> Result<(), String> {
             "order_bias_gold": order_bias,
             "unbiased": z_gold.abs() < 5.0 && z_aniso.abs() < 5.0,
             "reciprocity_rel": recip_rel, "reciprocity_z": recip_z, "reciprocal": reciprocal,
-            "anisotropic": if matches!(name, ModelKind::KullaConty | ModelKind::Turquin) { "tables by sqrt(ax ay)" } else { "yes" },
+            "anisotropic": if matches!(name, ModelKind::KullaConty | ModelKind::Turquin | ModelKind::Tabulated) { "tables by sqrt(ax ay)" } else { "yes" },
             "cost_vs_single": cost,
         }));
         bar.inc(1);

@@ -11,7 +11,7 @@ use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params};
 #[derive(Args, Clone, Debug)]
 pub struct MaterialArgs {
     /// BRDF model(s), comma-separated: cui2023 (default), heitz2016, bitterli2022,
-    /// wang2022, single, kulla-conty, turquin.
+    /// wang2022, single, kulla-conty, turquin, tabulated.
     #[arg(long, short, default_value = "cui2023", value_parser = parse_models)]
     pub model: ModelList,
     /// Roughness alpha (alpha_x when --alpha-y is given), in [1e-4, 4].

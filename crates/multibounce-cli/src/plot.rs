@@ -122,6 +122,7 @@ fn styles(series: &[Series]) -> Vec<Style> {
             "single" => (RGBColor(0, 0, 0), 2, Marker::Circle),
             "kulla-conty" => (RGBColor(255, 140, 0), 2, Marker::Circle),
             "turquin" => (RGBColor(120, 60, 20), 2, Marker::Circle),
+            "tabulated" => (RGBColor(0, 110, 110), 2, Marker::Triangle),
             _ => return None,
         };
         Some(Style { colour, width, marker })

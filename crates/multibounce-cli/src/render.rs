@@ -23,7 +23,7 @@ pub struct RenderArgs {
     #[arg(long, default_value = "spheres")]
     pub scene: String,
     /// Conductor model for every metal (overrides the scene's choice): cui2023, heitz2016,
-    /// bitterli2022, wang2022, single, kulla-conty, turquin.
+    /// bitterli2022, wang2022, single, kulla-conty, turquin, tabulated.
     #[arg(long, short, value_parser = parse_model)]
     pub model: Option<ModelKind>,
     /// Render these models side by side in one image, e.g. single,cui2023.

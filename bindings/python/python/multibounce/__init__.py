@@ -78,7 +78,8 @@ def _fresnel(fresnel):
 class Bsdf:
     """One BSDF model with its parameters.
 
-    model: cui2023 (default), heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin.
+    model: cui2023 (default), heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin,
+        tabulated.
     alpha: roughness, a number or (alpha_x, alpha_y), each in [1e-4, 4].
     distribution: "ggx" or "beckmann".
     fresnel: "one", a metal preset ("Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"),

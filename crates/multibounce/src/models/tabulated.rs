@@ -124,23 +124,13 @@ impl Data {
         let near = |x: f32, n: usize| ((x.clamp(0.0, 1.0) * (n - 1) as f32).round() as usize).min(n - 1);
         self.ms_stderr[(near(r, nr) * nm + near(mu, nm)) * nf + near(f0, nf)]
     }
-
-    /// `shape(r, mu_i, mu_o, phi)`: bilinear in `(r, mu_i)` between slices, each slice
-    /// interpolated by [`lobe_value`]. Every slice integrates to 1, so every blend does.
-    #[must_use]
-    pub fn shape(&self, r: f32, mu_i: f32, mu_o: f32, phi: f32) -> f32 {
-        let [nr, ni, no, np] = self.lobe_dims;
-        let ((i, a), (j, b)) = (locate(r, nr), locate(mu_i, ni));
-        let slice = |i: usize, j: usize| {
-            let start = (i * ni + j) * no * np;
-            lobe_value(&self.lobe[start..start + no * np], no, np, mu_o, phi)
-        };
-        (slice(i, j) * (1.0 - b) + slice(i, j + 1) * b) * (1.0 - a)
-            + (slice(i + 1, j) * (1.0 - b) + slice(i + 1, j + 1) * b) * a
-    }
 }
 
-/// The tabulated preview model.
+/// Lobe slices of one roughness, `[mu_i][mu_o][phi]`, and their sizes.
+type Slices = (Vec<f32>, [usize; 3]);
+
+/// The tabulated preview model: the tables blended to its roughness and Fresnel once, at
+/// construction, so that an evaluation interpolates only in the directions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tabulated {
     single: Single,
@@ -150,6 +140,18 @@ pub struct Tabulated {
     r: f32,
     alpha: f32,
     f0: Rgb,
+    /// `E_ms(mu)` per channel on the table's `mu` nodes, for this `r` and `F0`.
+    ms: Vec<Rgb>,
+    /// The lobe at this `r`.
+    lobe: Slices,
+}
+
+/// `acos` to 7e-5 rad (Abramowitz and Stegun 4.4.45), far below the lobe table's bins.
+#[inline]
+fn acos_fast(x: f32) -> f32 {
+    let a = x.abs().min(1.0);
+    let p = (1.0 - a).sqrt() * (1.570_728_8 + a * (-0.212_114_4 + a * (0.074_261_0 - 0.018_729_3 * a)));
+    if x < 0.0 { std::f32::consts::PI - p } else { p }
 }
 
 impl Tabulated {
@@ -159,20 +161,40 @@ impl Tabulated {
         let (ax, ay) = microfacet.alpha();
         let alpha = (ax * ay).sqrt();
         let f0 = fresnel.f0();
+        let f0 = Rgb::new(f0.x.clamp(0.0, 1.0), f0.y.clamp(0.0, 1.0), f0.z.clamp(0.0, 1.0));
+        let data = data(microfacet.distribution());
+        let r = alpha.sqrt();
+        let n_mu = data.ms_dims[1];
+        let ms = (0..n_mu)
+            .map(|j| {
+                let mu = j as f32 / (n_mu - 1) as f32;
+                Rgb::new(data.e_ms(r, mu, f0.x), data.e_ms(r, mu, f0.y), data.e_ms(r, mu, f0.z))
+            })
+            .collect();
+        let [nr, ni, no, np] = data.lobe_dims;
+        let (i, a) = locate(r, nr);
+        let len = ni * no * np;
+        let lobe = data.lobe[i * len..(i + 1) * len]
+            .iter()
+            .zip(&data.lobe[(i + 1) * len..(i + 2) * len])
+            .map(|(lo, hi)| lo * (1.0 - a) + hi * a)
+            .collect();
         Self {
             single: Single::new(microfacet, fresnel),
-            data: data(microfacet.distribution()),
+            data,
             energy: table(microfacet.distribution()),
-            r: alpha.sqrt(),
+            r,
             alpha,
-            f0: Rgb::new(f0.x.clamp(0.0, 1.0), f0.y.clamp(0.0, 1.0), f0.z.clamp(0.0, 1.0)),
+            f0,
+            ms,
+            lobe: (lobe, [ni, no, np]),
         }
     }
 
     /// `E_ms(mu)` per channel.
     fn e_ms(&self, mu: f32) -> Rgb {
-        let d = self.data;
-        Rgb::new(d.e_ms(self.r, mu, self.f0.x), d.e_ms(self.r, mu, self.f0.y), d.e_ms(self.r, mu, self.f0.z))
+        let (j, b) = locate(mu, self.ms.len());
+        self.ms[j] * (1.0 - b) + self.ms[j + 1] * b
     }
 
     /// The tabulated error of `E_ms` at `wi` (largest channel): what a furnace may miss by.
@@ -187,13 +209,13 @@ impl Tabulated {
         if !(a.z > 0.0 && b.z > 0.0) {
             return Rgb::ZERO;
         }
-        // |phi_b - phi_a| folded into [0, pi].
-        let (pa, pb) = (a.y.atan2(a.x), b.y.atan2(b.x));
-        let mut phi = (pb - pa).abs();
-        if phi > std::f32::consts::PI {
-            phi = 2.0 * std::f32::consts::PI - phi;
-        }
-        self.e_ms(a.z) * self.data.shape(self.r, a.z, b.z, phi)
+        // |phi_b - phi_a| in [0, pi] from the horizontal components.
+        let (ha, hb) = (a.x * a.x + a.y * a.y, b.x * b.x + b.y * b.y);
+        let phi = if ha > 1e-12 && hb > 1e-12 { acos_fast((a.x * b.x + a.y * b.y) / (ha * hb).sqrt()) } else { 0.0 };
+        let (values, [ni, no, np]) = (&self.lobe.0, self.lobe.1);
+        let (j, t) = locate(a.z, ni);
+        let slice = |j: usize| lobe_value(&values[j * no * np..(j + 1) * no * np], no, np, b.z, phi);
+        self.e_ms(a.z) * (slice(j) * (1.0 - t) + slice(j + 1) * t)
     }
 
     fn single_probability(&self, wi: Vec3) -> f32 {
