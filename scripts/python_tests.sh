@@ -15,4 +15,17 @@ cargo build --release --locked --workspace
 cc -std=c99 examples/c/eval.c -I crates/multibounce-capi/include target/release/libmultibounce_capi.a \
   -lm -lpthread -ldl -o "$out/mb_eval"
 "$out/mb_eval" > "$out/c.txt"
-MULTIBOUNCE_C_OUTPUT="$out/c.txt" "$venv/bin/python" -m pytest -q bindings/python/tests
+# Mitsuba's llvm_ad_rgb variant needs a shared libLLVM; Dr.Jit 1.x (Mitsuba 3.9) needs
+# version 17 or newer (16 fails to select `fmaximum`). Use DRJIT_LIBLLVM_PATH if set, else
+# Debian's libllvm19 unpacked into the venv (apt-get download: no root, nothing installed
+# system-wide); without it the LLVM tests are skipped and say why.
+if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
+  root="$(cd "$venv" && pwd)/llvm"
+  llvm="$root/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"
+  if [ ! -f "$llvm" ] && command -v apt-get > /dev/null && command -v dpkg-deb > /dev/null; then
+    (cd "$out" && apt-get download libllvm19 > /dev/null 2>&1 && dpkg-deb -x libllvm19_*.deb "$root") \
+      || echo "python_tests: could not fetch Debian's libllvm19: the llvm_ad_rgb tests will be skipped" >&2
+  fi
+  if [ -f "$llvm" ]; then export DRJIT_LIBLLVM_PATH="$llvm"; fi
+fi
+MULTIBOUNCE_C_OUTPUT="$out/c.txt" "$venv/bin/python" -m pytest -q -rs bindings/python/tests

@@ -7,11 +7,15 @@ import numpy as np
 import pytest
 
 mi = pytest.importorskip("mitsuba")  # scripts/python_tests.sh installs it: CI runs these
-mi.set_variant("scalar_rgb")
 
 import multibounce.mitsuba as mbm  # noqa: E402
 
-mbm.register()
+
+@pytest.fixture(autouse=True, scope="module")
+def variant():
+    # Set per module, not at import: test_mitsuba_llvm.py switches to llvm_ad_rgb.
+    mi.set_variant("scalar_rgb")
+    mbm.register()
 
 
 def render(bsdf, spp=16, res=24, seed=0, emitter=None):

@@ -176,11 +176,13 @@ const SHAPE_MU: usize = 8;
 const SHAPE_PHI: usize = 8;
 
 /// Bin averages of `f cos` (whole lobe and multiple-scattering part, mean over channels)
-/// at directions drawn uniformly in each bin's projected solid angle, `n` per bin, from
-/// stream `seed`; `multiple` gives `f` and its multiple-scattering part at one direction.
+/// at directions drawn uniformly in each bin's projected solid angle (of the lower
+/// hemisphere if `below`), `n` per bin, from stream `seed`; `multiple` gives `f` and its
+/// multiple-scattering part at one direction.
 fn bin_masses(
     n: u64,
     seed: u64,
+    below: bool,
     multiple: &(dyn Fn(Vec3, &mut multibounce::sampling::Stream) -> (f32, f32) + Sync),
 ) -> (Vec<f64>, Vec<f64>) {
     use rayon::prelude::*;
@@ -195,10 +197,11 @@ fn bin_masses(
                 let mu = mu2.sqrt().max(1e-4);
                 let phi = (k as f32 + uniform(&mut rng)) / SHAPE_PHI as f32 * std::f32::consts::PI;
                 let st = (1.0 - mu * mu).max(0.0).sqrt();
-                let wo = Vec3::new(st * phi.cos(), st * phi.sin(), mu);
+                let wo = Vec3::new(st * phi.cos(), st * phi.sin(), if below { -mu } else { mu });
                 let (f, f_ms) = multiple(wo, &mut rng);
-                whole += f64::from(f * mu);
-                ms += f64::from(f_ms * mu);
+                // mu^2 uniform: the measure is already the projected solid angle.
+                whole += f64::from(f);
+                ms += f64::from(f_ms);
             }
             // Every bin has the same projected solid angle: the mean is the mass up to a constant.
             (whole / n as f64, ms / n as f64)
@@ -245,8 +248,8 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
             let f = m.eval_orders(wi, wo, rng, &mut o);
             (multibounce::spectrum::mean(f), multibounce::spectrum::mean(f - o[0]))
         };
-        let r1 = bin_masses(n, a.seed + 100 + c as u64, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
-        let r2 = bin_masses(n, a.seed + 200 + c as u64, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
+        let r1 = bin_masses(n, a.seed + 100 + c as u64, false, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
+        let r2 = bin_masses(n, a.seed + 200 + c as u64, false, &|wo, rng| orders_of(cui.as_ref(), wo, rng));
         refs.push((wi, params, r1, r2));
     }
     let mut row = String::from("| cui2023 (second run: the noise floor) |");
@@ -270,7 +273,7 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
                 let f = multibounce::spectrum::mean(m.eval(wi, wo, rng));
                 (f, f - multibounce::spectrum::mean(single.eval(wi, wo, rng)))
             };
-            let b = bin_masses(n, a.seed + 300, &parts);
+            let b = bin_masses(n, a.seed + 300, false, &parts);
             let ms_tv = if b.1.iter().sum::<f64>() > 0.0 {
                 format!("{:.3}", total_variation(&b.1, &r1.1))
             } else {
@@ -284,6 +287,72 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
             );
         }
         println!("{row}");
+    }
+    dielectric_table(a, n)
+}
+
+/// Rough glass: the energy of reflection and transmission, and the shape of each lobe,
+/// of `single` and `tabulated` against the walk `heitz2016` (light arriving along `wi`:
+/// importance transport, so the energies are fractions of the incident energy).
+fn dielectric_table(a: &CompareArgs, n: u64) -> Result<(), String> {
+    use multibounce::bsdf::TransportMode;
+    let configs: [(&str, f32, f32, f32); 3] = [
+        ("eta 1.5, a = 0.3, 30 deg", 1.5, 0.3, 30.0),
+        ("eta 1.5, a = 1, 60 deg", 1.5, 1.0, 60.0),
+        ("from inside, eta 1.5, a = 0.5, 20 deg", 1.5, 0.5, -20.0),
+    ];
+    println!(
+        "\nRough glass against the walk heitz2016 (GGX, light arriving along wi): reflected and transmitted energy, and the total-variation distance of each lobe's shape (same bins, both hemispheres):\n"
+    );
+    let mut header = String::from("| model |");
+    let mut rule = String::from("|---|");
+    for (name, ..) in &configs {
+        header += &format!(" {name}: R / T energy; TV R / T |");
+        rule += "---|";
+    }
+    println!("{header}\n{rule}");
+    let mut rows: Vec<(String, Vec<String>)> = Vec::new();
+    let mut refs = Vec::new();
+    for (c, (_, eta, alpha, theta)) in configs.iter().enumerate() {
+        let mf = Microfacet::isotropic(Distribution::Ggx, *alpha).map_err(|e| e.to_string())?;
+        let params = Params::new(mf, Fresnel::Dielectric { eta: *eta })
+            .with_max_bounces(MAX_BOUNCES as u32)
+            .map_err(|e| e.to_string())?;
+        let mut wi = multibounce::direction_deg(theta.abs(), 0.0);
+        if *theta < 0.0 {
+            wi.z = -wi.z;
+        }
+        let masses = |label: &str, seed: u64| -> Result<[Vec<f64>; 2], String> {
+            let m = build(label, params)?;
+            let f = |wo: Vec3, rng: &mut multibounce::sampling::Stream| {
+                let v = multibounce::spectrum::mean(m.eval_with(wi, wo, TransportMode::Importance, rng, &mut []));
+                (v, 0.0)
+            };
+            // The lobes on wi's side (reflection) and on the other (transmission).
+            Ok([bin_masses(n, seed, wi.z < 0.0, &f).0, bin_masses(n, seed + 1, wi.z > 0.0, &f).0])
+        };
+        refs.push(masses("heitz2016", a.seed + 400 + 10 * c as u64)?);
+        for (i, label) in ["tabulated", "single"].iter().enumerate() {
+            let b = masses(label, a.seed + 500 + 10 * c as u64)?;
+            let r = &refs[c];
+            // Mean of f cos per bin times the hemisphere's projected solid angle (pi).
+            let e = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * std::f64::consts::PI;
+            if rows.len() <= i {
+                rows.push((label.to_string(), Vec::new()));
+            }
+            rows[i].1.push(format!(
+                " {:.4} / {:.4} (walk {:.4} / {:.4}); {:.3} / {:.3} |",
+                e(&b[0]),
+                e(&b[1]),
+                e(&r[0]),
+                e(&r[1]),
+                total_variation(&b[0], &r[0]),
+                total_variation(&b[1], &r[1])
+            ));
+        }
+    }
+    for (label, cells) in rows {
+        println!("| {label} |{}", cells.concat());
     }
     Ok(())
 }

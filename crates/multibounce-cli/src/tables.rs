@@ -42,7 +42,7 @@ pub struct TablesArgs {
     /// A small, fast set (a few nodes per axis) for trying the formats out.
     #[arg(long, requires = "export")]
     quick: bool,
-    /// Seed of --export (job i uses stream (seed, i): the same tables on any thread count).
+    /// Seed of --export (each entry has its own stream: the same tables on any thread count).
     #[arg(long, default_value_t = 1)]
     seed: u64,
 }
@@ -60,9 +60,8 @@ pub fn compute(res: &Resolution, families: Families, seed: u64) -> Vec<Table> {
     let bar = crate::estimate::progress(jobs.len() as u64, "tables");
     let results: Vec<_> = jobs
         .par_iter()
-        .enumerate()
-        .map(|(i, job)| {
-            let r = tables::run_job(*job, i, res, seed);
+        .map(|job| {
+            let r = tables::run_job(*job, res, seed);
             bar.inc(1);
             r
         })

@@ -20,7 +20,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 fn every_format_reads_back_to_the_in_memory_table() {
     let res = Resolution::quick();
     let jobs = tables::jobs(&res, Families::ALL);
-    let results: Vec<_> = jobs.iter().enumerate().map(|(i, j)| tables::run_job(*j, i, &res, 3)).collect();
+    let results: Vec<_> = jobs.iter().map(|j| tables::run_job(*j, &res, 3)).collect();
     let set = tables::assemble(&res, &jobs, &results);
     assert_eq!(set.len(), 16, "albedo, average, schlick, metals, two dielectric, lobe, lobe energy; twice");
     let dir = temp("formats");
@@ -49,10 +49,17 @@ fn every_format_reads_back_to_the_in_memory_table() {
         let (v, e) = table_files::read_header_arrays(&header, &t.name).unwrap();
         assert_eq!((bits(&v), bits(&e)), (bits(&t.values), bits(&t.stderr)), "{} header", t.name);
     }
-    // The same seed gives the same tables on one thread as on many.
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let again: Vec<_> = one.install(|| jobs.iter().enumerate().map(|(i, j)| tables::run_job(*j, i, &res, 3)).collect());
-    assert_eq!(again, results);
+    // The same seed gives the same entries on many threads, and whichever families are
+    // computed together.
+    use rayon::prelude::*;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    let parallel: Vec<_> = pool.install(|| jobs.par_iter().map(|j| tables::run_job(*j, &res, 3)).collect());
+    assert_eq!(parallel, results);
+    let lobe_only = Families { conductor: false, dielectric: false, lobe: true };
+    for job in tables::jobs(&res, lobe_only) {
+        let i = jobs.iter().position(|j| *j == job).unwrap();
+        assert_eq!(tables::run_job(job, &res, 3), results[i]);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,5 +1,5 @@
 //! Ground-truth tables for energy compensation, computed from the exact multiple-bounce
-//! model (docs/MODEL.md section 7), for engines that tabulate multiple scattering.
+//! model (docs/MODEL.md section 6c), for engines that tabulate multiple scattering.
 //!
 //! | table | axes | channels | how |
 //! |-------|------|----------|-----|
@@ -23,7 +23,8 @@
 //! cosines are kept and the product of `F` over them is taken per `F0` and per metal.
 //!
 //! Pure math: [`jobs`] lists the independent pieces of work, [`run_job`] computes one from
-//! its own stream (the same seed gives the same table on any thread count), [`assemble`]
+//! its own stream (the same seed gives the same table on any thread count and with any
+//! choice of families), [`assemble`]
 //! builds the tables. The command line runs the jobs in parallel and writes the files.
 
 use crate::bsdf::{Bsdf, SampleValues, TransportMode};
@@ -314,7 +315,8 @@ impl Moments {
 /// The isotropic microsurface of roughness `r` (alpha = r^2, at least 1e-4).
 fn surface(distribution: Distribution, r: f32) -> Microfacet {
     // The floor keeps alpha inside Microfacet's accepted range [1e-4, 4].
-    Microfacet::isotropic(distribution, (r * r).clamp(1e-4, 4.0)).expect("alpha clamped into the accepted range")
+    Microfacet::isotropic(distribution, (r * r).clamp(1e-4, 4.0))
+        .unwrap_or_else(|e| panic!("alpha is clamped into the accepted range: {e}"))
 }
 
 /// The incident direction of cosine `mu` (azimuth 0); below the surface if `below`.
@@ -386,7 +388,7 @@ impl Families {
     pub const ALL: Self = Self { conductor: true, dielectric: true, lobe: true };
 }
 
-/// Every job of a set, in a fixed order (its index seeds its stream).
+/// Every job of a set, in a fixed order ([`Job::id`] seeds its stream).
 #[must_use]
 pub fn jobs(res: &Resolution, families: Families) -> Vec<Job> {
     let mut out = Vec::new();
@@ -592,10 +594,31 @@ fn lobe_job(distribution: Distribution, r: f32, mu_i: f32, res: &Resolution, rng
     JobResult { values, stderr, lost, walks: res.lobe_walks }
 }
 
-/// Computes job number `index` of [`jobs`] from the stream `(seed, index)`.
+impl Job {
+    /// A number that names the job by its coordinates alone (not by its place in a list),
+    /// so that a table computes the same whichever families are chosen with it.
+    #[must_use]
+    pub fn id(&self) -> u64 {
+        let d = |x: Distribution| u64::from(x == Distribution::Beckmann);
+        let c = |x: usize| x as u64 & 0xfff;
+        match *self {
+            Self::Conductor { distribution, roughness, mu } => {
+                (1 << 60) | d(distribution) << 56 | c(roughness) << 12 | c(mu)
+            }
+            Self::Dielectric { distribution, leaving, eta, roughness, mu } => {
+                (2 << 60) | d(distribution) << 56 | u64::from(leaving) << 52 | c(eta) << 24 | c(roughness) << 12 | c(mu)
+            }
+            Self::Lobe { distribution, roughness, mu_i } => {
+                (3 << 60) | d(distribution) << 56 | c(roughness) << 12 | c(mu_i)
+            }
+        }
+    }
+}
+
+/// Computes `job` from the stream `(seed, job.id())`.
 #[must_use]
-pub fn run_job(job: Job, index: usize, res: &Resolution, seed: u64) -> JobResult {
-    let mut rng = stream(seed, index as u64);
+pub fn run_job(job: Job, res: &Resolution, seed: u64) -> JobResult {
+    let mut rng = stream(seed, job.id());
     let r_axis = |n| Resolution::roughness_axis(n);
     match job {
         Job::Conductor { distribution, roughness, mu } => conductor_job(

@@ -48,7 +48,7 @@ fn conductor_entries_agree_with_cui2023_minus_single_scattering() {
     let r = Resolution::roughness_axis(res.roughness).at(ri);
     let mu = Resolution::mu_axis(res.mu).at(mj);
     let job = Job::Conductor { distribution: GGX, roughness: ri, mu: mj };
-    let out = tables::run_job(job, 0, &res, 7);
+    let out = tables::run_job(job, &res, 7);
     let mf = Microfacet::isotropic(GGX, r * r).unwrap();
     let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
     // Single scattering, F = 1: quadrature against eval of `single`.
@@ -110,7 +110,7 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
     for (leaving, ei) in [(false, 1), (true, 2)] {
         let (ri, mj) = (2, 1); // r = 1, mu = 0.5
         let job = Job::Dielectric { distribution: GGX, leaving, eta: ei, roughness: ri, mu: mj };
-        let out = tables::run_job(job, 3, &res, 9);
+        let out = tables::run_job(job, &res, 9);
         let eta = 1.0 + 2.0 * ei as f32 / (res.eta - 1) as f32;
         let r = Resolution::roughness_axis(res.dielectric_roughness).at(ri);
         let mu = Resolution::mu_axis(res.dielectric_mu).at(mj);
@@ -152,7 +152,7 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
 fn lobe_shape_agrees_with_cui2023_bin_averages() {
     let res = Resolution { lobe_mu_o: 4, lobe_phi: 3, ..res() };
     let (ri, mi) = (1, 1); // r = 0.5, mu_i = 0.5: a lobe that depends on the azimuth
-    let out = tables::run_job(Job::Lobe { distribution: GGX, roughness: ri, mu_i: mi }, 5, &res, 13);
+    let out = tables::run_job(Job::Lobe { distribution: GGX, roughness: ri, mu_i: mi }, &res, 13);
     let (n_mu, n_phi) = (res.lobe_mu_o, res.lobe_phi);
     let mu_i = Resolution::lobe_mu_i_axis(res.lobe_mu_i).at(mi);
     let wi = glam::Vec3::new((1.0 - mu_i * mu_i).sqrt(), 0.0, mu_i);
@@ -237,4 +237,41 @@ fn tabulated_coloured_albedo_agrees_with_cui2023() {
     let (b, sb) = albedo_by_eval(&Cui2023::new(params), wi, 200_000, &mut stream(42, 0));
     let stated = f64::from(t.stated_error(mu));
     agree("tabulated against cui2023, Schlick 0.5", a, sa.hypot(stated), b, sb);
+}
+
+/// `tabulated` for glass: reflection plus transmission of light from either side is one,
+/// within the table's noise of single scattering (its single and total energies come
+/// from the same walks, so only the singles' noise enters) and the eval's standard error.
+#[test]
+fn tabulated_dielectric_conserves_energy_at_table_nodes() {
+    let walks = Resolution::default().dielectric_walks as f64;
+    for (r, eta) in [(1.0f32, 1.5f32), (0.6, 2.0), (0.6, 1.0 / 1.5)] {
+        let mf = Microfacet::isotropic(GGX, r * r).unwrap();
+        let m = build(ModelKind::Tabulated, Params::new(mf, Fresnel::Dielectric { eta }), Options::default()).unwrap();
+        let single = SingleDielectric { microfacet: mf, eta, correlated: true };
+        for (mu, below) in [(1.0f32 / 3.0, false), (2.0 / 3.0, true), (1.0, false)] {
+            let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if below { -mu } else { mu });
+            // Light arriving along wi: importance transport, sampled by the model.
+            let mut rng = stream(51, (mu * 100.0) as u64);
+            let (mut s, mut s2) = (0.0f64, 0.0f64);
+            let n = 200_000;
+            for _ in 0..n {
+                let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
+                let w =
+                    m.sample_local(wi, u, TransportMode::Importance, &mut rng).map_or(0.0, |x| f64::from(x.weight.x));
+                s += w;
+                s2 += w * w;
+            }
+            let mean = s / n as f64;
+            let se = ((s2 / n as f64 - mean * mean) / n as f64).sqrt();
+            let (rs, ts) = single.lobe_energies(wi, 64);
+            let p = f64::from(rs + ts);
+            let table_se = (p * (1.0 - p) / walks).sqrt();
+            let tol = 5.0 * se.hypot(table_se) + 2e-3;
+            assert!(
+                (mean - 1.0).abs() <= tol,
+                "r {r}, eta {eta}, mu {mu}, below {below}: {mean:.4} +- {se:.1e} (tolerance {tol:.1e})"
+            );
+        }
+    }
 }

@@ -13,7 +13,12 @@ lanes of a wavefront in Mitsuba's evaluated (non-symbolic) LLVM mode. The random
 of a lane is seeded from its sample values (``sample``) or from its pair of directions
 (``eval``, ``pdf``), as pbrt-v4's LayeredBxDF seeds its walks, so renders are
 deterministic. ``sample`` returns the model's MIS pdf, which the path integrator needs.
-Tested in ``scalar_rgb``.
+
+In the LLVM (JIT) variants a Python BSDF can only run in Dr.Jit's *evaluated* mode:
+``register()`` turns ``dr.JitFlag.SymbolicLoops`` and ``dr.JitFlag.SymbolicCalls`` off
+(process-wide, as Mitsuba's own Python-BSDF examples require); symbolic loops cannot call
+out to Rust. The LLVM variants need a shared libLLVM 17 or newer (``DRJIT_LIBLLVM_PATH``).
+Tested in ``scalar_rgb`` and ``llvm_ad_rgb`` (libLLVM 19).
 """
 
 from __future__ import annotations
@@ -38,9 +43,14 @@ def _seed(*arrays):
 
 
 def register():
-    """Registers the ``multibounce`` BSDF with Mitsuba 3 (call after ``mi.set_variant``)."""
+    """Registers the ``multibounce`` BSDF with Mitsuba 3 (call after ``mi.set_variant``;
+    in a JIT variant this also switches Dr.Jit to evaluated loops and calls)."""
     import drjit as dr
     import mitsuba as mi
+
+    if not mi.variant().startswith("scalar"):
+        dr.set_flag(dr.JitFlag.SymbolicLoops, False)
+        dr.set_flag(dr.JitFlag.SymbolicCalls, False)
 
     def vec(v):
         """A Mitsuba 3-vector (scalar or wide) as rows of shape (N, 3)."""
@@ -127,5 +137,4 @@ def register():
     def vec_2(v):
         return [np.atleast_1d(np.asarray(v.x, dtype=np.float32)), np.atleast_1d(np.asarray(v.y, dtype=np.float32))]
 
-    _ = dr  # imported for the variants that need it loaded
     mi.register_bsdf("multibounce", lambda props: MultibounceBSDF(props))

@@ -118,6 +118,40 @@ impl SingleDielectric {
         }
     }
 
+    /// The fractions of the energy arriving along `wi` (either side) that single scattering
+    /// reflects and transmits, by the `n x n` midpoint rule over the visible-normal square
+    /// (both branches of every normal, each weighted by its Fresnel probability).
+    #[must_use]
+    pub fn lobe_energies(&self, wi: Vec3, n: usize) -> (f32, f32) {
+        let (s, e) = side_of(wi, self.eta);
+        let a = s * wi;
+        let (mut r, mut t) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            for j in 0..n {
+                let m = self.microfacet.sample_visible(a, (i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let am = a.dot(m);
+                if !(am > 0.0) {
+                    continue;
+                }
+                let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), 1.0 / e);
+                let branch = |b: Vec3, p: f32| {
+                    let (f, pdf) = self.eval_pdf_frame(a, b, e);
+                    if pdf > 0.0 { f64::from(f * b.z.abs() / pdf * p) } else { 0.0 }
+                };
+                let b_r = (2.0 * am * m - a).normalize();
+                if f_r > 0.0 && b_r.z > 0.0 {
+                    r += branch(b_r, f_r);
+                }
+                let b_t = refract(a, m, e, cos_t);
+                if f_r < 1.0 && b_t.z < 0.0 {
+                    t += branch(b_t, 1.0 - f_r);
+                }
+            }
+        }
+        let count = (n * n) as f64;
+        ((r / count) as f32, (t / count) as f32)
+    }
+
     /// `(f, pdf)` for world directions, in transport `mode`.
     fn eval_pdf_world(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> (f32, f32) {
         let (s, e) = side_of(wi, self.eta);

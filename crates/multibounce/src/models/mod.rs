@@ -259,10 +259,11 @@ pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<
                 eta,
                 max_bounces: params.max_bounces(),
             }))),
+            ModelKind::Tabulated => Ok(None),
             other => Err(ParamError::Unsupported {
                 model: other.name(),
                 option: "a dielectric Fresnel",
-                accepted: "dielectrics: single and heitz2016 (the others are conductor models)",
+                accepted: "dielectrics: single, heitz2016 and tabulated (the others are conductor models)",
             }),
         };
     }
@@ -287,7 +288,10 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
     let (mf, fresnel) = (params.microfacet, params.fresnel);
     Ok(match kind {
         ModelKind::KullaConty => Box::new(KullaConty::new(mf, fresnel)),
-        ModelKind::Tabulated => Box::new(Tabulated::new(mf, fresnel)),
+        ModelKind::Tabulated => match fresnel {
+            Fresnel::Dielectric { eta } => Box::new(tabulated::TabulatedDielectric::new(mf, eta)),
+            _ => Box::new(Tabulated::new(mf, fresnel)),
+        },
         _ => Box::new(Turquin::new(mf, fresnel)),
     })
 }

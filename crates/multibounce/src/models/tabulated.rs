@@ -1,5 +1,5 @@
 //! `tabulated`: a noise-free preview of the exact model from this crate's own tables
-//! ([`crate::tables`], docs/MODEL.md section 7).
+//! ([`crate::tables`], docs/MODEL.md section 6c).
 //!
 //! | parameter | default | meaning |
 //! |-----------|---------|---------|
@@ -26,6 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
 use crate::fresnel::Fresnel;
 use crate::microfacet::{Distribution, Microfacet};
+use crate::models::dielectric::SingleDielectric;
 use crate::models::energy::{EnergyTable, table};
 use crate::models::single::Single;
 use crate::sampling::{Stream, cosine_hemisphere};
@@ -258,5 +259,166 @@ impl Bsdf for Tabulated {
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         let p = self.single_probability(wi);
         p * self.single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+    }
+}
+
+/// The dielectric tables of one distribution: `[eta][r][mu][channel]`, channels
+/// `R_single, R_total, T_single, T_total`, light from outside (`enter`) and from inside
+/// (`leave`); eta nodes over [1, 3], r and mu over [0, 1].
+#[derive(Debug, PartialEq)]
+pub struct DielectricData {
+    enter: Vec<f32>,
+    leave: Vec<f32>,
+    dims: [usize; 3],
+}
+
+fn parse_dielectric(enter: &[u8], leave: &[u8]) -> Result<DielectricData, String> {
+    let (enter, shape) = npy::decode(enter)?;
+    let (leave, shape_l) = npy::decode(leave)?;
+    match shape[..] {
+        [ne, nr, nm, 4] if shape_l == shape && ne >= 2 && nr >= 2 && nm >= 2 => {
+            Ok(DielectricData { enter, leave, dims: [ne, nr, nm] })
+        }
+        _ => Err(format!("dielectric tables: shape {shape:?}, expected [eta, r, mu, 4]")),
+    }
+}
+
+/// The compiled-in dielectric tables of `distribution` (parsed on first use).
+#[must_use]
+pub fn dielectric_data(distribution: Distribution) -> &'static DielectricData {
+    static GGX: OnceLock<DielectricData> = OnceLock::new();
+    static BECKMANN: OnceLock<DielectricData> = OnceLock::new();
+    let (cell, bytes): (_, [&[u8]; 2]) = match distribution {
+        Distribution::Ggx => (
+            &GGX,
+            [
+                include_bytes!("../../data/tabulated/dielectric_enter_ggx.npy"),
+                include_bytes!("../../data/tabulated/dielectric_leave_ggx.npy"),
+            ],
+        ),
+        Distribution::Beckmann => (
+            &BECKMANN,
+            [
+                include_bytes!("../../data/tabulated/dielectric_enter_beckmann.npy"),
+                include_bytes!("../../data/tabulated/dielectric_leave_beckmann.npy"),
+            ],
+        ),
+    };
+    cell.get_or_init(|| parse_dielectric(bytes[0], bytes[1]).unwrap_or_else(|e| panic!("compiled-in table: {e}")))
+}
+
+impl DielectricData {
+    /// The four channels at relative index `e` (light's side over the other, any value:
+    /// below 1 is the other table at `1 / e`), roughness `r`, cosine `mu`; trilinear.
+    fn at(&self, e: f32, r: f32, mu: f32) -> [f32; 4] {
+        let (table, eta) = if e >= 1.0 { (&self.enter, e) } else { (&self.leave, 1.0 / e) };
+        let [ne, nr, nm] = self.dims;
+        let ((i, a), (j, b), (k, c)) = (locate((eta - 1.0) / 2.0, ne), locate(r, nr), locate(mu, nm));
+        let mut out = [0.0f32; 4];
+        for (di, wi) in [(0, 1.0 - a), (1, a)] {
+            for (dj, wj) in [(0, 1.0 - b), (1, b)] {
+                for (dk, wk) in [(0, 1.0 - c), (1, c)] {
+                    let base = (((i + di) * nr + j + dj) * nm + k + dk) * 4;
+                    for (o, v) in out.iter_mut().zip(&table[base..base + 4]) {
+                        *o += wi * wj * wk * v;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Points in `mu` of a dielectric model's scale curves, and the quadrature per point.
+const SCALE_POINTS: usize = 64;
+const SCALE_QUADRATURE: usize = 24;
+
+/// `tabulated` for a rough dielectric: [`SingleDielectric`]'s reflection and refraction
+/// lobes, each scaled by the walk's `total / single` energy of that lobe for the light's
+/// side, roughness, cosine and index (Turquin-style per lobe): the energy multiple
+/// scattering adds, with single scattering's lobe shapes. Reflection plus transmission is
+/// 1 up to the tables' error (about 4e-3) for light arriving from any direction: the
+/// scale is that of the direction the light comes from, `wo` in radiance transport (`wi`
+/// looks towards the viewer) and `wi` in importance transport (the adjoint). Not
+/// reciprocal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TabulatedDielectric {
+    single: SingleDielectric,
+    /// Per side (0: light from outside, 1: from inside), per `mu` node, the scales of
+    /// reflection and transmission.
+    scale: [Vec<[f32; 2]>; 2],
+}
+
+impl TabulatedDielectric {
+    /// The model for a microsurface and the relative index `eta` (inside over outside).
+    /// Builds the scales on a [`SCALE_POINTS`]-point grid in `mu` per side, from the exact
+    /// single-scattering energies of each lobe (a midpoint rule, about 75 000 normals:
+    /// milliseconds) and the table's missing energy `total - single` (smooth in `mu`,
+    /// where the ratio `total / single` is not).
+    #[must_use]
+    pub fn new(microfacet: Microfacet, eta: f32) -> Self {
+        let data = dielectric_data(microfacet.distribution());
+        let (ax, ay) = microfacet.alpha();
+        let r = (ax * ay).sqrt().sqrt();
+        let single = SingleDielectric { microfacet, eta, correlated: true };
+        let side = |below: bool| -> Vec<[f32; 2]> {
+            let e = if below { 1.0 / eta } else { eta };
+            (0..SCALE_POINTS)
+                .map(|k| {
+                    let mu = (k as f32 / (SCALE_POINTS - 1) as f32).max(1e-4);
+                    let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if below { -mu } else { mu });
+                    let (rs, ts) = single.lobe_energies(wi, SCALE_QUADRATURE);
+                    let [trs, trt, tts, ttt] = data.at(e, r, mu);
+                    let scale = |exact: f32, missing: f32| {
+                        if exact > 1e-4 { 1.0 + missing.max(0.0) / exact } else { 1.0 }
+                    };
+                    [scale(rs, trt - trs), scale(ts, ttt - tts)]
+                })
+                .collect()
+        };
+        Self { single, scale: [side(false), side(true)] }
+    }
+
+    /// The scale of the lobe that takes light arriving along `light` into `other`'s
+    /// hemisphere.
+    fn scale(&self, light: Vec3, other: Vec3) -> f32 {
+        let table = &self.scale[usize::from(light.z < 0.0)];
+        let (k, t) = locate(light.z.abs(), table.len());
+        let lobe = usize::from((light.z > 0.0) != (other.z > 0.0));
+        table[k][lobe] * (1.0 - t) + table[k + 1][lobe] * t
+    }
+}
+
+/// `(direction the light arrives along, the other direction)` of an evaluation.
+#[inline]
+fn light_side(wi: Vec3, wo: Vec3, mode: TransportMode) -> (Vec3, Vec3) {
+    if mode == TransportMode::Importance { (wi, wo) } else { (wo, wi) }
+}
+
+impl Bsdf for TabulatedDielectric {
+    fn name(&self) -> &'static str {
+        "tabulated"
+    }
+
+    fn flags(&self) -> BsdfFlags {
+        self.single.flags() // no RECIPROCAL: neither is single (refraction) nor the scale
+    }
+
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let (light, other) = light_side(wi, wo, mode);
+        let f = self.single.eval_local(wi, wo, mode, rng, &mut []) * self.scale(light, other);
+        add_order(orders, 1, f);
+        f
+    }
+
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        let mut s = self.single.sample_local(wi, u, mode, rng)?;
+        let (light, other) = light_side(wi, s.wo, mode);
+        s.weight *= self.scale(light, other);
+        Some(s)
+    }
+
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+        self.single.pdf_local(wi, wo)
     }
 }
