@@ -8,7 +8,7 @@ use multibounce::models::{Estimator, MisPdf, ModelKind, Options, Sampler, build_
 use multibounce::sampling::stream;
 use multibounce::{BsdfFlags, Rgb, SampleValues, TransportMode};
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -40,6 +40,24 @@ fn rgb_array(rows: Vec<Rgb>) -> Array2<f32> {
 struct Bsdf {
     inner: Box<dyn multibounce::Bsdf>,
     description: String,
+}
+
+/// The stream of row `i`: `(seed, i)`, or with per-row `seeds` `(seeds[i], 0)` (what a
+/// one-row call with that seed draws: the Mitsuba plugin's per-lane streams, batched).
+fn row_streams<'a>(
+    seed: u64,
+    seeds: Option<&'a numpy::ndarray::ArrayView1<'a, u64>>,
+    rows: usize,
+) -> PyResult<impl Fn(usize) -> multibounce::sampling::Stream + Sync + 'a> {
+    if let Some(s) = seeds {
+        if s.len() != rows {
+            return Err(PyValueError::new_err(format!("seed: {} per-row seeds for {rows} rows", s.len())));
+        }
+    }
+    Ok(move |i: usize| match seeds {
+        Some(s) => stream(s[i], 0),
+        None => stream(seed, i as u64),
+    })
 }
 
 #[pymethods]
@@ -97,8 +115,8 @@ impl Bsdf {
 
     /// `f(wi, wo)` per row, RGB `(N, 3)`, and with `orders > 0` the split by bounce count
     /// `(N, orders, 3)` as well.
-    #[pyo3(signature = (wi, wo, seed, mode_name, orders))]
-    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (wi, wo, seed, mode_name, orders, seeds=None))]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     fn eval<'py>(
         &self,
         py: Python<'py>,
@@ -107,15 +125,18 @@ impl Bsdf {
         seed: u64,
         mode_name: &str,
         orders: usize,
+        seeds: Option<PyReadonlyArray1<'py, u64>>,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray3<f32>>>)> {
         let m = mode(mode_name)?;
         let (wi, wo) = (wi.as_array(), wo.as_array());
+        let seeds = seeds.as_ref().map(|s| s.as_array());
+        let row_stream = row_streams(seed, seeds.as_ref(), wi.nrows())?;
         let bsdf = self.inner.as_ref();
         let rows: Vec<(Rgb, Vec<Rgb>)> = py.detach(|| {
             (0..wi.nrows())
                 .into_par_iter()
                 .map(|i| {
-                    let mut rng = stream(seed, i as u64);
+                    let mut rng = row_stream(i);
                     let mut split = vec![Rgb::ZERO; orders];
                     let f = bsdf.eval_with(vec3(wi.row(i)), vec3(wo.row(i)), m, &mut rng, &mut split);
                     (f, split)
@@ -151,6 +172,7 @@ impl Bsdf {
     /// Samples per row from the sample values `u` (`uc, u0, u1` in `[0, 1)`): `wo`,
     /// `weight` (RGB), `pdf`, `pdf_is_density`, `bounces`, and `valid` (False: no sample;
     /// the other entries are zero).
+    #[pyo3(signature = (wi, u, seed, mode_name, seeds=None))]
     #[allow(clippy::type_complexity)]
     fn sample<'py>(
         &self,
@@ -159,6 +181,7 @@ impl Bsdf {
         u: PyReadonlyArray2<'py, f32>,
         seed: u64,
         mode_name: &str,
+        seeds: Option<PyReadonlyArray1<'py, u64>>,
     ) -> PyResult<(
         Bound<'py, PyArray2<f32>>,
         Bound<'py, PyArray2<f32>>,
@@ -169,12 +192,14 @@ impl Bsdf {
     )> {
         let m = mode(mode_name)?;
         let (wi, u) = (wi.as_array(), u.as_array());
+        let seeds = seeds.as_ref().map(|s| s.as_array());
+        let row_stream = row_streams(seed, seeds.as_ref(), wi.nrows())?;
         let bsdf = self.inner.as_ref();
         let rows: Vec<Option<multibounce::BsdfSample>> = py.detach(|| {
             (0..wi.nrows())
                 .into_par_iter()
                 .map(|i| {
-                    let mut rng = stream(seed, i as u64);
+                    let mut rng = row_stream(i);
                     let v = SampleValues { uc: u[(i, 0)], u: [u[(i, 1)], u[(i, 2)]] };
                     if !v.is_valid() {
                         return None;

@@ -97,7 +97,7 @@ def test_dtypes_and_layouts_give_the_same_values():
         (dict(fresnel="unobtainium"), "unobtainium"),
         (dict(distribution="phong"), "phong"),
         (dict(max_bounces=0), "max_bounces"),
-        (dict(model="cui2023", fresnel=("dielectric", 1.5)), "single and heitz2016"),
+        (dict(model="cui2023", fresnel=("dielectric", 1.5)), "single, heitz2016 and tabulated"),
         (dict(model="single", estimator="bdpt"), "estimator"),
     ],
 )
@@ -148,3 +148,22 @@ def test_exported_tables_load_in_numpy_and_match_their_csv(tmp_path):
     bsdf = mb.Bsdf("tabulated", alpha=0.5, fresnel="one")
     wi = np.array([[0.0, 0.0, 1.0]])
     assert np.all(bsdf.eval(wi, wi) > 0)
+
+
+def test_per_row_seeds_equal_one_row_calls():
+    # seed may be one uint64 per row: row i then draws what a one-row call with seed[i] does.
+    bsdf = mb.Bsdf("cui2023", alpha=0.7, fresnel="Au")
+    rng = np.random.default_rng(3)
+    wi = np.tile(mb.direction(40, 0), (5, 1))
+    wo = np.tile(mb.direction(60, 150), (5, 1))
+    seeds = rng.integers(0, 2**62, size=5, dtype=np.uint64)
+    batched = bsdf.eval(wi, wo, seed=seeds)
+    single = np.concatenate([bsdf.eval(wi[i], wo[i], seed=int(seeds[i])) for i in range(5)])
+    assert np.array_equal(batched, single)
+    u = rng.random((5, 3), dtype=np.float32)
+    s = bsdf.sample(wi, u=u, seed=seeds)
+    for i in range(5):
+        one = bsdf.sample(wi[i], u=u[i], seed=int(seeds[i]))
+        assert np.array_equal(s["wo"][i], one["wo"][0]) and np.array_equal(s["weight"][i], one["weight"][0])
+    with pytest.raises(ValueError, match="per-row seeds"):
+        bsdf.eval(wi, wo, seed=seeds[:3])

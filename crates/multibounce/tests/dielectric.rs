@@ -308,7 +308,7 @@ fn nothing_breaks_near_eta_one_or_under_total_internal_reflection() {
 fn dielectric_fresnel_is_for_single_and_heitz2016() {
     let params = Params::new(ggx(0.5), Fresnel::dielectric(1.5).unwrap());
     let e = build(ModelKind::Cui2023, params, Options::default()).err().unwrap().to_string();
-    assert!(e.contains("single and heitz2016"), "{e}");
+    assert!(e.contains("single, heitz2016 and tabulated"), "{e}");
     assert!(Fresnel::dielectric(1.0).is_err() && Fresnel::dielectric(f32::NAN).is_err());
     assert_eq!("dielectric:1.5".parse::<Fresnel>().unwrap(), Fresnel::Dielectric { eta: 1.5 });
 }

@@ -83,7 +83,7 @@ class Bsdf:
     alpha: roughness, a number or (alpha_x, alpha_y), each in [1e-4, 4].
     distribution: "ggx" or "beckmann".
     fresnel: "one", a metal preset ("Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"),
-        (eta, k) RGB triples, ("schlick", f0) or ("dielectric", eta) (single and heitz2016).
+        (eta, k) RGB triples, ("schlick", f0) or ("dielectric", eta) (single, heitz2016 and tabulated).
     max_bounces: 1..=256 (default 10).
     estimator, mis_pdf, sampler, uncorrelated: the models' own options, as on the command line.
     """
@@ -113,9 +113,11 @@ class Bsdf:
 
     def eval(self, wi, wo, seed=0, mode="radiance", orders=0):
         """f(wi, wo) (no cosine), RGB of shape (N, 3); with orders=K also the split by bounce
-        count, shape (N, K, 3)."""
+        count, shape (N, K, 3). seed: an int (row i on stream (seed, i)) or one uint64 per
+        row (row i on stream (seed[i], 0), what a one-row call with that seed draws)."""
         wi, wo = _pair(wi, wo)
-        f, split = self._b.eval(wi, wo, int(seed), str(mode), int(orders))
+        seed, seeds = _seeds(seed, wi.shape[0])
+        f, split = self._b.eval(wi, wo, seed, str(mode), int(orders), seeds)
         return (f, split) if orders else f
 
     def pdf(self, wi, wo):
@@ -129,10 +131,12 @@ class Bsdf:
 
     def sample(self, wi, u=None, seed=0, mode="radiance"):
         """Samples per row. u: sample values (uc, u0, u1) in [0, 1), shape (N, 3); drawn from
-        the seed when None. Returns a dict of wo (N, 3), weight (N, 3), pdf (N,),
+        the seed when None. seed as in eval. Returns a dict of wo (N, 3), weight (N, 3), pdf (N,),
         pdf_is_density (N,), bounces (N,) and valid (N,)."""
         wi = _rows(wi, "wi")
         if u is None:
+            if np.ndim(seed) != 0:
+                raise ValueError("seed: per-row seeds need the sample values u")
             u = np.random.default_rng(seed).random((wi.shape[0], 3), dtype=np.float32)
             u = np.minimum(u, np.float32(1.0 - 2 ** -24))
         u = _rows(u, "u", wi.shape[0])
@@ -140,7 +144,8 @@ class Bsdf:
             raise ValueError(f"wi and u: {wi.shape[0]} and {u.shape[0]} rows")
         if not np.all((u >= 0) & (u < 1)):
             raise ValueError("u: sample values must lie in [0, 1)")
-        wo, weight, pdf, dens, bounces, valid = self._b.sample(wi, u, int(seed), str(mode))
+        seed, seeds = _seeds(seed, wi.shape[0])
+        wo, weight, pdf, dens, bounces, valid = self._b.sample(wi, u, seed, str(mode), seeds)
         return {"wo": wo, "weight": weight, "pdf": pdf, "pdf_is_density": dens, "bounces": bounces, "valid": valid}
 
     def albedo(self, theta_deg, samples=100_000, seed=0):
@@ -152,6 +157,16 @@ class Bsdf:
         if int(samples) < 1:
             raise ValueError("samples: expected at least 1")
         return self._b.albedo(_rows(direction(theta, 0.0), "wi"), int(samples), int(seed))
+
+
+def _seeds(seed, rows):
+    """(seed, None) for one seed, (0, uint64 array) for one seed per row."""
+    if np.ndim(seed) == 0:
+        return int(seed), None
+    seeds = np.ascontiguousarray(seed, dtype=np.uint64).reshape(-1)
+    if seeds.shape[0] != rows:
+        raise ValueError(f"seed: {seeds.shape[0]} per-row seeds for {rows} rows")
+    return 0, seeds
 
 
 def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_depth=None):

@@ -95,12 +95,9 @@ def register():
             wi = vec(si.wi)
             u = np.stack([np.atleast_1d(np.asarray(sample1, dtype=np.float32)), *vec_2(sample2)], axis=1)
             u = np.minimum(u, np.float32(1.0 - 2 ** -24))
-            out = {"wo": np.zeros_like(wi), "weight": np.zeros_like(wi), "pdf": np.zeros(len(wi), np.float32)}
-            seeds = _seed(u)
-            for i in range(len(wi)):  # one stream per lane, seeded from its sample values
-                s = self.bsdf.sample(wi[i], u=u[i], seed=int(seeds[i]))
-                if s["valid"][0]:
-                    out["wo"][i], out["weight"][i], out["pdf"][i] = s["wo"][0], s["weight"][0], s["pdf"][0]
+            # One call for the whole batch; each lane on its own stream, seeded from its
+            # sample values (an invalid sample comes back as zeros).
+            out = self.bsdf.sample(wi, u=u, seed=_seed(u))
             bs = mi.BSDFSample3f()
             bs.wo = out3(mi.Vector3f, out["wo"])
             bs.pdf = out1(out["pdf"])
@@ -111,10 +108,7 @@ def register():
 
         def _eval_rows(self, si, wo):
             wi, w = vec(si.wi), vec(wo)
-            seeds = _seed(wi, w)
-            f = np.zeros_like(wi)
-            for i in range(len(wi)):
-                f[i] = self.bsdf.eval(wi[i], w[i], seed=int(seeds[i]))[0]
+            f = self.bsdf.eval(wi, w, seed=_seed(wi, w))
             # Mitsuba's eval includes the cosine of the outgoing direction.
             return f * np.abs(w[:, 2:3]), self.bsdf.pdf(wi, w)
 
