@@ -49,10 +49,8 @@ fn row_streams<'a>(
     seeds: Option<&'a numpy::ndarray::ArrayView1<'a, u64>>,
     rows: usize,
 ) -> PyResult<impl Fn(usize) -> multibounce::sampling::Stream + Sync + 'a> {
-    if let Some(s) = seeds {
-        if s.len() != rows {
-            return Err(PyValueError::new_err(format!("seed: {} per-row seeds for {rows} rows", s.len())));
-        }
+    if let Some(s) = seeds.filter(|s| s.len() != rows) {
+        return Err(PyValueError::new_err(format!("seed: {} per-row seeds for {rows} rows", s.len())));
     }
     Ok(move |i: usize| match seeds {
         Some(s) => stream(s[i], 0),

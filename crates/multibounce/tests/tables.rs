@@ -218,9 +218,10 @@ fn tabulated_furnace_is_one_within_the_stated_error() {
     let mf = Microfacet::isotropic(GGX, 0.5).unwrap();
     let m = build(ModelKind::Tabulated, Params::new(mf, Fresnel::preset("Cu").unwrap()), Options::default()).unwrap();
     assert_eq!(m.name(), "tabulated");
-    assert!(
-        build(ModelKind::Tabulated, Params::new(mf, Fresnel::Dielectric { eta: 1.5 }), Options::default()).is_err()
-    );
+    let glass = Params::new(mf, Fresnel::Dielectric { eta: 1.5 });
+    let m = build(ModelKind::Tabulated, glass, Options::default()).unwrap();
+    assert!(m.flags().contains(multibounce::BsdfFlags::TRANSMISSION));
+    assert!(build(ModelKind::KullaConty, glass, Options::default()).is_err());
 }
 
 /// Tabulated colour: with a Schlick F0 at a node, the albedo is the exact single

@@ -351,7 +351,7 @@ pub struct TabulatedDielectric {
 
 impl TabulatedDielectric {
     /// The model for a microsurface and the relative index `eta` (inside over outside).
-    /// Builds the scales on a [`SCALE_POINTS`]-point grid in `mu` per side, from the exact
+    /// Builds the scales on a 64-point grid in `mu` per side, from the exact
     /// single-scattering energies of each lobe (a midpoint rule, about 75 000 normals:
     /// milliseconds) and the table's missing energy `total - single` (smooth in `mu`,
     /// where the ratio `total / single` is not).
