@@ -228,7 +228,7 @@ fn write_exr(path: &Path, t: &Table) -> Result<(), String> {
     }
 }
 
-/// Reads back an EXR written by [`write`] into `like`'s layout.
+/// Reads back an EXR written by [`write()`] with [`Format::Exr`] into `like`'s layout.
 pub fn read_exr_into(path: &Path, like: &Table) -> Result<(Vec<f32>, Vec<f32>), String> {
     use exr::prelude::*;
     let image = read()
