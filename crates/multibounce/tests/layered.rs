@@ -1,0 +1,165 @@
+//! The layered BSDF against closed forms and against itself: a smooth clear coat over a
+//! Lambertian base (the albedo of the two-interface problem in closed form), eval against
+//! sample, the adjoint, a rough coat's energy, and a conductor base.
+//!
+//! Tolerances: 5 standard errors of the estimates plus 1e-3 (the closed form's quadrature).
+
+use multibounce::bsdf::{Bsdf, BsdfFlags, SampleValues, TransportMode};
+use multibounce::layered::Layered;
+use multibounce::materials::{Lambertian, SmoothDielectric, dielectric_fresnel};
+use multibounce::models::dielectric::SingleDielectric;
+use multibounce::models::{ModelKind, Options, build};
+use multibounce::sampling::{stream, uniform};
+use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
+
+fn coat_over(bottom: Box<dyn Bsdf>, eta: f32, thickness: f32) -> Layered {
+    Layered {
+        top: Box::new(SmoothDielectric { eta }),
+        bottom,
+        thickness,
+        albedo: Rgb::ZERO,
+        g: 0.0,
+        max_depth: 64,
+        samples: 1,
+    }
+}
+
+fn dir(mu: f32) -> glam::Vec3 {
+    glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu)
+}
+
+/// Mean and standard error of the sample weights from `wi` (the channel mean, as
+/// `albedo_by_eval` takes it).
+fn albedo_by_sample(m: &dyn Bsdf, wi: glam::Vec3, n: u64, seed: u64) -> (f64, f64) {
+    let mut rng = stream(seed, 0);
+    let (mut s, mut s2) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
+        let w = m
+            .sample_local(wi, u, TransportMode::Radiance, &mut rng)
+            .map_or(0.0, |s| f64::from(multibounce::spectrum::mean(s.weight)));
+        s += w;
+        s2 += w * w;
+    }
+    let mean = s / n as f64;
+    (mean, ((s2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt())
+}
+
+/// `E(wi) = R(wi) + (1 - R(wi)) A (1 - F_int) / (1 - A F_int)`: light that enters meets
+/// the Lambertian base (albedo A); what it reflects is diffuse inside, of which the coat
+/// reflects back the cosine-weighted internal average `F_int = 2 int F_inside(mu) mu dmu`.
+fn closed_form(eta: f32, a: f32, mu: f32) -> f64 {
+    let r = f64::from(dielectric_fresnel(mu, 1.0 / eta).0);
+    let n = 20_000;
+    let f_int: f64 = (0..n)
+        .map(|i| {
+            let m = (i as f64 + 0.5) / n as f64;
+            2.0 * f64::from(dielectric_fresnel(m as f32, eta).0) * m / n as f64
+        })
+        .sum();
+    let a = f64::from(a);
+    r + (1.0 - r) * a * (1.0 - f_int) / (1.0 - a * f_int)
+}
+
+#[test]
+fn a_clear_coat_over_lambert_matches_the_closed_form() {
+    for (eta, a, mu) in [(1.5f32, 0.8f32, 0.9f32), (1.5, 0.5, 0.4), (2.0, 1.0, 0.7)] {
+        let m = coat_over(Box::new(Lambertian { albedo: Rgb::splat(a) }), eta, 1e-6);
+        let wi = dir(mu);
+        let expected = closed_form(eta, a, mu);
+        let (e, se) = albedo_by_sample(&m, wi, 400_000, 1);
+        assert!(
+            (e - expected).abs() < 5.0 * se + 1e-3,
+            "sample, eta {eta}, A {a}, mu {mu}: {e:.4} +- {se:.1e} against {expected:.4}"
+        );
+        // Eval over cosine-sampled directions misses only the coat's delta reflection.
+        let (ev, sev) = multibounce::testing::albedo_by_eval(&m, wi, 200_000, &mut stream(2, 0));
+        let r = f64::from(dielectric_fresnel(mu, 1.0 / eta).0);
+        assert!(
+            (ev + r - expected).abs() < 5.0 * sev + 1e-3,
+            "eval, eta {eta}, A {a}, mu {mu}: {:.4} +- {sev:.1e} against {expected:.4}",
+            ev + r
+        );
+    }
+}
+
+#[test]
+fn absorption_in_the_slab_darkens_by_the_transmittance() {
+    // A white base under a thick absorbing coat at normal incidence: at least the
+    // first pass loses exp(-2 t / cos) of what enters; a thin coat loses nothing.
+    let wi = dir(1.0);
+    let thick = coat_over(Box::new(Lambertian { albedo: Rgb::ONE }), 1.5, 0.5);
+    let thin = coat_over(Box::new(Lambertian { albedo: Rgb::ONE }), 1.5, 1e-6);
+    let (e_thick, s1) = albedo_by_sample(&thick, wi, 200_000, 3);
+    let (e_thin, s2) = albedo_by_sample(&thin, wi, 200_000, 4);
+    assert!((e_thin - 1.0).abs() < 5.0 * s2 + 1e-3, "a white base under a clear coat keeps its energy: {e_thin}");
+    assert!(e_thick < 0.7 && e_thick > 0.04, "thick coat {e_thick} +- {s1}");
+}
+
+#[test]
+fn eval_matches_sample_and_importance_is_the_adjoint() {
+    // A rough coat over rough gold: the mean of f cos / p over sampled directions equals
+    // the sample weights' mean (both estimate the albedo), and f(wi, wo) in importance
+    // transport equals f(wo, wi) in radiance transport.
+    let mf = Microfacet::isotropic(Distribution::Ggx, 0.3).unwrap();
+    let gold = build(
+        ModelKind::Cui2023,
+        Params::new(Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap(), Fresnel::preset("Au").unwrap()),
+        Options::default(),
+    )
+    .unwrap();
+    let m = Layered {
+        top: Box::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
+        bottom: gold,
+        thickness: 0.05,
+        albedo: Rgb::ZERO,
+        g: 0.0,
+        max_depth: 32,
+        samples: 1,
+    };
+    assert!(m.flags().contains(BsdfFlags::STOCHASTIC) && !m.flags().contains(BsdfFlags::SPECULAR));
+    let wi = dir(0.6);
+    let (e_sample, s1) = albedo_by_sample(&m, wi, 400_000, 5);
+    let (e_eval, s2) = multibounce::testing::albedo_by_eval(&m, wi, 400_000, &mut stream(6, 0));
+    assert!(
+        (e_sample - e_eval).abs() < 5.0 * s1.hypot(s2) + 1e-3,
+        "sample {e_sample:.4} +- {s1:.1e}, eval {e_eval:.4} +- {s2:.1e}"
+    );
+    let (a, b) = (dir(0.3), glam::Vec3::new(-0.5, 0.4, 0.768_114_6));
+    let mean = |x: glam::Vec3, y: glam::Vec3, mode: TransportMode, seed: u64| {
+        let mut rng = stream(seed, 0);
+        let n = 200_000;
+        let v: Vec<f64> = (0..n).map(|_| f64::from(m.eval_with(x, y, mode, &mut rng, &mut []).x)).collect();
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        (mean, (var / n as f64).sqrt())
+    };
+    let (f_rad, sa) = mean(b, a, TransportMode::Radiance, 7);
+    let (f_imp, sb) = mean(a, b, TransportMode::Importance, 8);
+    assert!((f_rad - f_imp).abs() < 5.0 * sa.hypot(sb) + 1e-4, "adjoint: {f_rad} +- {sa} against {f_imp} +- {sb}");
+    // The layered material is reciprocal (both interfaces are): f(a, b) = f(b, a).
+    let (f_ab, sc) = mean(a, b, TransportMode::Radiance, 9);
+    assert!((f_rad - f_ab).abs() < 5.0 * sa.hypot(sc) + 1e-4, "reciprocity: {f_rad} +- {sa} against {f_ab} +- {sc}");
+    // Energy: a coat over a conductor never reflects more than it receives.
+    assert!(e_sample < 1.0 && e_sample > 0.2, "{e_sample}");
+}
+
+#[test]
+fn a_scattering_slab_conserves_energy_over_a_white_base() {
+    // Medium albedo 1 (no absorption) over a white base under a clear coat: everything
+    // comes back out, whatever the thickness and the phase function.
+    let m = Layered {
+        top: Box::new(SmoothDielectric { eta: 1.5 }),
+        bottom: Box::new(Lambertian { albedo: Rgb::ONE }),
+        thickness: 0.5,
+        albedo: Rgb::ONE,
+        g: 0.6,
+        max_depth: 512,
+        samples: 1,
+    };
+    let (e, se) = albedo_by_sample(&m, dir(0.8), 200_000, 10);
+    assert!((e - 1.0).abs() < 5.0 * se + 2e-3, "{e} +- {se}");
+    let (ev, sev) = multibounce::testing::albedo_by_eval(&m, dir(0.8), 200_000, &mut stream(11, 0));
+    let r = f64::from(dielectric_fresnel(0.8, 1.0 / 1.5).0);
+    assert!((ev + r - 1.0).abs() < 5.0 * sev + 2e-3, "eval {} +- {sev}", ev + r);
+}
