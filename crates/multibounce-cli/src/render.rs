@@ -351,6 +351,7 @@ fn label_of(model: Option<ModelKind>, scene: &Scene) -> String {
         .iter()
         .filter_map(|m| match m {
             multibounce_render::Material::Conductor(c) => Some(c.model.to_string()),
+            multibounce_render::Material::Coated(c) => c.base.as_ref().map(|b| format!("coated {}", b.model)),
             _ => None,
         })
         .collect();

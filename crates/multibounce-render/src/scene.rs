@@ -86,6 +86,25 @@ pub enum Material {
     TexturedDiffuse(Arc<Texture>),
     /// A microfacet material whose roughness is a texture.
     TexturedRoughness(TexturedRoughness),
+    /// A dielectric coat over a base (pbrt-v4's `coateddiffuse`, `coatedconductor`).
+    Coated(Coated),
+}
+
+/// A coated material: the layered BSDF, and its base when that is a conductor model (the
+/// command line's `--model` and `--alpha` rebuild it).
+#[derive(Clone)]
+pub struct Coated {
+    pub base: Option<Conductor>,
+    pub layered: Arc<multibounce::layered::Layered>,
+}
+
+impl Coated {
+    /// The same coat over another conductor base.
+    #[must_use]
+    pub fn with_base(&self, base: Conductor) -> Self {
+        let layered = multibounce::layered::Layered { bottom: base.brdf.clone(), ..(*self.layered).clone() };
+        Self { base: Some(base), layered: Arc::new(layered) }
+    }
 }
 
 /// A conductor or rough dielectric whose roughness is a texture (a roughness map): its
@@ -158,6 +177,7 @@ impl Material {
             Self::Dielectric(d) => d,
             Self::TexturedDiffuse(_) => &MID_GREY,
             Self::TexturedRoughness(t) => t.base.brdf.as_ref(),
+            Self::Coated(c) => c.layered.as_ref(),
         }
     }
 
@@ -191,6 +211,7 @@ impl std::fmt::Debug for Material {
             Self::Dielectric(d) => write!(f, "Dielectric({})", d.eta),
             Self::TexturedDiffuse(_) => write!(f, "TexturedDiffuse"),
             Self::TexturedRoughness(t) => write!(f, "TexturedRoughness({})", t.base.model),
+            Self::Coated(c) => write!(f, "Coated({:?})", c.layered),
         }
     }
 }
@@ -365,14 +386,21 @@ impl Scene {
         self.bvh.occluded(&self.primitives, ray, t_max)
     }
 
-    /// Rebuilds every conductor (the command line's `--model` / `--alpha` overrides).
+    /// Rebuilds every conductor, coated bases included (the command line's `--model` /
+    /// `--alpha` overrides).
     pub fn override_conductors(
         &mut self,
         f: &dyn Fn(&Conductor) -> Result<Conductor, ParamError>,
     ) -> Result<(), ParamError> {
         for m in &mut self.materials {
-            if let Material::Conductor(c) = m {
-                *c = f(c)?;
+            match m {
+                Material::Conductor(c) => *c = f(c)?,
+                Material::Coated(coat) => {
+                    if let Some(base) = &coat.base {
+                        *coat = coat.with_base(f(base)?);
+                    }
+                }
+                _ => {}
             }
         }
         Ok(())

@@ -144,10 +144,11 @@ fn the_example_scene_file_parses_with_warnings_for_what_it_skips() {
     // point, distant, 2 area triangles, infinite
     assert_eq!(s.lights.len(), 5);
     let w = loaded.warnings.join("\n");
-    for skipped in ["coateddiffuse", "disk", "\"integer seed\"", "sampler \"halton\""] {
+    for skipped in ["disk", "\"integer seed\"", "sampler \"halton\""] {
         assert!(w.contains(skipped), "no warning for {skipped}: {w}");
     }
     assert!(loaded.warnings.iter().all(|w| w.contains("all.pbrt:")), "warnings carry file:line: {w}");
+    assert!(s.materials.iter().any(|m| matches!(m, multibounce_render::Material::Coated(_))), "coateddiffuse");
 }
 
 #[test]
@@ -234,6 +235,51 @@ fn a_rough_glass_sphere_vanishes_in_a_white_furnace_with_the_walk() {
             assert!((mean - 1.0).abs() < 5.0 * se + 2e-3, "{model}: glass sphere {mean} +- {se} in a furnace of 1");
         } else {
             assert!(mean < 1.0 - 5.0 * se - 0.01, "{model}: single scattering should darken it: {mean} +- {se}");
+        }
+    }
+}
+
+/// Coated materials (pbrt-v4's coateddiffuse and coatedconductor) over white or
+/// lossless bases in a white furnace: a clear coat, smooth or rough with the walk, keeps
+/// the energy and the sphere vanishes; a rough coat with single scattering darkens it.
+/// (`maxdepth` 200: at pbrt-v4's default of 10 events in the slab a white base under a
+/// smooth coat loses 7 % to the truncation, in pbrt-v4 as here.)
+#[test]
+fn coated_spheres_over_lossless_bases_vanish_in_a_white_furnace() {
+    let cases = [
+        ("\"coateddiffuse\" \"rgb reflectance\" [1 1 1] \"float thickness\" 1e-5", true),
+        (
+            "\"coateddiffuse\" \"rgb reflectance\" [1 1 1] \"float thickness\" 1e-5 \"float roughness\" 0.3 \"bool remaproughness\" false \"string multibounce\" \"heitz2016\"",
+            true,
+        ),
+        (
+            "\"coateddiffuse\" \"rgb reflectance\" [1 1 1] \"float thickness\" 1e-5 \"float roughness\" 0.6 \"bool remaproughness\" false \"string multibounce\" \"single\"",
+            false,
+        ),
+        (
+            "\"coatedconductor\" \"rgb reflectance\" [0.99999 0.99999 0.99999] \"float thickness\" 1e-5 \"float conductor.roughness\" 0.5 \"bool remaproughness\" false",
+            true,
+        ),
+    ];
+    for (material, vanishes) in cases {
+        let text = format!(
+            "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\nFilm \"rgb\" \"integer xresolution\" 24 \"integer yresolution\" 24\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [1 1 1]\nMaterial {material} \"integer maxdepth\" 200\nShape \"sphere\" \"float radius\" 1\n"
+        );
+        let loaded = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap();
+        assert!(loaded.warnings.iter().all(|w| !w.contains("not supported")), "{:?}", loaded.warnings);
+        assert!(loaded.scene.materials.iter().any(|m| matches!(m, multibounce_render::Material::Coated(_))));
+        let scene = loaded.scene;
+        let pixels = interior(&scene);
+        let settings = RenderSettings { spp: 64, time: None, seed: 6, max_depth: 100 };
+        let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+        let (img, var) = (acc.image(), acc.variance());
+        let n = pixels.len() as f64;
+        let mean = pixels.iter().map(|&i| f64::from(multibounce_render::luminance(img[i]))).sum::<f64>() / n;
+        let se = (pixels.iter().map(|&i| var[i]).sum::<f64>() / (n * n)).sqrt();
+        if vanishes {
+            assert!((mean - 1.0).abs() < 5.0 * se + 2e-3, "{material}: {mean} +- {se} in a furnace of 1");
+        } else {
+            assert!(mean < 1.0 - 5.0 * se - 0.01, "{material}: single scattering should darken it: {mean} +- {se}");
         }
     }
 }

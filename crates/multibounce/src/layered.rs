@@ -29,11 +29,13 @@ use crate::sampling::{Stream, exponential, uniform};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
+use std::sync::Arc;
 
 /// A coating over a base. See the module documentation.
+#[derive(Clone)]
 pub struct Layered {
-    pub top: Box<dyn Bsdf>,
-    pub bottom: Box<dyn Bsdf>,
+    pub top: Arc<dyn Bsdf>,
+    pub bottom: Arc<dyn Bsdf>,
     pub thickness: f32,
     pub albedo: Rgb,
     pub g: f32,

@@ -11,10 +11,11 @@ use multibounce::models::dielectric::SingleDielectric;
 use multibounce::models::{ModelKind, Options, build};
 use multibounce::sampling::{stream, uniform};
 use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
+use std::sync::Arc;
 
-fn coat_over(bottom: Box<dyn Bsdf>, eta: f32, thickness: f32) -> Layered {
+fn coat_over(bottom: Arc<dyn Bsdf>, eta: f32, thickness: f32) -> Layered {
     Layered {
-        top: Box::new(SmoothDielectric { eta }),
+        top: Arc::new(SmoothDielectric { eta }),
         bottom,
         thickness,
         albedo: Rgb::ZERO,
@@ -64,7 +65,7 @@ fn closed_form(eta: f32, a: f32, mu: f32) -> f64 {
 #[test]
 fn a_clear_coat_over_lambert_matches_the_closed_form() {
     for (eta, a, mu) in [(1.5f32, 0.8f32, 0.9f32), (1.5, 0.5, 0.4), (2.0, 1.0, 0.7)] {
-        let m = coat_over(Box::new(Lambertian { albedo: Rgb::splat(a) }), eta, 1e-6);
+        let m = coat_over(Arc::new(Lambertian { albedo: Rgb::splat(a) }), eta, 1e-6);
         let wi = dir(mu);
         let expected = closed_form(eta, a, mu);
         let (e, se) = albedo_by_sample(&m, wi, 400_000, 1);
@@ -88,8 +89,8 @@ fn absorption_in_the_slab_darkens_by_the_transmittance() {
     // A white base under a thick absorbing coat at normal incidence: at least the
     // first pass loses exp(-2 t / cos) of what enters; a thin coat loses nothing.
     let wi = dir(1.0);
-    let thick = coat_over(Box::new(Lambertian { albedo: Rgb::ONE }), 1.5, 0.5);
-    let thin = coat_over(Box::new(Lambertian { albedo: Rgb::ONE }), 1.5, 1e-6);
+    let thick = coat_over(Arc::new(Lambertian { albedo: Rgb::ONE }), 1.5, 0.5);
+    let thin = coat_over(Arc::new(Lambertian { albedo: Rgb::ONE }), 1.5, 1e-6);
     let (e_thick, s1) = albedo_by_sample(&thick, wi, 200_000, 3);
     let (e_thin, s2) = albedo_by_sample(&thin, wi, 200_000, 4);
     assert!((e_thin - 1.0).abs() < 5.0 * s2 + 1e-3, "a white base under a clear coat keeps its energy: {e_thin}");
@@ -109,8 +110,8 @@ fn eval_matches_sample_and_importance_is_the_adjoint() {
     )
     .unwrap();
     let m = Layered {
-        top: Box::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
-        bottom: gold,
+        top: Arc::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
+        bottom: Arc::from(gold),
         thickness: 0.05,
         albedo: Rgb::ZERO,
         g: 0.0,
@@ -149,8 +150,8 @@ fn a_scattering_slab_conserves_energy_over_a_white_base() {
     // Medium albedo 1 (no absorption) over a white base under a clear coat: everything
     // comes back out, whatever the thickness and the phase function.
     let m = Layered {
-        top: Box::new(SmoothDielectric { eta: 1.5 }),
-        bottom: Box::new(Lambertian { albedo: Rgb::ONE }),
+        top: Arc::new(SmoothDielectric { eta: 1.5 }),
+        bottom: Arc::new(Lambertian { albedo: Rgb::ONE }),
         thickness: 0.5,
         albedo: Rgb::ONE,
         g: 0.6,

@@ -79,6 +79,7 @@ pub(super) fn make_material(
             let model = model_param(p, ModelKind::Heitz2016, line, ctx, st)?;
             microfacet_material(p, (ax.max(1e-3), ay.max(1e-3)), fresnel, model, line, ctx, st)
         }
+        "coateddiffuse" | "coatedconductor" => coated(kind, p, line, ctx, st),
         "interface" => {
             // A medium boundary: media are not rendered, so light passes straight through
             // (a smooth interface of index 1; each crossing counts as a path vertex).
@@ -105,12 +106,137 @@ pub(super) fn make_material(
 /// pbrt's roughness parameters as alphas: `roughness`, or `uroughness` / `vroughness`,
 /// square-rooted unless `remaproughness` is false.
 fn roughness(p: &ParamList, ctx: &Ctx, st: &mut State) -> Result<(f32, f32), SceneError> {
-    let rough = float_or_texture(p, "roughness", 0.0, ctx, st)?;
-    let u = float_or_texture(p, "uroughness", rough, ctx, st)?;
-    let v = float_or_texture(p, "vroughness", rough, ctx, st)?;
+    prefixed_roughness(p, "", ctx, st)
+}
+
+/// [`roughness`] with pbrt's layer prefix (`interface.`, `conductor.`).
+fn prefixed_roughness(p: &ParamList, prefix: &str, ctx: &Ctx, st: &mut State) -> Result<(f32, f32), SceneError> {
+    let rough = float_or_texture(p, &format!("{prefix}roughness"), 0.0, ctx, st)?;
+    let u = float_or_texture(p, &format!("{prefix}uroughness"), rough, ctx, st)?;
+    let v = float_or_texture(p, &format!("{prefix}vroughness"), rough, ctx, st)?;
     let remap = p.bool("remaproughness", true);
     let to_alpha = |r: f64| -> f32 { if remap { r.max(0.0).sqrt() as f32 } else { r.max(0.0) as f32 } };
     Ok((to_alpha(u), to_alpha(v)))
+}
+
+/// pbrt-v4's `coateddiffuse` and `coatedconductor`: a dielectric coat (smooth, or rough:
+/// `heitz2016`'s walk, or `single` when the file names `single`) over a Lambertian or a
+/// conductor base (the named model, `cui2023` by default; eta and k relative to the
+/// coat's index, as pbrt-v4 divides them), with the slab's thickness, albedo and g.
+/// Textured inputs are taken at their mean, with a warning.
+fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> Result<Material, SceneError> {
+    use crate::scene::Coated;
+    use multibounce::layered::Layered;
+    use multibounce::materials::{Lambertian, SmoothDielectric};
+    use std::sync::Arc;
+    let conductor = kind == "coatedconductor";
+    let pre = if conductor { "interface." } else { "" };
+    let eta_name = format!("{pre}eta");
+    let eta = match spectrum_param(p, &eta_name, (Rgb::splat(1.5), "1.5"), ctx, st)? {
+        Some(v) => f64::from(v.y),
+        None => p.float(&eta_name, 1.5, ctx)?,
+    };
+    if !(eta > 0.0 && eta < 10.0) {
+        return Err(ctx.err(line, format!("{kind}: {eta_name} {eta}: expected a value in (0, 10)")));
+    }
+    let eta = eta as f32;
+    let mean_of_texture = |name: &str, st: &mut State| {
+        if p.get(name).is_some_and(|q| q.ty == "texture") {
+            warn_once(
+                st,
+                "coated-texture",
+                format!("{}:{line}: a textured {name} of {kind} is rendered at its mean", ctx.file),
+            );
+        }
+    };
+    let model = model_param(p, ModelKind::default(), line, ctx, st)?;
+    // The coat.
+    let (ax, ay) = prefixed_roughness(p, pre, ctx, st)?;
+    mean_of_texture(&format!("{pre}roughness"), st);
+    let top: Arc<dyn multibounce::Bsdf> = if ax <= 0.0 && ay <= 0.0 || (eta - 1.0).abs() <= 1e-4 {
+        Arc::new(SmoothDielectric { eta })
+    } else {
+        let mf =
+            Microfacet::new(Distribution::Ggx, ax.max(1e-3), ay.max(1e-3)).map_err(|e| ctx.err(line, e.to_string()))?;
+        let fresnel = Fresnel::dielectric(eta).map_err(|e| ctx.err(line, e.to_string()))?;
+        let coat_model = if model == ModelKind::Single { ModelKind::Single } else { ModelKind::Heitz2016 };
+        let params =
+            Params::new(mf, fresnel).with_max_bounces(DEFAULT_MAX_BOUNCES).map_err(|e| ctx.err(line, e.to_string()))?;
+        Arc::from(
+            multibounce::models::build(coat_model, params, Options::default())
+                .map_err(|e| ctx.err(line, e.to_string()))?,
+        )
+    };
+    // The base.
+    let (base, bottom): (Option<Conductor>, Arc<dyn multibounce::Bsdf>) = if conductor {
+        let copper = |part: &str| named_spectrum(&format!("metal-Cu-{part}")).unwrap_or(Rgb::ONE);
+        let value = |key: &str, st: &mut State| -> Result<Option<Rgb>, SceneError> {
+            match spectrum_param(p, key, (copper(key.trim_start_matches("conductor.")), "copper's"), ctx, st)? {
+                Some(v) => Ok(Some(v)),
+                None => rgb_param(p, key, ctx, st),
+            }
+        };
+        let (ce, ck) = (value("conductor.eta", st)?, value("conductor.k", st)?);
+        let reflectance = rgb_param(p, "reflectance", ctx, st)?;
+        let fresnel = match (ce, ck, reflectance) {
+            (Some(e), Some(k), _) => Fresnel::conductor(e / eta, k / eta),
+            (None, None, Some(r)) => {
+                // pbrt-v4's artist-friendly conductor: eta 1 and k = 2 sqrt(r) / sqrt(1 - r).
+                let r = r.clamp(Rgb::ZERO, Rgb::splat(0.9999));
+                let k = Rgb::new(r.x.sqrt(), r.y.sqrt(), r.z.sqrt()) * 2.0
+                    / Rgb::new((1.0 - r.x).sqrt(), (1.0 - r.y).sqrt(), (1.0 - r.z).sqrt());
+                Fresnel::conductor(Rgb::ONE / eta, k / eta)
+            }
+            (None, None, None) => Fresnel::conductor(copper("eta") / eta, copper("k") / eta),
+            _ => return Err(ctx.err(line, "coatedconductor: give both conductor.eta and conductor.k".into())),
+        }
+        .map_err(|e| ctx.err(line, e.to_string()))?;
+        let (bx, by) = prefixed_roughness(p, "conductor.", ctx, st)?;
+        mean_of_texture("conductor.roughness", st);
+        let mf =
+            Microfacet::new(Distribution::Ggx, bx.max(1e-3), by.max(1e-3)).map_err(|e| ctx.err(line, e.to_string()))?;
+        let params = Params::new(mf, fresnel);
+        let c = Conductor::new(model, params, Options::default()).map_err(|e| ctx.err(line, e.to_string()))?;
+        let brdf = c.brdf.clone();
+        (Some(c), brdf)
+    } else {
+        mean_of_texture("reflectance", st);
+        let albedo = match p.get("reflectance") {
+            Some(q) if q.ty == "texture" => {
+                let v = float_or_texture(p, "reflectance", 0.5, ctx, st)? as f32;
+                Rgb::splat(v)
+            }
+            _ => rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)),
+        };
+        (None, Arc::new(Lambertian { albedo: albedo.clamp(Rgb::ZERO, Rgb::ONE) }))
+    };
+    let thickness = float_or_texture(p, "thickness", 0.01, ctx, st)? as f32;
+    mean_of_texture("thickness", st);
+    let albedo = match p.get("albedo") {
+        Some(q) if q.ty == "texture" => Rgb::splat(float_or_texture(p, "albedo", 0.0, ctx, st)? as f32),
+        _ => rgb_param(p, "albedo", ctx, st)?.unwrap_or(Rgb::ZERO),
+    };
+    mean_of_texture("albedo", st);
+    let g = float_or_texture(p, "g", 0.0, ctx, st)? as f32;
+    let max_depth = p.int("maxdepth", 10, ctx)?;
+    let samples = p.int("nsamples", 1, ctx)?;
+    if !(thickness.is_finite() && thickness >= 0.0)
+        || !(g > -1.0 && g < 1.0)
+        || !(1..=1000).contains(&max_depth)
+        || !(1..=1000).contains(&samples)
+    {
+        return Err(ctx.err(line, format!("{kind}: thickness {thickness} (>= 0), g {g} (in (-1, 1)), maxdepth {max_depth} and nsamples {samples} (1 to 1000)")));
+    }
+    let layered = Layered {
+        top,
+        bottom,
+        thickness: thickness.max(1e-6),
+        albedo: albedo.clamp(Rgb::ZERO, Rgb::ONE),
+        g,
+        max_depth: max_depth as u32,
+        samples: samples as u32,
+    };
+    Ok(Material::Coated(Coated { base, layered: Arc::new(layered) }))
 }
 
 /// Our `"string multibounce"` model name, or `default` (counted: pbrt-v4 renders single
