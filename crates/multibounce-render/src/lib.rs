@@ -15,6 +15,7 @@ pub mod light;
 pub mod pbrt;
 pub mod sampler;
 pub mod scene;
+pub mod subdivision;
 pub mod texture;
 
 pub use filter::{Filter, FilterKind};

@@ -461,3 +461,25 @@ Shape "trianglemesh" "point3 P" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] "integer indices" 
     // And the two uniform renders differ there: the test can fail.
     assert!(smooth.iter().zip(&rough).any(|(a, b)| (*a - *b).abs().max_element() > 1e-2));
 }
+
+/// `loopsubdiv` is subdivided `levels` times (four triangles per triangle per level) and
+/// rendered with smooth normals; a bad level or index is an error with its line.
+#[test]
+fn loopsubdiv_is_subdivided() {
+    let octahedron = "\"point3 P\" [1 0 0 -1 0 0 0 1 0 0 -1 0 0 0 1 0 0 -1] \"integer indices\" [0 2 4 2 1 4 1 3 4 3 0 4 2 0 5 1 2 5 3 1 5 0 3 5]";
+    let loaded = parse(&format!("WorldBegin\nShape \"loopsubdiv\" \"integer levels\" 2 {octahedron}\n"));
+    assert_eq!(loaded.scene.primitives.len(), 8 * 16);
+    assert!(loaded.warnings.iter().all(|w| !w.contains("loopsubdiv")), "{:?}", loaded.warnings);
+    let e = pbrt::parse(
+        &format!("WorldBegin\n\nShape \"loopsubdiv\" \"integer levels\" 12 {octahedron}\n"),
+        "t.pbrt",
+        Path::new("."),
+    );
+    assert_eq!(e.err().map(|e| e.line), Some(3));
+    let e = pbrt::parse(
+        "WorldBegin\nShape \"loopsubdiv\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 5]\n",
+        "t.pbrt",
+        Path::new("."),
+    );
+    assert!(e.err().is_some_and(|e| e.to_string().contains("not a vertex")));
+}

@@ -788,10 +788,32 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 return Err(ctx.err(line, "loopsubdiv needs \"integer indices\"".into()));
             };
             let indices = indices.to_vec();
-            let _ = p.int("levels", 3, ctx)?;
-            st.warnings
-                .push(format!("{}:{line}: loopsubdiv is rendered as its control mesh (not subdivided)", ctx.file));
-            mesh(&pos, &indices, None, None, pline, ctx, st)?;
+            let levels = p.int("levels", 3, ctx)?;
+            if !(0..=8).contains(&levels) {
+                return Err(
+                    ctx.err(p.line_of("levels").max(line), format!("loopsubdiv levels {levels}: expected 0 to 8"))
+                );
+            }
+            let n = pos.len() / 3;
+            if !pos.len().is_multiple_of(3) || !indices.len().is_multiple_of(3) || pos.iter().any(|v| !v.is_finite()) {
+                return Err(ctx.err(pline, "loopsubdiv: P must be x y z triples and indices a multiple of 3".into()));
+            }
+            let Some(tris) = indices
+                .chunks_exact(3)
+                .map(|c| {
+                    let ok = |v: f64| (v >= 0.0 && v.fract() == 0.0 && (v as usize) < n).then_some(v as u32);
+                    Some([ok(c[0])?, ok(c[1])?, ok(c[2])?])
+                })
+                .collect::<Option<Vec<[u32; 3]>>>()
+            else {
+                return Err(ctx.err(line, format!("loopsubdiv: an index is not a vertex of the {n} given")));
+            };
+            let points: Vec<Vec3> =
+                pos.chunks_exact(3).map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32)).collect();
+            let (q, t, normals) = crate::subdivision::loop_subdivide(&points, &tris, levels as u32);
+            let flat = |v: &[Vec3]| v.iter().flat_map(|x| x.to_array().map(f64::from)).collect::<Vec<f64>>();
+            let idx: Vec<f64> = t.iter().flat_map(|c| c.map(f64::from)).collect();
+            mesh(&flat(&q), &idx, Some(&flat(&normals)), None, pline, ctx, st)?;
         }
         "disk" | "cylinder" => {
             let (pos, indices, normals, _) = tessellate(kind, p, ctx)?;
