@@ -38,6 +38,33 @@ fn table_alpha(mf: &Microfacet) -> f32 {
     (ax * ay).sqrt()
 }
 
+/// Sampling of a single-scattering lobe plus a broad remainder: `single`'s visible
+/// normals with probability `p`, else a cosine lobe; the weight `f cos / pdf` of `model`
+/// with the mixture's exact density ([`mixture_pdf`]).
+pub(crate) fn sample_mixture(
+    model: &dyn Bsdf,
+    single: &Single,
+    p: f32,
+    wi: Vec3,
+    u: SampleValues,
+    mode: TransportMode,
+    rng: &mut Stream,
+) -> Option<BsdfSample> {
+    let wo = if u.uc < p { single.sample_from(wi, u.u[0], u.u[1])?.wo } else { cosine_hemisphere(u.u[0], u.u[1]) };
+    if !upward(wo) {
+        return None;
+    }
+    let pdf = mixture_pdf(single, p, wi, wo);
+    let weight = model.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
+    let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
+    (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+}
+
+/// The density of [`sample_mixture`].
+pub(crate) fn mixture_pdf(single: &Single, p: f32, wi: Vec3, wo: Vec3) -> f32 {
+    p * single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+}
+
 /// The Kulla-Conty compensated conductor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct KullaConty {
@@ -98,21 +125,11 @@ impl Bsdf for KullaConty {
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        let p = self.single_probability(wi);
-        let wo =
-            if u.uc < p { self.single.sample_from(wi, u.u[0], u.u[1])?.wo } else { cosine_hemisphere(u.u[0], u.u[1]) };
-        if !upward(wo) {
-            return None;
-        }
-        let pdf = self.pdf_local(wi, wo);
-        let weight = self.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
-        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
-        (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+        sample_mixture(self, &self.single, self.single_probability(wi), wi, u, mode, rng)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let p = self.single_probability(wi);
-        p * self.single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+        mixture_pdf(&self.single, self.single_probability(wi), wi, wo)
     }
 }
 

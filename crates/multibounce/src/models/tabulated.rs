@@ -23,17 +23,17 @@
 //! The tables are compiled in (`crates/multibounce/data/tabulated/`, written by
 //! `scripts/tables.sh`) and parsed once per distribution.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
 use crate::fresnel::Fresnel;
 use crate::microfacet::{Distribution, Microfacet};
+use crate::models::compensation::{mixture_pdf, sample_mixture};
 use crate::models::dielectric::SingleDielectric;
 use crate::models::energy::{EnergyTable, table};
 use crate::models::single::Single;
-use crate::sampling::{Stream, cosine_hemisphere};
+use crate::sampling::Stream;
 use crate::spectrum::Rgb;
 use crate::tables::{lobe_value, npy};
 use glam::Vec3;
-use std::f32::consts::FRAC_1_PI;
 use std::sync::OnceLock;
 
 /// The compiled-in tables of one distribution.
@@ -244,21 +244,11 @@ impl Bsdf for Tabulated {
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        let p = self.single_probability(wi);
-        let wo =
-            if u.uc < p { self.single.sample_from(wi, u.u[0], u.u[1])?.wo } else { cosine_hemisphere(u.u[0], u.u[1]) };
-        if !upward(wo) {
-            return None;
-        }
-        let pdf = self.pdf_local(wi, wo);
-        let weight = self.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
-        let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
-        (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+        sample_mixture(self, &self.single, self.single_probability(wi), wi, u, mode, rng)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let p = self.single_probability(wi);
-        p * self.single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+        mixture_pdf(&self.single, self.single_probability(wi), wi, wo)
     }
 }
 
