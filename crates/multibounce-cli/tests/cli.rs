@@ -482,7 +482,7 @@ fn list_unsupported_names_each_ignored_feature_once() {
     let scene = dir.join("s.pbrt");
     std::fs::write(
         &scene,
-        "WorldBegin\nMaterial \"coateddiffuse\"\nShape \"sphere\"\nMaterial \"coateddiffuse\"\nShape \"sphere\"\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"\n",
+        "WorldBegin\nMaterial \"measured\"\nShape \"sphere\"\nMaterial \"measured\"\nShape \"sphere\"\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"\n",
     )
     .unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_multibounce"))
@@ -492,9 +492,9 @@ fn list_unsupported_names_each_ignored_feature_once() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let coated: Vec<&str> = text.lines().filter(|l| l.contains("coateddiffuse")).collect();
-    assert_eq!(coated.len(), 1, "{text}");
-    assert!(coated[0].contains("(2 times)") && coated[0].contains("s.pbrt:2"), "{text}");
+    let measured: Vec<&str> = text.lines().filter(|l| l.contains("measured")).collect();
+    assert_eq!(measured.len(), 1, "{text}");
+    assert!(measured[0].contains("(2 times)") && measured[0].contains("s.pbrt:2"), "{text}");
     assert!(text.contains("participating media"), "{text}");
     assert!(!dir.join("multibounce.png").exists(), "it rendered");
     std::fs::remove_dir_all(&dir).ok();

@@ -42,7 +42,12 @@ pub struct Hit {
     /// Barycentric coordinates `(b1, b2)` of a triangle hit (weights of vertices 1 and 2);
     /// zero for spheres.
     pub bary: glam::Vec2,
+    /// The instance the primitive was hit through ([`NO_INSTANCE`] for scene geometry).
+    pub instance: u32,
 }
+
+/// [`Hit::instance`] of a primitive that is not instanced.
+pub const NO_INSTANCE: u32 = u32::MAX;
 
 /// An orthonormal frame around a unit normal (Duff et al. 2017, "Building an Orthonormal
 /// Basis, Revisited"): the local shading frame, `n` its +z.
@@ -115,6 +120,19 @@ impl Aabb {
 
     /// Slab test: whether the ray enters the box before `t_max`.
     #[inline]
+    /// The box around this box's corners moved by the affine `m`.
+    #[must_use]
+    pub fn transformed(&self, m: &glam::Mat4) -> Self {
+        (0..8).fold(Self::EMPTY, |b, k| {
+            let c = Vec3::new(
+                if k & 1 == 0 { self.min.x } else { self.max.x },
+                if k & 2 == 0 { self.min.y } else { self.max.y },
+                if k & 4 == 0 { self.min.z } else { self.max.z },
+            );
+            b.grow(m.transform_point3(c))
+        })
+    }
+
     fn hit(&self, o: Vec3, inv_d: Vec3, t_max: f32) -> bool {
         let t0 = (self.min - o) * inv_d;
         let t1 = (self.max - o) * inv_d;
@@ -166,7 +184,7 @@ impl Primitive {
                 }
                 let p = ray.o + t * ray.d;
                 let n = ((p - *center) / *radius).normalize();
-                Some(Hit { t, p, ng: n, ns: n, prim, bary: glam::Vec2::ZERO })
+                Some(Hit { t, p, ng: n, ns: n, prim, bary: glam::Vec2::ZERO, instance: NO_INSTANCE })
             }
             Self::Triangle { p, n } => {
                 // Moller-Trumbore.
@@ -199,7 +217,7 @@ impl Primitive {
                     }
                     None => ng,
                 };
-                Some(Hit { t, p: ray.o + t * ray.d, ng, ns, prim, bary: glam::Vec2::new(u, v) })
+                Some(Hit { t, p: ray.o + t * ray.d, ng, ns, prim, bary: glam::Vec2::new(u, v), instance: NO_INSTANCE })
             }
         }
     }
@@ -239,12 +257,22 @@ impl Bvh {
     /// The build with subtrees below `max_depth` (at most [`MAX_DEPTH`]) made leaves.
     fn build_bounded(prims: &[Primitive], max_depth: usize) -> Self {
         let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
+        Self::build_over(&bounds, max_depth)
+    }
+
+    /// A hierarchy over boxes (leaf entries index `bounds`): the instances' top level.
+    #[must_use]
+    pub fn build_boxes(bounds: &[Aabb]) -> Self {
+        Self::build_over(bounds, MAX_DEPTH)
+    }
+
+    fn build_over(bounds: &[Aabb], max_depth: usize) -> Self {
         let centres: Vec<Vec3> = bounds.iter().map(Aabb::centre).collect();
-        let mut order: Vec<u32> = (0..prims.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * prims.len().max(1));
-        if !prims.is_empty() {
+        let mut order: Vec<u32> = (0..bounds.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * bounds.len().max(1));
+        if !bounds.is_empty() {
             let max_depth = max_depth.min(MAX_DEPTH);
-            Self::split(&mut nodes, &mut order, (0, prims.len()), (0, max_depth), &bounds, &centres);
+            Self::split(&mut nodes, &mut order, (0, bounds.len()), (0, max_depth), bounds, &centres);
         }
         Self { nodes, order }
     }
@@ -326,6 +354,18 @@ impl Bvh {
 
     /// Stack traversal: the nearest hit, or with `any` the first one found.
     fn traverse(&self, prims: &[Primitive], ray: &Ray, t_max: f32, any: bool) -> Option<Hit> {
+        self.traverse_with(ray, t_max, any, |i, t| prims[i as usize].intersect(ray, t, i))
+    }
+
+    /// The traversal with `leaf(entry, t_max)` intersecting one leaf entry (a primitive,
+    /// or an instance for the top level); hits must be nearer than `t_max`.
+    pub fn traverse_with(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        any: bool,
+        mut leaf: impl FnMut(u32, f32) -> Option<Hit>,
+    ) -> Option<Hit> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -343,7 +383,7 @@ impl Bvh {
             }
             if node.count > 0 {
                 for &i in &self.order[node.offset as usize..(node.offset + node.count) as usize] {
-                    if let Some(h) = prims[i as usize].intersect(ray, t_max, i) {
+                    if let Some(h) = leaf(i, t_max) {
                         if any {
                             return Some(h);
                         }

@@ -2,7 +2,7 @@
 
 use crate::envmap::EnvMap;
 use crate::filter::Filter;
-use crate::geometry::{Bvh, Hit, Primitive, Ray};
+use crate::geometry::{Aabb, Bvh, Hit, Primitive, Ray};
 use crate::sampler::PixelSampler;
 use crate::texture::Texture;
 use glam::{Mat4, Vec3};
@@ -313,7 +313,29 @@ pub struct Scene {
     /// Per-vertex surface coordinates of the triangles that have them, by primitive
     /// (empty: none in the scene).
     pub uvs: Vec<Option<[glam::Vec2; 3]>>,
+    /// Instanced geometry (pbrt-v4's `ObjectInstance`): each prototype's primitives are in
+    /// `primitives` once, behind their own BVH; instances place them by a transform.
+    pub prototypes: Vec<Prototype>,
+    pub instances: Vec<Instance>,
     bvh: Bvh,
+    instance_bvh: Bvh,
+}
+
+/// Primitives `first..first + len` of [`Scene::primitives`] in their own object space,
+/// with their BVH (leaf entries relative to `first`).
+#[derive(Clone, Debug)]
+pub struct Prototype {
+    pub first: u32,
+    pub len: u32,
+    bvh: Bvh,
+}
+
+/// A prototype placed in the world by an affine transform.
+#[derive(Clone, Copy, Debug)]
+pub struct Instance {
+    pub prototype: u32,
+    pub world_from_object: Mat4,
+    pub object_from_world: Mat4,
 }
 
 impl Scene {
@@ -356,21 +378,94 @@ impl Scene {
             filter: Filter::default(),
             sampler: PixelSampler::default(),
             uvs: Vec::new(),
+            prototypes: Vec::new(),
+            instances: Vec::new(),
             bvh,
+            instance_bvh: Bvh::build_boxes(&[]),
         }
     }
 
     /// Nearest hit.
     #[must_use]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.bvh.intersect(&self.primitives, ray, f32::INFINITY)
+        let hit = self.bvh.intersect(&self.primitives[..self.flat()], ray, f32::INFINITY);
+        if self.instances.is_empty() {
+            return hit;
+        }
+        self.intersect_instances(ray, hit.map_or(f32::INFINITY, |h| h.t), false).or(hit)
     }
 
-    /// The surface coordinates of a hit (for textures).
+    /// The primitives outside every prototype: `primitives[..flat]`.
+    fn flat(&self) -> usize {
+        self.prototypes.first().map_or(self.primitives.len(), |p| p.first as usize)
+    }
+
+    /// Makes primitives `flat..` the prototypes `(first, len)` and places `instances` of
+    /// them (the scene BVH is rebuilt over the rest).
+    pub fn set_instances(&mut self, prototypes: &[(u32, u32)], instances: Vec<Instance>) {
+        self.prototypes = prototypes
+            .iter()
+            .map(|&(first, len)| Prototype {
+                first,
+                len,
+                bvh: Bvh::build(&self.primitives[first as usize..(first + len) as usize]),
+            })
+            .collect();
+        self.bvh = Bvh::build(&self.primitives[..self.flat()]);
+        let boxes: Vec<Aabb> = instances
+            .iter()
+            .map(|i| {
+                let p = &self.prototypes[i.prototype as usize];
+                let b = self.primitives[p.first as usize..(p.first + p.len) as usize]
+                    .iter()
+                    .fold(Aabb::EMPTY, |b, q| b.union(q.bounds()));
+                b.transformed(&i.world_from_object)
+            })
+            .collect();
+        self.instance_bvh = Bvh::build_boxes(&boxes);
+        self.instances = instances;
+    }
+
+    /// The nearest (or with `any` the first) hit through an instance before `t_max`, in
+    /// world space: the ray moved into the prototype's space, its direction normalised
+    /// there (distances scale by its length), the hit moved back.
+    fn intersect_instances(&self, ray: &Ray, t_max: f32, any: bool) -> Option<Hit> {
+        self.instance_bvh.traverse_with(ray, t_max, any, |i, t_max| {
+            let inst = &self.instances[i as usize];
+            let proto = &self.prototypes[inst.prototype as usize];
+            let d = inst.object_from_world.transform_vector3(ray.d);
+            let scale = d.length();
+            if !(scale > 0.0 && scale.is_finite()) {
+                return None;
+            }
+            let local = Ray { o: inst.object_from_world.transform_point3(ray.o), d: d / scale };
+            let prims = &self.primitives[proto.first as usize..(proto.first + proto.len) as usize];
+            let first = proto.first;
+            let h = proto
+                .bvh
+                .traverse_with(&local, t_max * scale, any, |j, t| prims[j as usize].intersect(&local, t, first + j))?;
+            let normal = |n: Vec3| inst.object_from_world.transpose().transform_vector3(n).normalize_or(n);
+            Some(Hit {
+                t: h.t / scale,
+                p: inst.world_from_object.transform_point3(h.p),
+                ng: normal(h.ng),
+                ns: normal(h.ns),
+                instance: i,
+                ..h
+            })
+        })
+    }
+
+    /// The surface coordinates of a hit (for textures), in the prototype's space for an
+    /// instanced one.
     #[must_use]
     pub fn uv(&self, hit: &Hit) -> glam::Vec2 {
         let uv = self.uvs.get(hit.prim as usize).and_then(Option::as_ref);
-        crate::texture::surface_uv(&self.primitives[hit.prim as usize], hit, uv)
+        let local = match self.instances.get(hit.instance as usize) {
+            Some(inst) => Hit { p: inst.object_from_world.transform_point3(hit.p), ..*hit },
+            None => *hit,
+        };
+        crate::texture::surface_uv(&self.primitives[hit.prim as usize], &local, uv)
     }
 
     /// The material of primitive `prim`.
@@ -383,7 +478,8 @@ impl Scene {
     /// Whether the segment from `ray.o` to distance `t_max` is blocked.
     #[must_use]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        self.bvh.occluded(&self.primitives, ray, t_max)
+        self.bvh.occluded(&self.primitives[..self.flat()], ray, t_max)
+            || (!self.instances.is_empty() && self.intersect_instances(ray, t_max, true).is_some())
     }
 
     /// Rebuilds every conductor, coated bases included (the command line's `--model` /

@@ -116,32 +116,43 @@ fn undefined_textures_and_instances_fail_with_their_line() {
 }
 
 /// An instanced mesh equals the same mesh copied with the instance's transform applied
-/// after the definition's.
+/// after the definition's: every ray hits both at the same distance, point and normal.
+/// The definition is stored once (its own BVH), however many instances place it.
 #[test]
 fn an_instance_equals_the_copied_mesh() {
     let mesh = r#"Shape "trianglemesh" "point3 P" [0 0 0 1 0 0 0 1 0] "integer indices" [0 1 2]
 Shape "sphere" "float radius" 0.25"#;
     let instanced = parse(&format!(
-        "WorldBegin\nObjectBegin \"m\"\nScale 2 2 2\n{mesh}\nObjectEnd\nAttributeBegin\nTranslate 1 2 3\nObjectInstance \"m\"\nAttributeEnd\nObjectInstance \"m\"\n"
+        "WorldBegin\nObjectBegin \"m\"\nScale 2 2 2\n{mesh}\nObjectEnd\nAttributeBegin\nTranslate 1 2 3\nRotate 30 0 0 1\nObjectInstance \"m\"\nAttributeEnd\nObjectInstance \"m\"\n"
     ));
     let copied = parse(&format!(
-        "WorldBegin\nAttributeBegin\nTranslate 1 2 3\nScale 2 2 2\n{mesh}\nAttributeEnd\nAttributeBegin\nScale 2 2 2\n{mesh}\nAttributeEnd\n"
+        "WorldBegin\nAttributeBegin\nTranslate 1 2 3\nRotate 30 0 0 1\nScale 2 2 2\n{mesh}\nAttributeEnd\nAttributeBegin\nScale 2 2 2\n{mesh}\nAttributeEnd\n"
     ));
-    let close = |a: &Primitive, b: &Primitive| match (a, b) {
-        (Primitive::Triangle { p: pa, .. }, Primitive::Triangle { p: pb, .. }) => {
-            pa.iter().zip(pb).all(|(x, y)| (*x - *y).length() < 1e-5)
+    let (a, b) = (&instanced.scene, &copied.scene);
+    assert_eq!((a.primitives.len(), a.instances.len(), a.prototypes.len()), (2, 2, 1));
+    assert_eq!(b.primitives.len(), 4);
+    let mut rng = multibounce::sampling::stream(3, 0);
+    let mut u = || multibounce::sampling::uniform(&mut rng);
+    let mut hits = 0;
+    for _ in 0..20_000 {
+        let o = Vec3::new(u() * 8.0 - 2.0, u() * 8.0 - 2.0, 8.0);
+        let target = Vec3::new(u() * 5.0 - 1.0, u() * 5.0 - 1.0, u() * 5.0);
+        let ray = multibounce_render::geometry::Ray { o, d: (target - o).normalize() };
+        match (a.intersect(&ray), b.intersect(&ray)) {
+            (Some(x), Some(y)) => {
+                assert!((x.t - y.t).abs() < 1e-4 * y.t, "{} against {}", x.t, y.t);
+                assert!((x.p - y.p).length() < 1e-3 && x.ng.dot(y.ng) > 0.9999, "{x:?} against {y:?}");
+                // Triangles: the same surface coordinates. (A sphere's uv is pbrt's, in its
+                // object space: the instance keeps the rotation a copy would lose.)
+                assert!(x.bary.distance(y.bary) < 1e-3, "{x:?} against {y:?}");
+                hits += 1;
+            }
+            (None, None) => {}
+            (x, y) => panic!("instanced {x:?} against copied {y:?}"),
         }
-        (Primitive::Sphere { center: ca, radius: ra }, Primitive::Sphere { center: cb, radius: rb }) => {
-            (*ca - *cb).length() < 1e-5 && (ra - rb).abs() < 1e-5
-        }
-        _ => false,
-    };
-    let (a, b) = (&instanced.scene.primitives, &copied.scene.primitives);
-    assert_eq!(a.len(), 4);
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(b) {
-        assert!(close(x, y), "{x:?} against {y:?}");
+        assert_eq!(a.occluded(&ray, 1e30), b.occluded(&ray, 1e30));
     }
+    assert!(hits > 500, "{hits}");
 }
 
 /// A gzipped PLY (`.ply.gz`, as pbrt-v4's official scenes ship them) gives the same mesh

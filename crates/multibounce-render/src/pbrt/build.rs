@@ -220,11 +220,8 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
     let g = float_or_texture(p, "g", 0.0, ctx, st)? as f32;
     let max_depth = p.int("maxdepth", 10, ctx)?;
     let samples = p.int("nsamples", 1, ctx)?;
-    if !(thickness.is_finite() && thickness >= 0.0)
-        || !(g > -1.0 && g < 1.0)
-        || !(1..=1000).contains(&max_depth)
-        || !(1..=1000).contains(&samples)
-    {
+    let valid = thickness.is_finite() && thickness >= 0.0 && g > -1.0 && g < 1.0;
+    if !valid || !(1..=1000).contains(&max_depth) || !(1..=1000).contains(&samples) {
         return Err(ctx.err(line, format!("{kind}: thickness {thickness} (>= 0), g {g} (in (-1, 1)), maxdepth {max_depth} and nsamples {samples} (1 to 1000)")));
     }
     let layered = Layered {
@@ -656,6 +653,7 @@ pub(super) fn directive_do(
             let Some((name, def)) = st.defining.take() else {
                 return Err(ctx.err(line, "ObjectEnd without ObjectBegin".into()));
             };
+            st.prototype_of.remove(&name); // a redefinition makes a new prototype
             st.object_defs.insert(name, def);
             if let Some(a) = st.stack.pop() {
                 st.attrs = a;
@@ -666,13 +664,36 @@ pub(super) fn directive_do(
                 return Err(ctx.err(line, format!("ObjectInstance \"{kind_s}\" was never defined")));
             };
             // The instance's transform applies on top of the definition's (pbrt-v4's
-            // renderFromInstance); the copies are flattened into the scene's BVH.
+            // renderFromInstance). The definition is stored once, behind its own BVH, and
+            // the instance places it; one with emitters (which pbrt-v4 refuses) or with a
+            // singular transform is copied into the scene instead.
             let m = st.attrs.ctm;
-            let prims: Vec<Primitive> = def.prims.iter().map(|q| transform_prim(q, m)).collect();
-            let (objects, uvs) = (def.objects.clone(), def.uvs.clone());
-            st.prims.extend(prims);
-            st.objects.extend(objects);
-            st.uvs.extend(uvs);
+            let emits = def.objects.iter().any(|o| o.emission.is_some());
+            if emits || !(m.determinant().abs() > 1e-12) || def.prims.is_empty() {
+                let prims: Vec<Primitive> = def.prims.iter().map(|q| transform_prim(q, m)).collect();
+                let (objects, uvs) = (def.objects.clone(), def.uvs.clone());
+                st.uvs.resize(st.prims.len(), None);
+                st.prims.extend(prims);
+                st.objects.extend(objects);
+                st.uvs.extend(uvs);
+            } else {
+                let proto = match st.prototype_of.get(kind_s) {
+                    Some(&p) => p,
+                    None => {
+                        let (first, len) = (st.proto_prims.len() as u32, def.prims.len() as u32);
+                        let (prims, objects, mut uvs) = (def.prims.clone(), def.objects.clone(), def.uvs.clone());
+                        uvs.resize(prims.len(), None);
+                        st.proto_prims.extend(prims);
+                        st.proto_objects.extend(objects);
+                        st.proto_uvs.extend(uvs);
+                        st.prototypes.push((first, len));
+                        let id = st.prototypes.len() as u32 - 1;
+                        st.prototype_of.insert(kind_s.to_string(), id);
+                        id
+                    }
+                };
+                st.instances.push((proto, m));
+            }
         }
         "MakeNamedMedium" | "MediumInterface" => {
             warn_once(st, "media", format!("{}:{line}: participating media are not rendered; {d} ignored", ctx.file));

@@ -13,8 +13,9 @@
 //! on a conductor's or rough dielectric's roughness (the model built at each hit);
 //! elsewhere (lights, a compensation model's roughness) a texture stands for one value:
 //! exact for a `constant`, its mean otherwise. Spectra become values at 650/550/450 nm (`params::named_spectrum`,
-//! `sampled_spectrum`, `blackbody_rgb`). `ObjectInstance` copies the definition's
-//! primitives with the instance transform applied after the definition's.
+//! `sampled_spectrum`, `blackbody_rgb`). `ObjectInstance` places the definition (stored
+//! once, as a prototype with its own BVH) by the instance transform applied after the
+//! definition's; a definition with emitters is copied instead.
 
 mod build;
 mod lexer;
@@ -130,6 +131,15 @@ struct State {
     /// Instances defined so far, and the one being defined.
     object_defs: HashMap<String, ObjectDef>,
     defining: Option<(String, ObjectDef)>,
+    /// Instanced definitions: their primitives (once each), objects and uvs, the
+    /// `(first, len)` of each in those lists, a definition's prototype by name, and the
+    /// instances (prototype, world from object).
+    proto_prims: Vec<Primitive>,
+    proto_objects: Vec<Object>,
+    proto_uvs: Vec<Option<[glam::Vec2; 3]>>,
+    prototypes: Vec<(u32, u32)>,
+    prototype_of: HashMap<String, u32>,
+    instances: Vec<(u32, Mat4)>,
     /// Features already warned about once (media, motion).
     warned: std::collections::HashSet<&'static str>,
     attrs: Attributes,
@@ -193,6 +203,12 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         coordinate_systems: HashMap::new(),
         end_time_only: false,
         object_defs: HashMap::new(),
+        proto_prims: Vec::new(),
+        proto_objects: Vec::new(),
+        proto_uvs: Vec::new(),
+        prototypes: Vec::new(),
+        prototype_of: HashMap::new(),
+        instances: Vec::new(),
         defining: None,
         warned: std::collections::HashSet::new(),
         attrs: Attributes { ctm: Mat4::IDENTITY, material: 0, area_light: None, reverse: false },
@@ -220,6 +236,12 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         st.warnings.push(format!("{file}: no Camera directive; using a 90-degree perspective camera at the origin"));
     }
     let camera = Camera { world_from_camera: st.camera_from_world.inverse(), fov: st.fov };
+    // Instanced prototypes follow the scene's own primitives.
+    let flat = st.prims.len() as u32;
+    st.prims.append(&mut st.proto_prims);
+    st.objects.append(&mut st.proto_objects);
+    st.uvs.resize(flat as usize, None);
+    st.uvs.append(&mut st.proto_uvs);
     let mut scene = Scene::new(
         camera,
         st.resolution,
@@ -231,6 +253,19 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         st.lights,
         st.environment,
     );
+    if !st.instances.is_empty() {
+        let prototypes: Vec<(u32, u32)> = st.prototypes.iter().map(|&(first, len)| (flat + first, len)).collect();
+        let instances = st
+            .instances
+            .iter()
+            .map(|&(prototype, m)| crate::scene::Instance {
+                prototype,
+                world_from_object: m,
+                object_from_world: m.inverse(),
+            })
+            .collect();
+        scene.set_instances(&prototypes, instances);
+    }
     scene.filename = st.filename;
     if st.uvs.iter().any(Option::is_some) {
         scene.uvs = st.uvs;
