@@ -125,6 +125,14 @@ pub fn run(a: CheckArgs) -> Result<(), String> {
         let alpha = if is_r { r[alpha_col] * r[alpha_col] } else { r[alpha_col] } as f32;
         let mu = mu_col.map_or(1.0, |c| r[c]) as f32;
         let f0 = f0_col.map_or(1.0, |c| r[c]) as f32;
+        if !r[value_col].is_finite() {
+            return Err(format!(
+                "{}, row {}: the value {} is not a finite number",
+                a.table.display(),
+                i + 1,
+                r[value_col]
+            ));
+        }
         if !(1e-4..=4.0).contains(&alpha) && alpha != 0.0 || !(0.0..=1.0).contains(&mu) || !(0.0..=1.0).contains(&f0) {
             return Err(format!(
                 "{}, row {}: alpha {alpha}, mu {mu}, f0 {f0} outside alpha in [0, 4], mu and f0 in [0, 1]",

@@ -101,6 +101,13 @@ fn check_compensation_finds_the_wrong_entry() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("no 'alpha' or 'roughness' column"), "{err}");
+    std::fs::write(&table, "alpha,mu,E\n0.5,0.5,nan\n").unwrap();
+    let out = multibounce(&["check-compensation", table.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not a finite number"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::write(&table, "alpha,mu,E\n0.5,abc,0.9\n").unwrap();
     let out = multibounce(&["check-compensation", table.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"), "{}", String::from_utf8_lossy(&out.stderr));

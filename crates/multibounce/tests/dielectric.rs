@@ -312,3 +312,128 @@ fn dielectric_fresnel_is_for_single_and_heitz2016() {
     assert!(Fresnel::dielectric(1.0).is_err() && Fresnel::dielectric(f32::NAN).is_err());
     assert_eq!("dielectric:1.5".parse::<Fresnel>().unwrap(), Fresnel::Dielectric { eta: 1.5 });
 }
+
+/// One collision of the depth Monte Carlo below: the new travel direction in the frame of
+/// the side it continues on, and whether it crossed. The frame of a side is the world's
+/// point-reflected on the lower side, so that "up" is always away into that side's medium.
+fn depth_mc_scatter(mf: &Microfacet, d: Vec3, e: f32, u: [f32; 3]) -> Option<(Vec3, bool)> {
+    let i = -d;
+    let m = mf.sample_visible(i, u[0], u[1]);
+    let c = i.dot(m);
+    if !(c > 0.0) {
+        return None;
+    }
+    let (r, cos_t) = multibounce::materials::dielectric_fresnel(c.min(1.0), 1.0 / e);
+    if u[2] < r {
+        return Some(((d + 2.0 * c * m).normalize(), false));
+    }
+    // Snell: the transmitted direction, then the other side's frame (point reflection).
+    let n = 1.0 / e;
+    let t = (-n * i + (n * c - cos_t) * m).normalize();
+    Some((-t, true))
+}
+
+/// The first two orders of the dielectric walk by an independent estimator: heights drawn
+/// uniformly in `u = C1(h)` (and `1 - u` on the lower side) and weighted by the flight
+/// densities written out in those variables (`|L| (w'/w)^|L| / w'` downwards, `L (w/w')^L
+/// / w'` upwards, escape `w^L`), instead of the walk's exponential flights in optical
+/// depth and its depth map between the sides. Returns (R1, T1, R2, T2) and their standard
+/// errors.
+fn depth_mc_orders(mf: &Microfacet, eta: f32, wi: Vec3, n: u64, seed: u64) -> ([f64; 4], [f64; 4]) {
+    let mut rng = stream(seed, 0);
+    let (mut s, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
+    let below0 = wi.z < 0.0;
+    for _ in 0..n {
+        let mut u = || uniform(&mut rng);
+        let mut x = [0.0f64; 4];
+        // The first collision below the top of the side the light comes from.
+        let (flip0, e0) = if below0 { (-1.0, 1.0 / eta) } else { (1.0, eta) };
+        let d0 = -(flip0 * wi);
+        let l0 = mf.lambda(d0).abs();
+        let w1 = u().max(1e-12);
+        let weight1 = f64::from(l0 * w1.powf(l0 - 1.0));
+        if let Some((d1, crossed1)) = depth_mc_scatter(mf, d0, e0, [u(), u(), u()]) {
+            let e1 = if crossed1 { 1.0 / e0 } else { e0 };
+            // w on the side the walk is on: u above, 1 - u below (the same height).
+            let w1s = if crossed1 { 1.0 - w1 } else { w1 };
+            let lambda1 = mf.lambda(d1);
+            let side1 = usize::from(crossed1) * 2; // 0: reflection so far, 2: transmission
+            if d1.z > 0.0 {
+                // Order 1 leaves now with probability w^L.
+                x[side1 / 2] += weight1 * f64::from(w1s.max(0.0).powf(lambda1));
+            }
+            // The second collision: upwards in (w, 1), drawn with density 1 / (w' ln(1/w));
+            // downwards in (0, w), drawn uniformly.
+            let (w2, weight2) = if d1.z > 0.0 {
+                let w = w1s.max(1e-12);
+                let w2 = w.powf(1.0 - u());
+                (w2, f64::from(lambda1 * (w / w2).powf(lambda1) * (-w.ln())))
+            } else {
+                let w2 = (u() * w1s).max(1e-12);
+                let l = lambda1.abs();
+                (w2, f64::from(w1s * l * (w2 / w1s).powf(l) / w2))
+            };
+            if let Some((d2, crossed2)) = depth_mc_scatter(mf, d1, e1, [u(), u(), u()]) {
+                if d2.z > 0.0 {
+                    let w2s = if crossed2 { 1.0 - w2 } else { w2 };
+                    let transmitted = crossed1 != crossed2;
+                    let escape = f64::from(w2s.max(0.0).powf(mf.lambda(d2)));
+                    x[2 + usize::from(transmitted)] += weight1 * weight2 * escape;
+                }
+            }
+        }
+        for k in 0..4 {
+            s[k] += x[k];
+            s2[k] += x[k] * x[k];
+        }
+    }
+    let mean = s.map(|v| v / n as f64);
+    let se = std::array::from_fn(|k| ((s2[k] / n as f64 - mean[k] * mean[k]).max(0.0) / n as f64).sqrt());
+    (mean, se)
+}
+
+/// The walk's first two orders of reflection and transmission equal the depth Monte
+/// Carlo's (independent flights and depth maps), from outside and from inside (total
+/// internal reflection), for GGX and Beckmann.
+#[test]
+fn the_walks_first_two_orders_match_an_independent_depth_monte_carlo() {
+    for (d, alpha, eta, wi) in [
+        (Distribution::Ggx, 0.5f32, 1.5f32, dir(40.0, 0.0)),
+        (Distribution::Ggx, 1.0, 1.5, dir(70.0, 0.0)),
+        (Distribution::Beckmann, 0.6, 1.33, dir(20.0, 0.0)),
+        (Distribution::Ggx, 0.5, 1.5, -dir(50.0, 0.0)),
+    ] {
+        let mf = Microfacet::isotropic(d, alpha).unwrap();
+        let (reference, se_ref) = depth_mc_orders(&mf, eta, wi, 2_000_000, 3);
+        let walk = build(
+            ModelKind::Heitz2016,
+            Params::new(mf, Fresnel::Dielectric { eta }).with_max_bounces(64).unwrap(),
+            Options::default(),
+        )
+        .unwrap();
+        let mut rng = stream(4, 0);
+        let n = 1_000_000u64;
+        let mut counts = [0u64; 4];
+        for _ in 0..n {
+            let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
+            if let Some(s) = walk.sample_with(wi, u, TransportMode::Importance, &mut rng) {
+                let transmitted = (s.wo.z > 0.0) != (wi.z > 0.0);
+                if s.bounces <= 2 {
+                    counts[2 * (s.bounces as usize - 1) + usize::from(transmitted)] += 1;
+                }
+            }
+        }
+        for k in 0..4 {
+            let p = counts[k] as f64 / n as f64;
+            let se = (p * (1.0 - p) / n as f64).sqrt();
+            let tol = 5.0 * se.hypot(se_ref[k]) + 1e-4;
+            assert!(
+                (p - reference[k]).abs() <= tol,
+                "{d:?} alpha {alpha} eta {eta} wi {wi}: {} walk {p:.5} +- {se:.1e}, depth MC {:.5} +- {:.1e}",
+                ["R1", "T1", "R2", "T2"][k],
+                reference[k],
+                se_ref[k]
+            );
+        }
+    }
+}
