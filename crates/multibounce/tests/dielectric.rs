@@ -373,13 +373,13 @@ fn depth_mc_orders(mf: &Microfacet, eta: f32, wi: Vec3, n: u64, seed: u64) -> ([
                 let l = lambda1.abs();
                 (w2, f64::from(w1s * l * (w2 / w1s).powf(l) / w2))
             };
-            if let Some((d2, crossed2)) = depth_mc_scatter(mf, d1, e1, [u(), u(), u()]) {
-                if d2.z > 0.0 {
-                    let w2s = if crossed2 { 1.0 - w2 } else { w2 };
-                    let transmitted = crossed1 != crossed2;
-                    let escape = f64::from(w2s.max(0.0).powf(mf.lambda(d2)));
-                    x[2 + usize::from(transmitted)] += weight1 * weight2 * escape;
-                }
+            if let Some((d2, crossed2)) = depth_mc_scatter(mf, d1, e1, [u(), u(), u()])
+                && d2.z > 0.0
+            {
+                let w2s = if crossed2 { 1.0 - w2 } else { w2 };
+                let transmitted = crossed1 != crossed2;
+                let escape = f64::from(w2s.max(0.0).powf(mf.lambda(d2)));
+                x[2 + usize::from(transmitted)] += weight1 * weight2 * escape;
             }
         }
         for k in 0..4 {
