@@ -54,7 +54,7 @@ impl QuantityArg {
 #[derive(clap::Args, Debug)]
 pub struct CheckArgs {
     /// The engine's table: a CSV whose header row names the columns (mu, alpha or
-    /// roughness, optionally f0, and the value); see `--help` of the command.
+    /// roughness (= sqrt alpha), optionally f0, and the value column); `#` lines are skipped.
     table: PathBuf,
     /// What the table holds (default: from the value column's name).
     #[arg(long, value_enum)]

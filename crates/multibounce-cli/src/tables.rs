@@ -26,7 +26,7 @@ pub struct TablesArgs {
     /// Write the ground-truth tables of the exact multiple-bounce model into this folder
     /// instead: albedo (single, total), its average, E_ms over Schlick F0 and per metal,
     /// rough dielectrics (entering, leaving) and the multiple-scattering lobe, GGX and
-    /// Beckmann, each entry with its estimated error. About 10 minutes on 2 cores.
+    /// Beckmann, each entry with its estimated error. About 5 minutes on 2 cores.
     #[arg(long, value_name = "DIR", conflicts_with = "out")]
     export: Option<PathBuf>,
     /// File formats of --export (comma-separated): npy (+ .stderr.npy + .json), csv, exr,
