@@ -177,7 +177,8 @@ pub fn build_named(
 
 /// A model held by value: what a renderer builds at each shading point, without
 /// allocation, when a parameter varies over the surface (a roughness map). Every model but
-/// the two compensation models (whose tables make them large) has one.
+/// the table-driven models (kulla-conty, turquin, tabulated: their tables make them large)
+/// has one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Model {
     Cui2023(Cui2023),
