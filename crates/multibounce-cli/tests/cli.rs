@@ -277,6 +277,10 @@ fn example_scene_file_renders_and_diff_compares() {
     for k in ["wall_seconds", "spp", "samples_per_second", "brdf_time_share"] {
         assert!(stats.get(k).is_some(), "stats lack {k}");
     }
+    // One camera ray per sample; the scene has lights, so paths continue and cast shadow rays.
+    let rays = &stats["rays_per_second"];
+    assert_eq!(rays["camera"].as_f64(), stats["samples_per_second"].as_f64(), "{stats}");
+    assert!(rays["continuation"].as_f64().unwrap() > 0.0 && rays["shadow"].as_f64().unwrap() > 0.0, "{stats}");
     let d = Command::new(env!("CARGO_BIN_EXE_multibounce"))
         .args(["diff", "a.pfm", "b.pfm", "--json", "--out", "heat.png"])
         .current_dir(&dir)

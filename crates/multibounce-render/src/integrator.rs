@@ -88,6 +88,9 @@ pub struct Stats {
     /// Estimated share of the rendering time spent inside BRDF eval/sample/pdf (one call
     /// in 16 is timed and scaled).
     pub brdf_time_share: f64,
+    /// Rays traced per second of wall time: camera rays (one per sample), continuation
+    /// rays of the paths, and shadow rays of next-event estimation.
+    pub rays_per_second: [f64; 3],
     pub threads: usize,
     /// Whether the render stopped early (interrupted) before its target.
     pub partial: bool,
@@ -111,7 +114,7 @@ pub fn render_into(
     stop: &AtomicBool,
 ) -> Stats {
     let start = Instant::now();
-    let brdf_nanos = AtomicU64::new(0);
+    let (brdf_nanos, secondary, shadow) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let first = acc.passes;
     let width = scene.width as usize;
     let mut partial = false;
@@ -129,16 +132,18 @@ pub fn render_into(
         let pass = acc.passes;
         acc.sum.par_chunks_mut(width).zip(acc.sum_sq.par_chunks_mut(width)).enumerate().for_each(
             |(y, (row, row_sq))| {
-                let mut timed = 0u64;
+                let mut work = Work::default();
                 for x in 0..width {
                     let pixel = (y * width + x) as u64;
-                    let l = sample_pixel(scene, settings, pixel, x as u32, y as u32, pass, &mut timed);
+                    let l = sample_pixel(scene, settings, pixel, x as u32, y as u32, pass, &mut work);
                     let l = if l.is_finite() { l } else { Rgb::ZERO };
                     row[x] += l.as_dvec3();
                     let lum = luminance(l) as f64;
                     row_sq[x] += lum * lum;
                 }
-                brdf_nanos.fetch_add(timed, Ordering::Relaxed);
+                brdf_nanos.fetch_add(work.brdf_nanos, Ordering::Relaxed);
+                secondary.fetch_add(work.secondary, Ordering::Relaxed);
+                shadow.fetch_add(work.shadow, Ordering::Relaxed);
             },
         );
         acc.passes += 1;
@@ -153,6 +158,8 @@ pub fn render_into(
         samples_per_second: done / wall.max(1e-9),
         brdf_time_share: (brdf_nanos.load(Ordering::Relaxed) as f64 * 1e-9 / (wall * threads as f64).max(1e-9))
             .min(1.0),
+        rays_per_second: [done, secondary.load(Ordering::Relaxed) as f64, shadow.load(Ordering::Relaxed) as f64]
+            .map(|n| n / wall.max(1e-9)),
         threads,
         partial,
     }
@@ -193,14 +200,23 @@ fn mis(a: f32, b: f32) -> f32 {
     if a + b > 0.0 { a / (a + b) } else { 0.0 }
 }
 
-/// Times one BSDF call in 16 (scaled by 16) into `timed`.
+/// What one worker's paths did: BSDF time (sampled), and the rays traced after the
+/// camera rays (continuations) and for next-event estimation (shadow rays).
+#[derive(Clone, Copy, Debug, Default)]
+struct Work {
+    brdf_nanos: u64,
+    secondary: u64,
+    shadow: u64,
+}
+
+/// Times one BSDF call in 16 (scaled by 16) into `work`.
 #[inline]
-fn timed_call<T>(counter: &mut u32, timed: &mut u64, f: impl FnOnce() -> T) -> T {
+fn timed_call<T>(counter: &mut u32, work: &mut Work, f: impl FnOnce() -> T) -> T {
     *counter += 1;
     if counter.is_multiple_of(16) {
         let t = Instant::now();
         let r = f();
-        *timed += 16 * t.elapsed().as_nanos() as u64;
+        work.brdf_nanos += 16 * t.elapsed().as_nanos() as u64;
         r
     } else {
         f()
@@ -236,7 +252,7 @@ fn sample_ld(
     smp: &mut PathSamples,
     bsdf_rng: &mut Stream,
     calls: &mut u32,
-    timed: &mut u64,
+    work: &mut Work,
 ) -> Rgb {
     let n = scene.lights.len();
     let li = ((smp.get1d() * n as f32) as usize).min(n - 1);
@@ -250,8 +266,12 @@ fn sample_ld(
     if !(transmits || (l.z > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
-    let (f, bsdf_pdf) = timed_call(calls, timed, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
-    if f.max_element() <= 0.0 || scene.occluded(&Ray { o: v.origin(ls.dir), d: ls.dir }, ls.dist) {
+    let (f, bsdf_pdf) = timed_call(calls, work, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
+    if f.max_element() <= 0.0 {
+        return Rgb::ZERO;
+    }
+    work.shadow += 1;
+    if scene.occluded(&Ray { o: v.origin(ls.dir), d: ls.dir }, ls.dist) {
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
@@ -260,7 +280,7 @@ fn sample_ld(
 
 /// One path through pixel `(x, y)`, pass `pass`: its radiance times the filter sample's
 /// weight.
-fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, pass: u32, timed: &mut u64) -> Rgb {
+fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, pass: u32, work: &mut Work) -> Rgb {
     let pass_seed = s.seed ^ splitmix(pass as u64);
     let mut rng = stream(pass_seed, pixel);
     // The low-discrepancy points of a pixel run over its passes: their seed has no pass.
@@ -268,7 +288,7 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     let (offset, weight) = scene.filter.sample(smp.get2d());
     let (fx, fy) = (x as f32 + 0.5 + offset.x, y as f32 + 0.5 + offset.y);
     let radiance =
-        trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, timed);
+        trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, work);
     radiance.max(Rgb::ZERO) * weight
 }
 
@@ -283,7 +303,7 @@ fn trace(
     pass_seed: u64,
     mut ray: Ray,
     smp: &mut PathSamples,
-    timed: &mut u64,
+    work: &mut Work,
 ) -> Rgb {
     let mut beta = Rgb::ONE;
     let mut radiance = Rgb::ZERO;
@@ -299,6 +319,7 @@ fn trace(
     // as pbrt-v4's PathIntegrator does: without it the BSDF-sampling share of the lights
     // at the last bounce is lost.
     for depth in 0..=max_depth {
+        work.secondary += u64::from(depth > 0);
         let Some(hit) = scene.intersect(&ray) else {
             if let Some(env) = &scene.environment {
                 let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
@@ -328,11 +349,11 @@ fn trace(
         let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut calls, timed);
+            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut calls, work);
         }
         let uc = smp.get1d();
         let u = SampleValues { uc, u: smp.get2d() };
-        let Some(bs) = timed_call(&mut calls, timed, || bsdf.sample(view, u, &mut bsdf_rng)) else {
+        let Some(bs) = timed_call(&mut calls, work, || bsdf.sample(view, u, &mut bsdf_rng)) else {
             break;
         };
         let dir = frame.to_world(bs.wo);
