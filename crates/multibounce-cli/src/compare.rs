@@ -231,13 +231,7 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
     println!(
         "\nLobe shape against cui2023: total-variation distance of the normalised lobes f cos (0 = same shape, 1 = disjoint), over {SHAPE_MU} x {SHAPE_PHI} bins of equal projected solid angle, {n} directions per bin; whole lobe / multiple-scattering part (orders >= 2; for the compensation models their lobe minus single scattering), and the relative error of the energy of each part:\n"
     );
-    let mut header = String::from("| model |");
-    let mut rule = String::from("|---|");
-    for (name, ..) in &configs {
-        header += &format!(" {name}: TV whole / ms; energy whole / ms |");
-        rule += "---|";
-    }
-    println!("{header}\n{rule}");
+    table_header(configs.iter().map(|c| c.0), "TV whole / ms; energy whole / ms");
     let mut refs = Vec::new();
     for (c, (_, params, theta)) in configs.iter().enumerate() {
         let wi = multibounce::direction_deg(*theta, 0.0);
@@ -304,13 +298,7 @@ fn dielectric_table(a: &CompareArgs, n: u64) -> Result<(), String> {
     println!(
         "\nRough glass against the walk heitz2016 (GGX, light arriving along wi): reflected and transmitted energy, and the total-variation distance of each lobe's shape (same bins, both hemispheres):\n"
     );
-    let mut header = String::from("| model |");
-    let mut rule = String::from("|---|");
-    for (name, ..) in &configs {
-        header += &format!(" {name}: R / T energy; TV R / T |");
-        rule += "---|";
-    }
-    println!("{header}\n{rule}");
+    table_header(configs.iter().map(|c| c.0), "R / T energy; TV R / T");
     let mut rows: Vec<(String, Vec<String>)> = Vec::new();
     let mut refs = Vec::new();
     for (c, (_, eta, alpha, theta)) in configs.iter().enumerate() {
@@ -355,6 +343,16 @@ fn dielectric_table(a: &CompareArgs, n: u64) -> Result<(), String> {
         println!("| {label} |{}", cells.concat());
     }
     Ok(())
+}
+
+/// Prints the header of a Markdown table with a column per configuration.
+fn table_header<'a>(names: impl Iterator<Item = &'a str>, what: &str) {
+    let (mut header, mut rule) = (String::from("| model |"), String::from("|---|"));
+    for name in names {
+        header += &format!(" {name}: {what} |");
+        rule += "---|";
+    }
+    println!("{header}\n{rule}");
 }
 
 /// Relative difference of the sums of two bin lists.

@@ -216,16 +216,13 @@ fn write_exr(path: &Path, t: &Table) -> Result<(), String> {
         text(k, v.clone());
     }
     let layer = Layer::new((width, height), attributes, Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
-    let tmp = path.with_extension("exr.partial");
-    let result =
-        Image::from_layer(layer).write().to_file(&tmp).map_err(|e| format!("cannot write {}: {e}", path.display()));
-    match result {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display())),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    // Encoded in memory, then written by the one atomic write.
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+    multibounce_render::image_io::atomic_write(path, &bytes.into_inner())
 }
 
 /// Reads back an EXR written by [`write()`] with [`Format::Exr`] into `like`'s layout.

@@ -37,6 +37,33 @@ fn interior(scene: &Scene) -> Vec<usize> {
         .collect()
 }
 
+/// A sphere scene file in a white furnace of 1, rendered at 64 spp: the mean luminance of
+/// the pixels wholly on the sphere, and its standard error from the per-pixel variances.
+fn furnace_interior(text: &str, seed: u64) -> (f64, f64) {
+    let loaded = pbrt::parse(text, "t.pbrt", Path::new(".")).unwrap();
+    assert!(
+        loaded.warnings.iter().all(|w| !w.contains("smooth") && !w.contains("not supported")),
+        "{:?}",
+        loaded.warnings
+    );
+    let scene = loaded.scene;
+    let pixels = interior(&scene);
+    assert!(pixels.len() > 100);
+    let settings = RenderSettings { spp: 64, time: None, seed, max_depth: 100 };
+    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let (img, var) = (acc.image(), acc.variance());
+    let n = pixels.len() as f64;
+    let mean = pixels.iter().map(|&i| f64::from(multibounce_render::luminance(img[i]))).sum::<f64>() / n;
+    (mean, (pixels.iter().map(|&i| var[i]).sum::<f64>() / (n * n)).sqrt())
+}
+
+/// The furnace scene around `material` (a pbrt-v4 Material directive's arguments).
+fn furnace_text(material: &str) -> String {
+    format!(
+        "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\nFilm \"rgb\" \"integer xresolution\" 24 \"integer yresolution\" 24\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [1 1 1]\nMaterial {material}\nShape \"sphere\" \"float radius\" 1\n"
+    )
+}
+
 #[test]
 fn furnace_sphere_vanishes_for_cui2023_and_is_darker_for_single() {
     for alpha in [0.3f32, 1.0] {
@@ -216,21 +243,12 @@ fn image_files_round_trip() {
 #[test]
 fn a_rough_glass_sphere_vanishes_in_a_white_furnace_with_the_walk() {
     for (model, vanishes) in [("heitz2016", true), ("single", false)] {
-        let text = format!(
-            "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\nFilm \"rgb\" \"integer xresolution\" 24 \"integer yresolution\" 24\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [1 1 1]\nMaterial \"dielectric\" \"float eta\" 1.5 \"float roughness\" 0.5 \"bool remaproughness\" false \"string multibounce\" \"{model}\"\nShape \"sphere\" \"float radius\" 1\n"
+        let (mean, se) = furnace_interior(
+            &furnace_text(&format!(
+                "\"dielectric\" \"float eta\" 1.5 \"float roughness\" 0.5 \"bool remaproughness\" false \"string multibounce\" \"{model}\""
+            )),
+            5,
         );
-        let loaded = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap();
-        assert!(loaded.warnings.iter().all(|w| !w.contains("smooth")), "{:?}", loaded.warnings);
-        let scene = loaded.scene;
-        let pixels = interior(&scene);
-        assert!(pixels.len() > 100);
-        let settings = RenderSettings { spp: 64, time: None, seed: 5, max_depth: 100 };
-        let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
-        let img = acc.image();
-        let var = acc.variance();
-        let n = pixels.len() as f64;
-        let mean = pixels.iter().map(|&i| f64::from(multibounce_render::luminance(img[i]))).sum::<f64>() / n;
-        let se = (pixels.iter().map(|&i| var[i]).sum::<f64>() / (n * n)).sqrt();
         if vanishes {
             assert!((mean - 1.0).abs() < 5.0 * se + 2e-3, "{model}: glass sphere {mean} +- {se} in a furnace of 1");
         } else {
@@ -262,20 +280,10 @@ fn coated_spheres_over_lossless_bases_vanish_in_a_white_furnace() {
         ),
     ];
     for (material, vanishes) in cases {
-        let text = format!(
-            "LookAt 0 -4 0  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" 30\nFilm \"rgb\" \"integer xresolution\" 24 \"integer yresolution\" 24\nPixelFilter \"box\"\nWorldBegin\nLightSource \"infinite\" \"rgb L\" [1 1 1]\nMaterial {material} \"integer maxdepth\" 200\nShape \"sphere\" \"float radius\" 1\n"
-        );
-        let loaded = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap();
-        assert!(loaded.warnings.iter().all(|w| !w.contains("not supported")), "{:?}", loaded.warnings);
-        assert!(loaded.scene.materials.iter().any(|m| matches!(m, multibounce_render::Material::Coated(_))));
-        let scene = loaded.scene;
-        let pixels = interior(&scene);
-        let settings = RenderSettings { spp: 64, time: None, seed: 6, max_depth: 100 };
-        let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
-        let (img, var) = (acc.image(), acc.variance());
-        let n = pixels.len() as f64;
-        let mean = pixels.iter().map(|&i| f64::from(multibounce_render::luminance(img[i]))).sum::<f64>() / n;
-        let se = (pixels.iter().map(|&i| var[i]).sum::<f64>() / (n * n)).sqrt();
+        let text = furnace_text(&format!("{material} \"integer maxdepth\" 200"));
+        let coated = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap().scene;
+        assert!(coated.materials.iter().any(|m| matches!(m, multibounce_render::Material::Coated(_))));
+        let (mean, se) = furnace_interior(&text, 6);
         if vanishes {
             assert!((mean - 1.0).abs() < 5.0 * se + 2e-3, "{material}: {mean} +- {se} in a furnace of 1");
         } else {

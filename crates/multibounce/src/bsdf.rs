@@ -356,6 +356,14 @@ pub(crate) fn scatter(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, rng: &mut Str
 /// `None` for a numerically horizontal `d'`, where Lambda is infinite (a null set).
 #[inline]
 pub(crate) fn reflect(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Rgb)> {
+    let (next, c) = reflect_cos(mf, d, u1, u2)?;
+    Some((next, fresnel.eval(c)))
+}
+
+/// [`reflect`] without the Fresnel term: `d'` and the collision cosine `|d.m|` (the
+/// tables take the Fresnel product of many terms from one walk).
+#[inline(always)]
+pub(crate) fn reflect_cos(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, f32)> {
     let m = mf.sample_visible(-d, u1, u2);
     let dm = d.dot(m);
     if !(dm < 0.0) {
@@ -365,7 +373,7 @@ pub(crate) fn reflect(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, u1: f32, u2: 
     if !(next.z.abs() > 1e-7) || !next.is_finite() {
         return None;
     }
-    Some((next, fresnel.eval(dm.abs())))
+    Some((next, dm.abs()))
 }
 
 /// Adds `c` to `orders[k - 1]` when that slot exists.

@@ -77,22 +77,8 @@ fn sample_hg(d: Vec3, g: f32, u1: f32, u2: f32) -> Vec3 {
     };
     let sin = (1.0 - cos * cos).max(0.0).sqrt();
     let phi = 2.0 * PI * u2;
-    let (t, b) = orthonormal(d);
+    let (t, b) = d.any_orthonormal_pair();
     (sin * phi.cos() * t + sin * phi.sin() * b + cos * d).normalize()
-}
-
-/// Two unit vectors completing `n` to an orthonormal basis (Duff et al. 2017).
-fn orthonormal(n: Vec3) -> (Vec3, Vec3) {
-    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
-    let a = -1.0 / (s + n.z);
-    let b = n.x * n.y * a;
-    (Vec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x), Vec3::new(b, s + n.y * n.y * a, -n.y))
-}
-
-/// Sample values drawn from the stream.
-#[inline]
-fn draw(rng: &mut Stream) -> SampleValues {
-    SampleValues { uc: uniform(rng), u: [uniform(rng), uniform(rng)] }
 }
 
 /// Where a path is inside the slab: height (0 the base, `thickness` the coating), travel
@@ -158,10 +144,10 @@ impl Layered {
     /// without the coating's own reflection.
     fn path(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> Rgb {
         // Into the slab from wi, and the exit towards wo (adjoint: importance).
-        let Some(enter) = self.top.sample_local(wi, draw(rng), TransportMode::Radiance, rng) else {
+        let Some(enter) = self.top.sample_local(wi, SampleValues::draw(rng), TransportMode::Radiance, rng) else {
             return Rgb::ZERO;
         };
-        let Some(exit) = self.top.sample_local(wo, draw(rng), TransportMode::Importance, rng) else {
+        let Some(exit) = self.top.sample_local(wo, SampleValues::draw(rng), TransportMode::Importance, rng) else {
             return Rgb::ZERO;
         };
         if !(enter.wo.z < 0.0 && exit.wo.z < 0.0) {
@@ -183,7 +169,8 @@ impl Layered {
                     // The base, seen from inside: view -d, light -x, both up.
                     let fb = self.bottom.eval_local(-w.d, -x, TransportMode::Radiance, rng, &mut []);
                     f += w.beta * fb * exit.weight * self.to_top(0.0, x);
-                    let Some(s) = self.bottom.sample_local(-w.d, draw(rng), TransportMode::Radiance, rng) else {
+                    let Some(s) = self.bottom.sample_local(-w.d, SampleValues::draw(rng), TransportMode::Radiance, rng)
+                    else {
                         break;
                     };
                     if !(s.wo.z > 0.0) {
@@ -195,7 +182,8 @@ impl Layered {
                 Event::Interface => {
                     // The coating from inside: reflect back down, or leave (counted by the
                     // connections, so the path ends).
-                    let Some(s) = self.top.sample_local(-w.d, draw(rng), TransportMode::Radiance, rng) else {
+                    let Some(s) = self.top.sample_local(-w.d, SampleValues::draw(rng), TransportMode::Radiance, rng)
+                    else {
                         break;
                     };
                     if !(s.wo.z < 0.0) {
@@ -277,7 +265,7 @@ impl Bsdf for Layered {
             match self.fly(&mut w, rng) {
                 Event::Medium => w.d = sample_hg(w.d, self.g, uniform(rng), uniform(rng)),
                 Event::Interface if w.d.z < 0.0 => {
-                    let s = self.bottom.sample_local(-w.d, draw(rng), mode, rng)?;
+                    let s = self.bottom.sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
                     if !(s.wo.z > 0.0) {
                         return None;
                     }
@@ -285,7 +273,7 @@ impl Bsdf for Layered {
                     w.d = s.wo;
                 }
                 Event::Interface => {
-                    let s = self.top.sample_local(-w.d, draw(rng), mode, rng)?;
+                    let s = self.top.sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
                     w.beta *= s.weight;
                     if s.wo.z > 0.0 {
                         let weight = w.beta;

@@ -27,7 +27,7 @@
 //! choice of families), [`assemble`]
 //! builds the tables. The command line runs the jobs in parallel and writes the files.
 
-use crate::bsdf::{Bsdf, SampleValues, TransportMode};
+use crate::bsdf::{Bsdf, SampleValues, TransportMode, reflect_cos};
 use crate::fresnel::{Fresnel, PRESETS};
 use crate::microfacet::{Distribution, Microfacet};
 use crate::models::dielectric::Heitz2016Dielectric;
@@ -75,10 +75,36 @@ impl Axis {
         if self.n < 2 {
             return (0, 0.0);
         }
-        let t = ((x - self.lo) / (self.hi - self.lo) * (self.n - 1) as f32).clamp(0.0, (self.n - 1) as f32);
-        let t = if t.is_nan() { 0.0 } else { t };
-        let i = (t as usize).min(self.n - 2);
-        (i, t - i as f32)
+        cell((x - self.lo) / (self.hi - self.lo), self.n)
+    }
+}
+
+/// The cell of `t` in [0, 1] (clamped; NaN at 0) on `n >= 2` uniform nodes and the weight
+/// of its upper node.
+#[inline]
+pub(crate) fn cell(t: f32, n: usize) -> (usize, f32) {
+    debug_assert!(n >= 2);
+    let t = (t * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
+    let t = if t.is_nan() { 0.0 } else { t };
+    let i = (t as usize).min(n - 2);
+    (i, t - i as f32)
+}
+
+/// Calls `f(i, j, k, weight)` for the eight corners of a trilinear interpolation in the
+/// cells `(i, a)`, `(j, b)`, `(k, c)` of [`cell`].
+#[inline]
+pub(crate) fn trilinear(
+    (i, a): (usize, f32),
+    (j, b): (usize, f32),
+    (k, c): (usize, f32),
+    mut f: impl FnMut(usize, usize, usize, f32),
+) {
+    for (di, wi) in [(0, 1.0 - a), (1, a)] {
+        for (dj, wj) in [(0, 1.0 - b), (1, b)] {
+            for (dk, wk) in [(0, 1.0 - c), (1, c)] {
+                f(i + di, j + dj, k + dk, wi * wj * wk);
+            }
+        }
     }
 }
 
@@ -337,16 +363,9 @@ fn conductor_walk(
     let mut d = -wi;
     let mut tau = exponential(rng, -mf.lambda(d));
     for (k, slot) in cosines.iter_mut().enumerate() {
-        let m = mf.sample_visible(-d, uniform(rng), uniform(rng));
-        let dm = d.dot(m);
-        if !(dm < 0.0) {
-            return None;
-        }
-        *slot = (-dm).min(1.0);
-        d = (d - 2.0 * dm * m).normalize();
-        if !(d.z.abs() > 1e-7) || !d.is_finite() {
-            return None;
-        }
+        let (next, c) = reflect_cos(mf, d, uniform(rng), uniform(rng))?;
+        *slot = c.min(1.0);
+        d = next;
         match flight(rng, tau, d, mf.lambda(d)) {
             Some(t) => tau = t,
             None => return Some((k + 1, d)),
@@ -489,7 +508,7 @@ fn dielectric_job(
     let mut m = [Moments::default(); 4];
     let mut lost = 0;
     for _ in 0..walks {
-        let u = SampleValues { uc: uniform(rng), u: [uniform(rng), uniform(rng)] };
+        let u = SampleValues::draw(rng);
         let Some(s) = model.sample_local(wi, u, TransportMode::Importance, rng) else {
             lost += 1;
             continue;

@@ -46,20 +46,25 @@ fn albedo_by_sample(m: &dyn Bsdf, wi: glam::Vec3, n: u64, seed: u64) -> (f64, f6
     (mean, ((s2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt())
 }
 
-/// `E(wi) = R(wi) + (1 - R(wi)) A (1 - F_int) / (1 - A F_int)`: light that enters meets
-/// the Lambertian base (albedo A); what it reflects is diffuse inside, of which the coat
-/// reflects back the cosine-weighted internal average `F_int = 2 int F_inside(mu) mu dmu`.
-fn closed_form(eta: f32, a: f32, mu: f32) -> f64 {
-    let r = f64::from(dielectric_fresnel(mu, 1.0 / eta).0);
+/// The albedo of a smooth coat over a Lambertian base (albedo A) through an absorbing
+/// slab of thickness `t`: `E = R + (1 - R) exp(-t / mu_t) A X_out / (1 - A X_back)`. Light
+/// that enters (refracted cosine `mu_t`) reaches the base; what the base reflects is
+/// diffuse inside, and of its cosine-weighted internal directions (cosine `m`) a share
+/// `X_out = 2 int exp(-t/m) (1 - F_inside(m)) m dm` leaves and `X_back = 2 int exp(-2t/m)
+/// F_inside(m) m dm` comes back to the base. With `t = 0`: `X_out = 1 - F_int`,
+/// `X_back = F_int`, the two-interface result.
+fn closed_form(eta: f32, a: f32, mu: f32, t: f64) -> f64 {
+    let (r, mu_t) = dielectric_fresnel(mu, 1.0 / eta);
     let n = 20_000;
-    let f_int: f64 = (0..n)
-        .map(|i| {
-            let m = (i as f64 + 0.5) / n as f64;
-            2.0 * f64::from(dielectric_fresnel(m as f32, eta).0) * m / n as f64
-        })
-        .sum();
-    let a = f64::from(a);
-    r + (1.0 - r) * a * (1.0 - f_int) / (1.0 - a * f_int)
+    let (mut x_out, mut x_back) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let m = (i as f64 + 0.5) / n as f64;
+        let f = f64::from(dielectric_fresnel(m as f32, eta).0);
+        x_out += 2.0 * (-t / m).exp() * (1.0 - f) * m / n as f64;
+        x_back += 2.0 * (-2.0 * t / m).exp() * f * m / n as f64;
+    }
+    let (r, a) = (f64::from(r), f64::from(a));
+    r + (1.0 - r) * (-t / f64::from(mu_t)).exp() * a * x_out / (1.0 - a * x_back)
 }
 
 #[test]
@@ -67,7 +72,7 @@ fn a_clear_coat_over_lambert_matches_the_closed_form() {
     for (eta, a, mu) in [(1.5f32, 0.8f32, 0.9f32), (1.5, 0.5, 0.4), (2.0, 1.0, 0.7)] {
         let m = coat_over(Arc::new(Lambertian { albedo: Rgb::splat(a) }), eta, 1e-6);
         let wi = dir(mu);
-        let expected = closed_form(eta, a, mu);
+        let expected = closed_form(eta, a, mu, 0.0);
         let (e, se) = albedo_by_sample(&m, wi, 400_000, 1);
         assert!(
             (e - expected).abs() < 5.0 * se + 1e-3,
@@ -85,16 +90,17 @@ fn a_clear_coat_over_lambert_matches_the_closed_form() {
 }
 
 #[test]
-fn absorption_in_the_slab_darkens_by_the_transmittance() {
-    // A white base under a thick absorbing coat at normal incidence: at least the
-    // first pass loses exp(-2 t / cos) of what enters; a thin coat loses nothing.
-    let wi = dir(1.0);
-    let thick = coat_over(Arc::new(Lambertian { albedo: Rgb::ONE }), 1.5, 0.5);
-    let thin = coat_over(Arc::new(Lambertian { albedo: Rgb::ONE }), 1.5, 1e-6);
-    let (e_thick, s1) = albedo_by_sample(&thick, wi, 200_000, 3);
-    let (e_thin, s2) = albedo_by_sample(&thin, wi, 200_000, 4);
-    assert!((e_thin - 1.0).abs() < 5.0 * s2 + 1e-3, "a white base under a clear coat keeps its energy: {e_thin}");
-    assert!(e_thick < 0.7 && e_thick > 0.04, "thick coat {e_thick} +- {s1}");
+fn absorption_in_the_slab_matches_the_closed_form() {
+    // Thin (no loss), half a mean free path and two, at two incidences; A = 1 and 0.6.
+    for (t, a, mu) in [(1e-6f32, 1.0f32, 1.0f32), (0.5, 1.0, 1.0), (0.5, 0.6, 0.5), (2.0, 1.0, 0.8)] {
+        let m = coat_over(Arc::new(Lambertian { albedo: Rgb::splat(a) }), 1.5, t);
+        let expected = closed_form(1.5, a, mu, f64::from(t));
+        let (e, se) = albedo_by_sample(&m, dir(mu), 200_000, 3);
+        assert!(
+            (e - expected).abs() < 5.0 * se + 1e-3,
+            "t {t}, A {a}, mu {mu}: {e:.4} +- {se:.1e} against {expected:.4}"
+        );
+    }
 }
 
 #[test]

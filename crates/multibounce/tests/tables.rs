@@ -55,7 +55,13 @@ fn conductor_entries_agree_with_cui2023_minus_single_scattering() {
     let (e1, s1) = albedo_by_eval(&Single::new(mf, Fresnel::One), wi, 400_000, &mut stream(3, 1));
     agree("E_single", f64::from(out.values[0]), f64::from(out.stderr[0]), e1, s1);
     // Every order with F = 1 is 1 but for the walks lost.
-    assert!(out.values[1] > 0.999 && out.values[1] <= 1.0, "E_total {}", out.values[1]);
+    let kept = 1.0 - out.lost as f64 / out.walks as f64;
+    assert!(
+        (f64::from(out.values[1]) - kept).abs() < 1e-6 && kept > 0.999,
+        "E_total {} (lost {})",
+        out.values[1],
+        out.lost
+    );
     let n_f0 = res.f0;
     let pf = |fresnel: Fresnel| {
         let params = Params::new(mf, fresnel).with_max_bounces(256).unwrap();
@@ -140,7 +146,8 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
             );
         }
         let sum = out.values[1] + out.values[3];
-        assert!(sum > 0.999 && sum <= 1.0 + 1e-6, "R + T = {sum}");
+        let kept = 1.0 - out.lost as f64 / out.walks as f64;
+        assert!((f64::from(sum) - kept).abs() < 1e-6 && kept > 0.999, "R + T = {sum}, lost {}", out.lost);
         assert!(out.values[1] >= out.values[0] && out.values[3] >= out.values[2]);
     }
 }

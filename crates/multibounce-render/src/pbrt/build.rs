@@ -2,7 +2,7 @@
 
 use super::ObjectDef;
 use super::params::{
-    ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_value, varying_texture,
+    ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_ref, texture_value, varying_texture,
 };
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State, run};
@@ -202,10 +202,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
     } else {
         mean_of_texture("reflectance", st);
         let albedo = match p.get("reflectance") {
-            Some(q) if q.ty == "texture" => {
-                let v = float_or_texture(p, "reflectance", 0.5, ctx, st)? as f32;
-                Rgb::splat(v)
-            }
+            Some(q) if q.ty == "texture" => texture_ref(q, ctx, st)?.value,
             _ => rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)),
         };
         (None, Arc::new(Lambertian { albedo: albedo.clamp(Rgb::ZERO, Rgb::ONE) }))
@@ -213,7 +210,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
     let thickness = float_or_texture(p, "thickness", 0.01, ctx, st)? as f32;
     mean_of_texture("thickness", st);
     let albedo = match p.get("albedo") {
-        Some(q) if q.ty == "texture" => Rgb::splat(float_or_texture(p, "albedo", 0.0, ctx, st)? as f32),
+        Some(q) if q.ty == "texture" => texture_ref(q, ctx, st)?.value,
         _ => rgb_param(p, "albedo", ctx, st)?.unwrap_or(Rgb::ZERO),
     };
     mean_of_texture("albedo", st);

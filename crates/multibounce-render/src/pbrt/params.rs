@@ -314,7 +314,7 @@ pub(super) fn blackbody_rgb(kelvin: f64) -> Rgb {
 }
 
 /// The texture a `"texture NAME" "tex"` parameter names.
-fn texture_ref(param: &Param, ctx: &Ctx, st: &State) -> Result<TextureValue, SceneError> {
+pub(super) fn texture_ref(param: &Param, ctx: &Ctx, st: &State) -> Result<TextureValue, SceneError> {
     let Some(tex) = param.strs.first() else {
         return Err(ctx.err(param.line, format!("parameter \"texture {}\" needs a texture name", param.name)));
     };

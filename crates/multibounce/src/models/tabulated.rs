@@ -32,7 +32,7 @@ use crate::models::energy::{EnergyTable, table};
 use crate::models::single::Single;
 use crate::sampling::Stream;
 use crate::spectrum::Rgb;
-use crate::tables::{lobe_value, npy};
+use crate::tables::{cell as locate, lobe_value, npy, trilinear};
 use glam::Vec3;
 use std::sync::OnceLock;
 
@@ -91,30 +91,15 @@ pub fn data(distribution: Distribution) -> &'static Data {
     cell.get_or_init(|| parse(bytes[0], bytes[1], bytes[2]).unwrap_or_else(|e| panic!("compiled-in table: {e}")))
 }
 
-/// The cell of `x` on `n` uniform nodes over [0, 1] and the weight of its upper node.
-#[inline]
-fn locate(x: f32, n: usize) -> (usize, f32) {
-    let t = (x * (n - 1) as f32).clamp(0.0, (n - 1) as f32);
-    let t = if t.is_nan() { 0.0 } else { t };
-    let i = (t as usize).min(n - 2);
-    (i, t - i as f32)
-}
-
 impl Data {
     /// `E_ms(r, mu, f0)`, trilinear; and its tabulated error at the nearest node.
     #[must_use]
     pub fn e_ms(&self, r: f32, mu: f32, f0: f32) -> f32 {
         let [nr, nm, nf] = self.ms_dims;
-        let ((i, a), (j, b), (k, c)) = (locate(r, nr), locate(mu, nm), locate(f0, nf));
-        let at = |i: usize, j: usize, k: usize| self.ms[(i * nm + j) * nf + k];
         let mut sum = 0.0;
-        for (di, wi) in [(0, 1.0 - a), (1, a)] {
-            for (dj, wj) in [(0, 1.0 - b), (1, b)] {
-                for (dk, wk) in [(0, 1.0 - c), (1, c)] {
-                    sum += wi * wj * wk * at(i + di, j + dj, k + dk);
-                }
-            }
-        }
+        trilinear(locate(r, nr), locate(mu, nm), locate(f0, nf), |i, j, k, w| {
+            sum += w * self.ms[(i * nm + j) * nf + k]
+        });
         sum
     }
 
@@ -303,18 +288,11 @@ impl DielectricData {
     fn at(&self, e: f32, r: f32, mu: f32) -> [f32; 4] {
         let (table, eta) = if e >= 1.0 { (&self.enter, e) } else { (&self.leave, 1.0 / e) };
         let [ne, nr, nm] = self.dims;
-        let ((i, a), (j, b), (k, c)) = (locate((eta - 1.0) / 2.0, ne), locate(r, nr), locate(mu, nm));
         let mut out = [0.0f32; 4];
-        for (di, wi) in [(0, 1.0 - a), (1, a)] {
-            for (dj, wj) in [(0, 1.0 - b), (1, b)] {
-                for (dk, wk) in [(0, 1.0 - c), (1, c)] {
-                    let base = (((i + di) * nr + j + dj) * nm + k + dk) * 4;
-                    for (o, v) in out.iter_mut().zip(&table[base..base + 4]) {
-                        *o += wi * wj * wk * v;
-                    }
-                }
-            }
-        }
+        trilinear(locate((eta - 1.0) / 2.0, ne), locate(r, nr), locate(mu, nm), |i, j, k, w| {
+            let base = ((i * nr + j) * nm + k) * 4;
+            out.iter_mut().zip(&table[base..base + 4]).for_each(|(o, v)| *o += w * v);
+        });
         out
     }
 }
