@@ -236,7 +236,7 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
     for (c, (_, params, theta)) in configs.iter().enumerate() {
         let wi = multibounce::direction_deg(*theta, 0.0);
         let params = params.with_max_bounces(MAX_BOUNCES as u32).map_err(|e| e.to_string())?;
-        let cui = build("cui2023 pt", params)?;
+        let cui = build("cui2023 mis", params)?;
         let orders_of = |m: &dyn Bsdf, wo: Vec3, rng: &mut multibounce::sampling::Stream| {
             let mut o = [multibounce::Rgb::ZERO; 2];
             let f = m.eval_orders(wi, wo, rng, &mut o);

@@ -43,8 +43,10 @@ pub struct ModelOptions {
     /// MIS pdf of cui2023: h-function (the paper's, default) or lambert (single + cos/pi).
     #[arg(long, value_parser = parse_mis_pdf)]
     pub mis_pdf: Option<MisPdf>,
-    /// Eval estimator of cui2023 and wang2022: pt (unidirectional, default) or bdpt
-    /// (bidirectional).
+    /// Eval estimator of cui2023, bitterli2022 and wang2022: mis (default: the
+    /// unidirectional walk plus one reverse sample from wo for the last direction of every
+    /// path, balance heuristic; it wins at equal time), pt (unidirectional, the paper's
+    /// Algorithm 3) or bdpt (bidirectional).
     #[arg(long, value_parser = parse_estimator)]
     pub estimator: Option<Estimator>,
     /// Sampler and roulette of cui2023 and bitterli2022: walk (default: the random walk's

@@ -358,7 +358,7 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
 
 /// The render variants: the baseline first.
 fn render_variants() -> Result<Vec<(String, ModelChoice)>, String> {
-    ["heitz2016", "cui2023 pt", "cui2023 paper", "cui2023 bdpt", "bitterli2022"]
+    ["heitz2016", "cui2023 mis", "cui2023 pt", "cui2023 paper", "bitterli2022 mis", "bitterli2022 pt"]
         .iter()
         .map(|l| variants::by_label(l).map(|v| (l.to_string(), choice(&v))).ok_or_else(|| format!("no variant '{l}'")))
         .collect()
@@ -410,7 +410,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let trusted = rows.iter().filter(|r| efficiency::trusted(r)).count();
     let _ = writeln!(
         md,
-        "## Efficiency of one BRDF evaluation\n\n`multibounce efficiency`: {} configurations (alpha 0.1, 0.3, 0.6, 1.0; theta_i 0, 30, 60, 80; three wo each; GGX and Beckmann; anisotropic GGX 0.2 x 0.9; F = 1 and gold), {n} evaluations each, the variants of a configuration timed interleaved in chunks of 1000. Efficiency is `1 / (variance x time)` relative to `heitz2016` in the same run (geometric mean); bias is against `heitz2016` with 16x the evaluations (z = difference / combined standard error). Every variance has its relative standard error from the fourth moment (`variance_rse` in `results/efficiency.csv`); the efficiencies below use the {trusted} configurations where every variant's variance is known to {:.0} % and at least one variant is not deterministic to 1e-3. The rest are near-deterministic (low-roughness Beckmann above all): their variance is made of rare events that no affordable count measures (at one of them 20 000 evaluations put the random walk's variance at 6e-15, 2 million at 7e-4). `cui2023 paper` is the released depth roulette instead of the exit roulette.\n",
+        "## Efficiency of one BRDF evaluation\n\n`multibounce efficiency`: {} configurations (alpha 0.1, 0.3, 0.6, 1.0; theta_i 0, 30, 60, 80; three wo each; GGX and Beckmann; anisotropic GGX 0.2 x 0.9; F = 1 and gold), {n} evaluations each, the variants of a configuration timed interleaved in chunks of 1000. Efficiency is `1 / (variance x time)` relative to `heitz2016` in the same run (geometric mean); bias is against `heitz2016` with 16x the evaluations (z = difference / combined standard error). Every variance has its relative standard error from the fourth moment (`variance_rse` in `results/efficiency.csv`); the efficiencies below use the {trusted} configurations where every variant's variance is known to {:.0} % and at least one variant is not deterministic to 1e-3. The rest are near-deterministic (low-roughness Beckmann above all): their variance is made of rare events that no affordable count measures (at one of them 20 000 evaluations put the random walk's variance at 6e-15, 2 million at 7e-4). `cui2023 mis` is the default (the unidirectional walk plus one reverse sample from wo for the last direction of every path, balance heuristic); `cui2023 pt` the paper's Algorithm 3 with the exit roulette; `cui2023 paper` the released depth roulette instead of the exit roulette; `bitterli2022` and `wang2022` with the same estimators.\n",
         rows.len(),
         100.0 * efficiency::MAX_VARIANCE_RSE
     );
@@ -422,9 +422,9 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let eff_of = |label: &str| summary.iter().find(|s| s.0 == label).map_or(f64::NAN, |s| s.1);
     let _ = writeln!(
         md,
-        "Goal: `cui2023` (default settings) at least 2.5x `heitz2016` over the panel, at least 1x in every group and at least `bitterli2022` in every group. Measured: {:.2}x `heitz2016`, {:.2}x `bitterli2022` over the panel.\n",
-        eff_of("cui2023 pt"),
-        eff_of("cui2023 pt") / eff_of("bitterli2022")
+        "Goal: `cui2023` (default settings: `cui2023 mis`) at least 2.5x `heitz2016` over the panel, at least 1x in every group and at least `bitterli2022` in every group. Measured: {:.2}x `heitz2016`, {:.2}x `bitterli2022 mis` (the same estimator with Bitterli and d'Eon's exit probability) over the panel.\n",
+        eff_of("cui2023 mis"),
+        eff_of("cui2023 mis") / eff_of("bitterli2022 mis")
     );
 
     // 2. Equal-time renders.
@@ -443,19 +443,21 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         let mse_of = |l: &str| r.iter().find(|p| p.label == l).map_or(f64::NAN, |p| p.mse.0);
         let _ = writeln!(
             md,
-            "MSE ratios: cui2023 / heitz2016 = {:.3}, cui2023 / bitterli2022 = {:.3}, cui2023 with the paper's sampler / heitz2016 = {:.3}.\n",
+            "MSE ratios: cui2023 (mis, the default) / heitz2016 = {:.3}, cui2023 / bitterli2022 mis = {:.3}, cui2023 / bitterli2022 pt = {:.3}, cui2023 pt / heitz2016 = {:.3}, cui2023 with the paper's sampler / heitz2016 = {:.3}.\n",
+            mse_of("cui2023 mis") / mse_of("heitz2016"),
+            mse_of("cui2023 mis") / mse_of("bitterli2022 mis"),
+            mse_of("cui2023 mis") / mse_of("bitterli2022 pt"),
             mse_of("cui2023 pt") / mse_of("heitz2016"),
-            mse_of("cui2023 pt") / mse_of("bitterli2022"),
             mse_of("cui2023 paper") / mse_of("heitz2016"),
         );
-        ratios.push((scene, mse_of("cui2023 pt") / mse_of("heitz2016")));
+        ratios.push((scene, mse_of("cui2023 mis") / mse_of("heitz2016")));
     }
     md.push_str("Goal: `cui2023` at most 0.7x the equal-time MSE of `heitz2016` and of `bitterli2022`. The published figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz, 0.80x) and 1.62e-4 (Bitterli, 0.94x).\n\n");
 
     // 3. MIS pdf comparison.
     eprintln!("report: MIS pdf comparison");
     md.push_str("## MIS pdf: H-function lobe against single + Lambert (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
-    let cui = variants::by_label("cui2023 pt").ok_or("no cui2023 variant")?;
+    let cui = variants::by_label("cui2023 mis").ok_or("no cui2023 variant")?;
     let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..cui };
     let mis_variants = vec![
         ("cui2023, H-function pdf".to_string(), choice(&cui)),

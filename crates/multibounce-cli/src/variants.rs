@@ -22,15 +22,19 @@ const fn variant(
 }
 
 /// The stochastic estimators, `heitz2016` first (the baseline every ratio is taken to).
-/// `cui2023 paper` is the paper's own setting: Algorithm 2's sampler and the released
-/// depth roulette (in eval, only the roulette differs from `cui2023 pt`).
-pub const STOCHASTIC: [Variant; 7] = [
+/// `cui2023 mis` is the default; `cui2023 pt` the paper's Algorithm 3 with the exit
+/// roulette; `cui2023 paper` the paper's own setting: Algorithm 2's sampler and the
+/// released depth roulette (in eval, only the roulette differs from `cui2023 pt`).
+/// `bitterli2022` and `wang2022` get the same estimators (their best version is `mis`).
+pub const STOCHASTIC: [Variant; 9] = [
     variant(ModelKind::Heitz2016, None, None, "heitz2016"),
-    variant(ModelKind::Cui2023, None, None, "cui2023 pt"),
-    variant(ModelKind::Cui2023, None, Some(Sampler::Paper), "cui2023 paper"),
+    variant(ModelKind::Cui2023, Some(Estimator::Mis), None, "cui2023 mis"),
+    variant(ModelKind::Cui2023, Some(Estimator::Pt), None, "cui2023 pt"),
+    variant(ModelKind::Cui2023, Some(Estimator::Pt), Some(Sampler::Paper), "cui2023 paper"),
     variant(ModelKind::Cui2023, Some(Estimator::Bdpt), None, "cui2023 bdpt"),
-    variant(ModelKind::Bitterli2022, None, None, "bitterli2022"),
-    variant(ModelKind::Wang2022, None, None, "wang2022 pt"),
+    variant(ModelKind::Bitterli2022, Some(Estimator::Mis), None, "bitterli2022 mis"),
+    variant(ModelKind::Bitterli2022, Some(Estimator::Pt), None, "bitterli2022 pt"),
+    variant(ModelKind::Wang2022, Some(Estimator::Mis), None, "wang2022 mis"),
     variant(ModelKind::Wang2022, Some(Estimator::Bdpt), None, "wang2022 bdpt"),
 ];
 

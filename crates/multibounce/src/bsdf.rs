@@ -364,6 +364,12 @@ pub(crate) fn reflect(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, u1: f32, u2: 
 /// tables take the Fresnel product of many terms from one walk).
 #[inline(always)]
 pub(crate) fn reflect_cos(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, f32)> {
+    reflect_normal(mf, d, u1, u2).map(|(next, _, c)| (next, c))
+}
+
+/// [`reflect_cos`] that also returns the sampled normal: `(d', m, |d.m|)`.
+#[inline(always)]
+pub(crate) fn reflect_normal(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Vec3, f32)> {
     let m = mf.sample_visible(-d, u1, u2);
     let dm = d.dot(m);
     if !(dm < 0.0) {
@@ -373,7 +379,7 @@ pub(crate) fn reflect_cos(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<
     if !(next.z.abs() > 1e-7) || !next.is_finite() {
         return None;
     }
-    Some((next, dm.abs()))
+    Some((next, m, -dm))
 }
 
 /// Adds `c` to `orders[k - 1]` when that slot exists.

@@ -159,10 +159,11 @@ fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
     let a_minus = Vec3A::select(b_minus.cmpgt(Vec3A::ZERO), 0.5 * im / b_minus, Vec3A::ZERO);
     let a = Vec3A::select(re.cmpge(Vec3A::ZERO), a_plus, a_minus);
     let two_ac = 2.0 * c * a;
-    let rs = (t + Vec3A::splat(c2) - two_ac) / (t + Vec3A::splat(c2) + two_ac);
+    // rs = A / B, rp = rs C / E, so (rs + rp) / 2 = A (E + C) / (2 B E): one division.
+    let (a_s, b_s) = (t + Vec3A::splat(c2) - two_ac, t + Vec3A::splat(c2) + two_ac);
     let (tc2, s4) = (t * c2, Vec3A::splat(s2 * s2));
-    let rp = rs * (tc2 - two_ac * s2 + s4) / (tc2 + two_ac * s2 + s4);
-    let r = 0.5 * (rs + rp);
+    let (c_p, e_p) = (tc2 - two_ac * s2 + s4, tc2 + two_ac * s2 + s4);
+    let r = 0.5 * a_s * (e_p + c_p) / (b_s * e_p);
     // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
     Rgb::from(Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE))
 }

@@ -104,6 +104,33 @@ impl<const CAP: usize> SegmentTerm<CAP> {
         }
     }
 
+    /// What [`Self::value`] would read after `push(lambda)`, without pushing.
+    #[must_use]
+    #[inline]
+    pub fn peek(&self, lambda: f32) -> f32 {
+        if self.broken {
+            return 0.0;
+        }
+        if lambda < 0.0 {
+            if self.has_up || self.n >= CAP {
+                return 0.0;
+            }
+            return self.product / (self.lambda_o - lambda);
+        }
+        let n = self.n;
+        if n == 0 {
+            return 0.0;
+        }
+        let top = n - 1;
+        let mut g = if self.has_up { self.g[top] } else { 1.0 } / (lambda + self.l[top]);
+        let mut s = self.e[top] * g;
+        for i in (0..top).rev() {
+            g = (self.g[i] + g) / (lambda + self.l[i]);
+            s = self.e[i] * (s + g);
+        }
+        s
+    }
+
     /// `S(d0, ..., dj, wo)` for the directions pushed so far (0 before the first push).
     #[must_use]
     #[inline]

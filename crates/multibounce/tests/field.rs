@@ -46,11 +46,42 @@ fn cui2023_bdpt_agrees_with_pt_per_order() {
 }
 
 #[test]
-fn furnace_cui2023_bdpt_and_pt_eval_is_one() {
+fn cui2023_mis_agrees_with_pt_per_order() {
+    for (i, (mf, fresnel, theta)) in configs().into_iter().enumerate() {
+        let p = params(mf, fresnel, 10);
+        agree_per_order(&cui(p, Estimator::Mis), &cui(p, Estimator::Pt), theta, 100_000, 150 + 2 * i as u64);
+    }
+}
+
+/// Grazing light on a very rough surface: many paths go on after an upward direction,
+/// where the exit roulette's continue probability enters the forward density of the MIS
+/// weights. Leaving it out of the reverse strategy's weight biases orders 3 and 4 by about
+/// 8 and 10 sigma at this count (checked); the weights as they are agree with `pt`.
+#[test]
+fn cui2023_mis_weights_include_the_exit_roulette() {
+    let p = params(ggx(1.5), Fresnel::One, 10);
+    let (wi, wo) = (dir(80.0, 0.0), dir(60.0, 180.0));
+    let x = eval_mean(&cui(p, Estimator::Mis), wi, wo, 2_000_000, 5, &mut stream(180, 0));
+    let y = eval_mean(&cui(p, Estimator::Pt), wi, wo, 2_000_000, 5, &mut stream(181, 0));
+    for k in 1..4 {
+        let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
+        assert_close(&format!("mis vs pt order {}", k + 1), x.order_value[k], y.order_value[k], sigma, 1e-5);
+    }
+}
+
+#[test]
+fn bitterli2022_mis_agrees_with_its_pt_per_order() {
+    let p = params(ggx(0.4), Fresnel::preset("Au").unwrap(), 10);
+    let pt = Bitterli2022 { estimator: Estimator::Pt, ..Bitterli2022::new(p) };
+    agree_per_order(&Bitterli2022::new(p), &pt, 40.0, 100_000, 170);
+}
+
+#[test]
+fn furnace_cui2023_every_estimator_eval_is_one() {
     for (i, (mf, theta)) in
         [(ggx(0.3), 30.0), (ggx(1.0), 60.0), (beckmann(1.5), 0.0), (ggx(0.6), 80.0)].into_iter().enumerate()
     {
-        for estimator in [Estimator::Bdpt, Estimator::Pt] {
+        for estimator in Estimator::ALL {
             let m = cui(params(mf, Fresnel::One, 256), estimator);
             let (a, se) = albedo_by_eval(&m, dir(theta, 0.0), 100_000, &mut stream(200 + i as u64, 0));
             assert_close(&format!("{estimator:?} furnace {mf:?} theta {theta}"), a, 1.0, se, 1e-3);
@@ -129,9 +160,10 @@ fn wang2022_single_bounce_part_equals_single() {
 #[test]
 fn wang2022_bdpt_agrees_with_its_pt() {
     let p = params(ggx(0.8), Fresnel::One, 10);
-    let pt = Wang2022::new(p);
+    let pt = Wang2022 { estimator: Estimator::Pt, ..Wang2022::new(p) };
     let bd = Wang2022 { estimator: Estimator::Bdpt, ..pt };
     agree_per_order(&bd, &pt, 50.0, 100_000, 410);
+    agree_per_order(&Wang2022::new(p), &pt, 50.0, 100_000, 412);
 }
 
 #[test]
@@ -210,7 +242,7 @@ fn every_model_is_finite_on_a_dense_grid_including_grazing_and_near_specular() {
     let mut rng = stream(500, 0);
     let thetas = [0.0f32, 0.5, 10.0, 30.0, 60.0, 80.0, 89.0, 89.9];
     for name in ModelKind::ALL {
-        for estimator in [Estimator::Pt, Estimator::Bdpt] {
+        for estimator in Estimator::ALL {
             for (d, alpha) in [
                 (Distribution::Ggx, 1e-3f32),
                 (Distribution::Ggx, 0.05),

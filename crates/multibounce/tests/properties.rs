@@ -52,14 +52,14 @@ proptest! {
     #[test]
     fn eval_sample_pdf_are_finite_and_non_negative(
         model in prop::sample::select(ModelKind::ALL.to_vec()),
-        bdpt in prop::bool::ANY,
+        estimator in prop::sample::select(Estimator::ALL.to_vec()),
         mf in surface_strategy(),
         fresnel in fresnel_strategy(),
         wi in direction_strategy(),
         wo in direction_strategy(),
         seed in 0u64..1000,
     ) {
-        let options = Options { estimator: Some(if bdpt { Estimator::Bdpt } else { Estimator::Pt }), ..Options::default() }.for_model(model);
+        let options = Options { estimator: Some(estimator), ..Options::default() }.for_model(model);
         let m = build(model, Params::new(mf, fresnel), options).unwrap();
         let mut rng = stream(seed, 0);
         for _ in 0..4 {

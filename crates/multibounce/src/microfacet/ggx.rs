@@ -3,12 +3,15 @@
 
 use glam::Vec3;
 
-/// `D(m) = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2)` for normalized `m`, `m.z > 0`.
+/// `D(m) = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2)` for normalized `m`, `m.z > 0`,
+/// multiplied through by `(ax ay)^4` so that it takes one division:
+/// `(ax ay)^3 / (pi (x^2 ay^2 + y^2 ax^2 + z^2 ax^2 ay^2)^2)`. With both roughnesses in
+/// [`super::ALPHA_RANGE`] and `m` normalized, neither factor leaves f32's normal range.
 #[inline]
 pub(super) fn d(m: Vec3, ax: f32, ay: f32) -> f32 {
-    let (x, y) = (m.x / ax, m.y / ay);
-    let t = x * x + y * y + m.z * m.z;
-    1.0 / (std::f32::consts::PI * ax * ay * t * t)
+    let axy = ax * ay;
+    let t = (m.x * ay) * (m.x * ay) + (m.y * ax) * (m.y * ax) + (m.z * axy) * (m.z * axy);
+    axy * axy * axy / (std::f32::consts::PI * t * t)
 }
 
 /// Unsigned Lambda from `r2 = ax^2 x^2 + ay^2 y^2` and `z2 = z^2`:

@@ -5,6 +5,8 @@
 //! | parameter | default | meaning |
 //! |-----------|---------|---------|
 //! | `params` | | microfacet, Fresnel, bounce limit, roulette depth (as every model) |
+//! | `estimator` | `Mis` | eval estimator, as `cui2023`'s |
+//! | `sampler` | `Walk` | sampler, as `cui2023`'s |
 //!
 //! The same path space as `cui2023`, written as phase functions `f_p = v / |Lambda(d)|`
 //! (VNDF sampling samples them exactly, leaving the Fresnel factor as the weight) times
@@ -26,7 +28,9 @@ use crate::bsdf::{
 };
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_pdf;
-use crate::models::position_free::{PathTerm, Sampler, exit_roulette, random_walk_sample, sample_walk};
+use crate::models::position_free::{
+    Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, exit_roulette, random_walk_sample, sample_walk,
+};
 use crate::sampling::{Stream, uniform};
 use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
 use crate::spectrum::Rgb;
@@ -96,13 +100,17 @@ pub struct Bitterli2022 {
     /// this model's `p_exit`. The eval walk ends by the exit roulette either way (Bitterli
     /// and d'Eon give no roulette rule; this is the one `cui2023` uses, like for like).
     pub sampler: Sampler,
+    /// Eval estimator, as `cui2023`'s: [`Estimator::Mis`] (default; the same two-strategy
+    /// walk, so that the comparison is like for like), [`Estimator::Pt`] (the walk of
+    /// [`Self::eval_checked`], which counts dropped connections) or [`Estimator::Bdpt`].
+    pub estimator: Estimator,
 }
 
 impl Bitterli2022 {
     /// The model.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params, sampler: Sampler::Walk }
+        Self { params, sampler: Sampler::Walk, estimator: Estimator::default() }
     }
 
     /// Eval that also returns how many connections had an unusable `p_exit` (dropped).
@@ -166,6 +174,7 @@ impl Bitterli2022 {
 
 /// `p_exit / prod |Lambda|` as a path term, so that the shared sampling walk can weigh
 /// paths by it; unusable values read 0.
+#[derive(Clone)]
 struct ExitTerm<const CAP: usize> {
     lambda_o: f32,
     depth: Option<HyperExponential<CAP>>,
@@ -203,7 +212,18 @@ impl Bsdf for Bitterli2022 {
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        self.eval_checked(wi, wo, rng, orders).0
+        let (p, small) = (&self.params, self.params.max_bounces() <= SMALL_CAP as u32);
+        match (self.estimator, small) {
+            (Estimator::Pt, _) => self.eval_checked(wi, wo, rng, orders).0,
+            (Estimator::Mis, true) => eval_mis::<ExitTerm<SMALL_CAP>>(p, wi, wo, rng, orders),
+            (Estimator::Mis, false) => eval_mis::<ExitTerm<MAX_BOUNCES>>(p, wi, wo, rng, orders),
+            (Estimator::Bdpt, true) => {
+                eval_bdpt::<ExitTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
+            }
+            (Estimator::Bdpt, false) => {
+                eval_bdpt::<ExitTerm<{ MAX_BOUNCES + 1 }>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders)
+            }
+        }
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {

@@ -8,18 +8,22 @@
 //! | `params.fresnel` | | Fresnel at every vertex |
 //! | `params.max_bounces` | 10 | bounce limit K (1..=256) |
 //! | `params.rr_depth` | 3 | bounce count from which roulette may end the eval walk |
-//! | `estimator` | `Pt` | eval estimator: unidirectional (`Pt`) or bidirectional (`Bdpt`) |
+//! | `estimator` | `Mis` | eval estimator: unidirectional with a reverse last step (`Mis`), unidirectional (`Pt`) or bidirectional (`Bdpt`) |
 //! | `sampler` | `Walk` | sampler and roulette: the random walk (default) or the paper's Algorithm 2 and released roulette |
 //! | `pdf` | `HFunction` | MIS pdf: single-bounce VNDF pdf plus the half-space H-function lobe, or plus `cos / pi` |
 //!
 //! `f cos_o = sum_k int prod v(d_i, d_{i+1}) S(d0..dk)` (Eq. 1 of the supplementary), with
 //! the exact segment term of [`crate::segment`]. Estimators:
-//! - eval: the unidirectional walk of Algorithm 3 (VNDF reflection from `-wi`, a connection
-//!   to `wo` at every vertex). With the default [`Sampler::Walk`] its only roulette is the
-//!   exit roulette: after an upward direction continue with probability
-//!   `max(1 - G1(d), 0.1)` (going on multiplies the throughput by its small Lambda), as the
-//!   random walk escapes; a depth roulette on top only added variance (`docs/RESULTS.md`).
-//!   [`Sampler::Paper`] uses the released code's `clamp(S, 0.3, 0.95)` from `rr_depth` on;
+//! - eval, default (`--estimator mis`): the unidirectional walk below plus one reverse
+//!   sample from `wo` as a second strategy for the last direction of every path, balance
+//!   heuristic ([`crate::models::position_free::eval_mis`]);
+//! - eval, `--estimator pt`: the unidirectional walk of Algorithm 3 (VNDF reflection from
+//!   `-wi`, a connection to `wo` at every vertex). With the default [`Sampler::Walk`] its
+//!   only roulette is the exit roulette: after an upward direction continue with
+//!   probability `Lambda / (1 + Lambda)`, as the random walk escapes; a depth roulette on
+//!   top only added variance (`docs/RESULTS.md`). [`Sampler::Paper`] uses the released
+//!   code's `clamp(S, 0.3, 0.95)` from `rr_depth` on, and always this estimator (the
+//!   paper's own setting, whatever `estimator` says);
 //! - eval, `--estimator bdpt`: the bidirectional estimator of Wang et al. 2022 with this
 //!   segment term ([`crate::models::position_free::eval_bdpt`]);
 //! - sample, [`Sampler::Walk`] (default): the random walk in optical depth, whose weight is
@@ -33,7 +37,9 @@
 //! All are unbiased for the Smith multiple-scattering model truncated at K bounces.
 
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
-use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, random_walk_sample, sample_walk};
+use crate::models::position_free::{
+    Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, eval_pt, random_walk_sample, sample_walk,
+};
 use crate::models::single::Single;
 use crate::sampling::Stream;
 use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
@@ -87,10 +93,10 @@ pub struct Cui2023 {
 }
 
 impl Cui2023 {
-    /// The model with the H-function MIS pdf.
+    /// The model with its defaults: the H-function MIS pdf, the `mis` estimator, the walk sampler.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params, pdf: MisPdf::HFunction, estimator: Estimator::Pt, sampler: Sampler::Walk }
+        Self { params, pdf: MisPdf::HFunction, estimator: Estimator::default(), sampler: Sampler::Walk }
     }
 }
 
@@ -103,6 +109,9 @@ impl<const CAP: usize> PathTerm for SegmentTerm<CAP> {
     }
     fn value(&self) -> f32 {
         SegmentTerm::value(self)
+    }
+    fn peek(&self, lambda: f32) -> f32 {
+        SegmentTerm::peek(self, lambda)
     }
 }
 
@@ -147,9 +156,12 @@ impl Bsdf for Cui2023 {
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let p = &self.params;
         let small = p.max_bounces() <= SMALL_CAP as u32;
-        match (self.estimator, small) {
+        let estimator = if self.sampler == Sampler::Paper { Estimator::Pt } else { self.estimator };
+        match (estimator, small) {
             (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
+            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, rng, orders),
+            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, true) => {
                 eval_bdpt::<SegmentTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
             }

@@ -83,7 +83,7 @@ impl ModelKind {
     pub const fn option_names(self) -> &'static str {
         match self {
             Self::Cui2023 => "estimator, mis-pdf, sampler",
-            Self::Bitterli2022 => "sampler",
+            Self::Bitterli2022 => "estimator, sampler",
             Self::Wang2022 => "estimator, uncorrelated",
             Self::Single => "uncorrelated",
             Self::Heitz2016 | Self::KullaConty | Self::Turquin | Self::Tabulated => "none",
@@ -115,7 +115,7 @@ impl std::fmt::Display for ModelKind {
 /// ([`ModelKind::option_names`] lists what each takes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Options {
-    /// Eval estimator of `cui2023` and `wang2022` (default `pt`).
+    /// Eval estimator of `cui2023`, `bitterli2022` and `wang2022` (default `mis`).
     pub estimator: Option<Estimator>,
     /// MIS pdf of `cui2023` (default the H-function lobe).
     pub mis_pdf: Option<MisPdf>,
@@ -130,7 +130,7 @@ impl Options {
     pub fn check(&self, kind: ModelKind) -> Result<(), ParamError> {
         use ModelKind::*;
         let given = [
-            ("estimator", self.estimator.is_some(), matches!(kind, Cui2023 | Wang2022)),
+            ("estimator", self.estimator.is_some(), matches!(kind, Cui2023 | Bitterli2022 | Wang2022)),
             ("mis-pdf", self.mis_pdf.is_some(), matches!(kind, Cui2023)),
             ("sampler", self.sampler.is_some(), matches!(kind, Cui2023 | Bitterli2022)),
             ("uncorrelated", self.uncorrelated, matches!(kind, Wang2022 | Single)),
@@ -149,7 +149,7 @@ impl Options {
     pub fn for_model(&self, kind: ModelKind) -> Self {
         use ModelKind::*;
         Self {
-            estimator: self.estimator.filter(|_| matches!(kind, Cui2023 | Wang2022)),
+            estimator: self.estimator.filter(|_| matches!(kind, Cui2023 | Bitterli2022 | Wang2022)),
             mis_pdf: self.mis_pdf.filter(|_| matches!(kind, Cui2023)),
             sampler: self.sampler.filter(|_| matches!(kind, Cui2023 | Bitterli2022)),
             uncorrelated: self.uncorrelated && matches!(kind, Wang2022 | Single),
@@ -273,7 +273,7 @@ pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<
             Model::Cui2023(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })
         }
         ModelKind::Heitz2016 => Model::Heitz2016(Heitz2016::new(params)),
-        ModelKind::Bitterli2022 => Model::Bitterli2022(Bitterli2022 { params, sampler }),
+        ModelKind::Bitterli2022 => Model::Bitterli2022(Bitterli2022 { params, sampler, estimator }),
         ModelKind::Wang2022 => Model::Wang2022(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
         ModelKind::Single => Model::Single(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
         ModelKind::KullaConty | ModelKind::Turquin | ModelKind::Tabulated => return Ok(None),

@@ -10,7 +10,7 @@
 //! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
 //! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
-use crate::bsdf::{Params, add_order, reflect, scatter, upward, vertex};
+use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, upward, vertex};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -19,23 +19,39 @@ use crate::spectrum::Rgb;
 use glam::Vec3;
 
 /// A path term read incrementally: fixed exit direction, travel directions pushed in order.
-pub trait PathTerm {
+pub trait PathTerm: Clone {
     /// A term for paths that end in a direction with Lambda `lambda_o >= 0`.
     fn start(lambda_o: f32) -> Self;
     /// Appends the next travel direction by its signed Lambda.
     fn push(&mut self, lambda: f32);
     /// The term for the directions pushed so far followed by the exit direction.
     fn value(&self) -> f32;
+    /// The term `push(lambda)` followed by `value()` would read, leaving `self` as it is.
+    fn peek(&self, lambda: f32) -> f32 {
+        let mut t = self.clone();
+        t.push(lambda);
+        t.value()
+    }
 }
 
 /// Which estimator `eval` uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Estimator {
-    /// Unidirectional path tracing from `wi` (the paper's default).
+    /// The default, the one that wins at equal time (`docs/RESULTS.md`): the
+    /// unidirectional walk of [`Estimator::Pt`] plus a second strategy for the last
+    /// direction of every path, one reverse sample from `wo`, combined by the balance
+    /// heuristic ([`eval_mis`]).
     #[default]
+    Mis,
+    /// Unidirectional path tracing from `wi` (the paper's Algorithm 3).
     Pt,
     /// Bidirectional: sub-paths from `wi` and `wo`, balance heuristic over the splits.
     Bdpt,
+}
+
+impl Estimator {
+    /// Every estimator, the default first.
+    pub const ALL: [Self; 3] = [Self::Mis, Self::Pt, Self::Bdpt];
 }
 
 impl std::str::FromStr for Estimator {
@@ -44,9 +60,12 @@ impl std::str::FromStr for Estimator {
         match s.to_ascii_lowercase().as_str() {
             "pt" => Ok(Self::Pt),
             "bdpt" => Ok(Self::Bdpt),
-            _ => {
-                Err(crate::ParamError::Unknown { what: "estimator", value: crate::error::cut(s), accepted: "pt, bdpt" })
-            }
+            "mis" => Ok(Self::Mis),
+            _ => Err(crate::ParamError::Unknown {
+                what: "estimator",
+                value: crate::error::cut(s),
+                accepted: "mis, pt, bdpt",
+            }),
         }
     }
 }
@@ -56,6 +75,7 @@ impl std::fmt::Display for Estimator {
         f.write_str(match self {
             Self::Pt => "pt",
             Self::Bdpt => "bdpt",
+            Self::Mis => "mis",
         })
     }
 }
@@ -190,6 +210,117 @@ pub fn eval_pt<T: PathTerm>(
         if d.z >= wo.z {
             break;
         }
+    }
+    f
+}
+
+/// Density of reflecting the travel direction `d` (signed Lambda `lambda_d`) by a
+/// visible normal of `-d` into a direction whose half vector with `d` has
+/// `D(m) = d_m`: `D(m) / (4 |d.z| |Lambda(d)|)` (MODEL.md section 2).
+#[inline]
+fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
+    d_m / (4.0 * d.z.abs() * lambda_d.abs())
+}
+
+/// `v(d, w)` and `D(m)` of its half vector (0 and 0 below the horizon of `m`).
+#[inline(always)]
+fn vertex_d(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, w: Vec3) -> (Rgb, f32) {
+    let h = w - d;
+    if h.z <= 0.0 {
+        return (Rgb::ZERO, 0.0);
+    }
+    let m = h.normalize();
+    let dm = mf.d(m);
+    if dm == 0.0 {
+        return (Rgb::ZERO, 0.0);
+    }
+    (fresnel.eval(d.dot(m).abs()) * (dm / (4.0 * d.z.abs())), dm)
+}
+
+/// Unidirectional eval with two strategies for the last direction before `wo` (the
+/// default estimator, [`Estimator::Mis`]; MODEL.md section 5b).
+///
+/// The walk is [`eval_pt`]'s (VNDF reflection from `-wi`, the exit roulette). Before it
+/// starts, one *reverse* sample `r` is drawn: `-wo` reflected by a visible normal of
+/// `wo` gives `-r`, so `r` is a direction that reflects into `wo`, with density
+/// `p_r(r) = D(m) / (4 cos_o (1 + Lambda(wo)))`, `m = normalize(wo - r)`. A path
+/// `d0 .. d_{k-1}, wo` of `k >= 2` collisions is then made two ways:
+/// - forward: the walk reaches `d_{k-1}` and connects it to `wo` (as `eval_pt`);
+/// - reverse: the walk reaches `d_{k-2}` and connects it to `r = d_{k-1}`.
+///
+/// Each is weighted by the balance heuristic `p_s / (p_fwd + p_r)`, where `p_fwd` is the
+/// forward density of `d_{k-1}` given `d_{k-2}` times the roulette's continue
+/// probability there (MODEL.md section 2's `D(m) / (4 |d.z| |Lambda(d)|)`). The weights of
+/// a path sum to one and each strategy divides by its own density, so the sum is
+/// unbiased for every order; order 1 (`d0` to `wo`) has one strategy and weight 1. The
+/// reverse strategy finds the second collision that a narrow lobe makes the forward
+/// walk miss, at the cost of one VNDF sample and one more connection per vertex.
+pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+    let Params { microfacet: mf, fresnel, .. } = params;
+    let k_max = params.max_bounces();
+    let lambda_o = mf.lambda(wo);
+    let inv_cos_o = 1.0 / wo.z;
+    let pr_scale = 1.0 / (4.0 * wo.z * (1.0 + lambda_o));
+    // The reverse sample: r, Lambda(r), v(r, wo) / cos_o and p_r(r).
+    let (u1, u2) = (uniform(rng), uniform(rng));
+    let reverse = reflect_normal(mf, -wo, u1, u2).and_then(|(e, m, c)| {
+        let r = -e;
+        let d_r = mf.d(m);
+        let v_r = fresnel.eval(c) * (d_r / (4.0 * r.z.abs()));
+        let p_r = d_r * pr_scale;
+        (p_r > 0.0 && p_r.is_finite() && v_r.is_finite()).then(|| (r, mf.lambda(r), v_r * inv_cos_o, p_r))
+    });
+    let mut term = T::start(lambda_o);
+    let mut d = -wi;
+    let mut lambda = mf.lambda(d);
+    let mut throughput = Rgb::ONE;
+    let mut f = Rgb::ZERO;
+    let mut p_fwd = 0.0f32; // forward density of d, roulette included (unused for d0)
+    for k in 1..=k_max {
+        term.push(lambda);
+        let (v, d_conn) = vertex_d(mf, fresnel, d, wo);
+        let mut c = throughput * v * (term.value() * inv_cos_o);
+        if k >= 2 {
+            c *= p_fwd / (p_fwd + d_conn * pr_scale);
+        }
+        if c.is_finite() {
+            f += c;
+            add_order(orders, k, c);
+        }
+        if k == k_max {
+            break;
+        }
+        // The exit roulette of `exit_roulette`: continue with q; going on from an upward
+        // direction multiplies the throughput by |Lambda| / q = 1 + Lambda.
+        let (q, gain) = if lambda < 0.0 { (1.0, -lambda) } else { (lambda / (1.0 + lambda), 1.0 + lambda) };
+        // The reverse strategy's path d0 .. d, r, wo (order k + 1).
+        if let Some((r, lambda_r, v_r, p_r)) = reverse
+            && r.z > d.z
+        {
+            let (v, d_m) = vertex_d(mf, fresnel, d, r);
+            let p_f = q * forward_density(d_m, d, lambda);
+            let c = throughput * v * v_r * (term.peek(lambda_r) / (p_f + p_r));
+            if c.is_finite() {
+                f += c;
+                add_order(orders, k + 1, c);
+            }
+        }
+        if q < 1.0 && !(uniform(rng) < q) {
+            break;
+        }
+        let (u1, u2) = (uniform(rng), uniform(rng));
+        let Some((next, m, c)) = reflect_normal(mf, d, u1, u2) else {
+            break;
+        };
+        p_fwd = q * forward_density(mf.d(m), d, lambda);
+        // v / p = F |Lambda(d)| (MODEL.md section 4), over the roulette's q.
+        throughput *= fresnel.eval(c) * gain;
+        d = next;
+        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo or r.
+        if d.z >= wo.z {
+            break;
+        }
+        lambda = mf.lambda(d);
     }
     f
 }

@@ -5,7 +5,7 @@
 //! | parameter | default | meaning |
 //! |-----------|---------|---------|
 //! | `params` | | microfacet, Fresnel, bounce limit, roulette depth (as every model) |
-//! | `estimator` | `Pt` | unidirectional or bidirectional eval |
+//! | `estimator` | `Mis` | eval: unidirectional with a reverse last step (as `cui2023`), unidirectional, or bidirectional |
 //! | `correlated` | true | height-correlated local shadowing; false: products of G1 |
 //!
 //! The same vertex terms as `cui2023`, but the path term is a product of *local*
@@ -21,7 +21,7 @@
 //! pdf plus `cos(theta_o)`.
 
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
-use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_pt, sample_walk};
+use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, eval_pt, sample_walk};
 use crate::models::single::Single;
 use crate::sampling::{Stream, cosine_hemisphere};
 use crate::segment::{MAX_BOUNCES, SMALL_CAP};
@@ -40,7 +40,7 @@ impl Wang2022 {
     /// Height-correlated local shadowing, unidirectional eval.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params, estimator: Estimator::Pt, correlated: true }
+        Self { params, estimator: Estimator::default(), correlated: true }
     }
 }
 
@@ -113,6 +113,8 @@ impl Bsdf for Wang2022 {
             }
             (Estimator::Bdpt, true) => eval_bdpt::<LocalShadowing<true>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, false) => eval_bdpt::<LocalShadowing<false>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
+            (Estimator::Mis, true) => eval_mis::<LocalShadowing<true>>(p, wi, wo, rng, orders),
+            (Estimator::Mis, false) => eval_mis::<LocalShadowing<false>>(p, wi, wo, rng, orders),
         }
     }
 

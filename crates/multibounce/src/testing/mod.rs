@@ -50,7 +50,7 @@ pub fn fuzz_brdf(data: &[u8]) {
     let Ok(params) = Params::new(mf, fresnel).with_max_bounces((data[3] as u32 % 32).max(1)) else {
         return;
     };
-    let estimator = if data[1] & 2 == 0 { Estimator::Pt } else { Estimator::Bdpt };
+    let estimator = Estimator::ALL[usize::from((data[1] >> 1) % 3)];
     let options = Options { estimator: Some(estimator), ..Options::default() }.for_model(model);
     let Ok(m) = build(model, params, options) else {
         return;
