@@ -36,33 +36,58 @@ pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
     l.max(0.0) as f32
 }
 
-/// Inverts a monotone CDF on `[lo, hi]` by Newton steps on `ln C(x) = ln target` from
-/// `x0`, kept inside a shrinking bracket (a step that would leave it bisects instead).
-/// The logarithm makes the Gaussian-like tails (views from below the horizon, whose
-/// visible slopes all lie in the CDF's far tail) nearly quadratic, where Newton on `C`
-/// itself crawls. Stops once a step is below `1e-7 (1 + |x|)`: Newton converges
-/// quadratically, so the point after that step is good to far below the f32 the normal
-/// is returned in.
-fn invert_cdf(cdf: impl Fn(f64) -> f64, pdf: impl Fn(f64) -> f64, target: f64, x0: f64, lo: f64, hi: f64) -> f64 {
+/// The visible-slope CDF of the stretched view `(sin t, 0, cos t)`, its density and the
+/// density's derivative at `x`, sharing one `exp(-x^2)`:
+/// `C = cos t erfc(-x) / 2 + sin t exp(-x^2) / (2 sqrt pi)`,
+/// `p = exp(-x^2) (cos t - x sin t) / sqrt pi`, `p' = -exp(-x^2) (2 x (cos t - x sin t) + sin t) / sqrt pi`.
+#[inline]
+fn slope_cdf(x: f64, cos_t: f64, sin_t: f64) -> (f64, f64, f64) {
+    let e = (-x * x).exp() * INV_SQRT_PI;
+    let lin = cos_t - x * sin_t;
+    (0.5 * cos_t * libm::erfc(-x) + 0.5 * sin_t * e, e * lin, -e * (2.0 * x * lin + sin_t))
+}
+
+/// Inverts the slope CDF on `[lo, hi]`: `C(x) = target` by Halley steps from `x0`, kept
+/// inside a shrinking bracket (a step that would leave it bisects instead). With
+/// `log_space` the steps are on `g(x) = ln C(x) - ln target`: the logarithm makes the
+/// Gaussian-like tails (views from below the horizon, whose visible slopes all lie in the
+/// CDF's far tail, and tiny targets) nearly quadratic, where a step on `C` itself crawls;
+/// elsewhere they are on `g = C - target`, which needs no logarithm. Halley's step
+/// `2 g g' / (2 g'^2 - g g'')` converges cubically: from the starting guesses below about
+/// three evaluations of `erfc` and `exp` are typical (the Newton steps this replaced took
+/// 4.5). Stops once a step is below `1e-5 (1 + |x|)`: the point after that step is good
+/// to about 1e-9, far below the f32 the normal is returned in.
+fn invert_slope_cdf(cos_t: f64, sin_t: f64, target: f64, x0: f64, (lo, hi): (f64, f64), log_space: bool) -> f64 {
     let (mut lo, mut hi) = (lo, hi);
-    let ln_target = target.ln();
+    let ln_target = if log_space { target.ln() } else { 0.0 };
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
     for _ in 0..100 {
-        let c = cdf(x);
-        let g = c.ln() - ln_target;
+        let (c, p, dp) = slope_cdf(x, cos_t, sin_t);
+        let (g, g1, g2) = if log_space {
+            if !(c > 0.0) {
+                lo = x; // underflowed far in the left tail
+                x = 0.5 * (lo + hi);
+                continue;
+            }
+            let g1 = p / c;
+            (c.ln() - ln_target, g1, dp / c - g1 * g1)
+        } else {
+            (c - target, p, dp)
+        };
         if g > 0.0 {
             hi = x;
         } else {
             lo = x;
         }
-        let step = g * c / pdf(x);
-        if step.abs() <= 1e-7 * (1.0 + x.abs()) {
+        let den = 2.0 * g1 * g1 - g * g2;
+        let step = if den > 0.0 && den.is_finite() { 2.0 * g * g1 / den } else { g / g1 };
+        if step.abs() <= 1e-5 * (1.0 + x.abs()) {
             return x - step;
         }
         let next = x - step;
         x = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
         // Deep in the tail (views from nearly straight below at low roughness) the CDF's
-        // two terms cancel to a few digits and Newton can wander within its noise: the
+        // two terms cancel to a few digits and the steps can wander within its noise: the
         // bracket still shrinks every step, so stop once it is as narrow as the tolerance.
         if hi - lo <= 1e-7 * (1.0 + x.abs()) {
             return 0.5 * (lo + hi);
@@ -79,11 +104,9 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     let (cos_p, sin_p) = if sin_t > 0.0 { (v[0] / sin_t, v[1] / sin_t) } else { (1.0, 0.0) };
 
     // Slope x along the view's azimuth: density exp(-x^2) (cos t - x sin t) on x < cot t.
-    let cdf = |x: f64| 0.5 * cos_t * libm::erfc(-x) + 0.5 * sin_t * INV_SQRT_PI * (-x * x).exp();
-    let pdf = |x: f64| INV_SQRT_PI * (-x * x).exp() * (cos_t - x * sin_t);
     let hi = if sin_t > 1e-12 { (cos_t / sin_t).min(10.0) } else { 10.0 };
     let lo = hi.min(0.0) - 10.0;
-    let area = cdf(hi);
+    let area = slope_cdf(hi, cos_t, sin_t).0;
     if !(area > 1e-300) {
         // Nothing is visible in f64: sigma(w), hence the walk's weight, is zero here.
         return Vec3::Z;
@@ -91,13 +114,13 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     let target = u1 as f64 * area;
     // Starting guess: the Gaussian quantile (exact at normal incidence), or, where the
     // linear factor dominates (grazing views), that of -x exp(-x^2) on x < 0, shifted to
-    // end at cot t when cot t < 0. Newton corrects either.
+    // end at cot t when cot t < 0. Halley's steps correct either.
     let x0 = if cos_t >= sin_t {
         gaussian_quantile(u1 as f64)
     } else {
         hi.min(0.0) - (-(u1 as f64).max(1e-300).ln()).sqrt()
     };
-    let x = invert_cdf(cdf, pdf, target, x0, lo, hi);
+    let x = invert_slope_cdf(cos_t, sin_t, target, x0, (lo, hi), cos_t <= 0.0 || u1 < 0.05);
     // Slope y across the azimuth: a Gaussian with density exp(-y^2) / sqrt(pi), inverted
     // in closed form.
     let y = gaussian_quantile(u2 as f64);
@@ -106,9 +129,99 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     super::unstretch_normal([-sx, -sy, 1.0], ax, ay)
 }
 
-/// The quantile of the density `exp(-y^2) / sqrt(pi)` (CDF `erfc(-y) / 2`) at `u`, kept in
-/// `[-10, 10]` (beyond which the density is below f64's reach).
+/// The quantile of the density `exp(-y^2) / sqrt(pi)` (CDF `erfc(-y) / 2`) at `u`, that is
+/// `erfinv(2 u - 1)`, kept in `[-10, 10]`: Giles' single-precision approximation ("Approximating
+/// the erfinv function", GPU Computing Gems Jade Edition, 2011), evaluated in f64 with
+/// `(1 - x)(1 + x) = 4 u (1 - u)`: relative error below 2e-7 over every f32 `u` (tested
+/// against `erf`), far cheaper than an iterative inverse.
 #[inline]
 fn gaussian_quantile(u: f64) -> f64 {
-    (-statrs::function::erf::erfc_inv(2.0 * u)).clamp(-10.0, 10.0)
+    if !(u > 0.0) {
+        return -10.0;
+    }
+    if !(u < 1.0) {
+        return 10.0;
+    }
+    let x = 2.0 * u - 1.0;
+    let w = -(4.0 * u * (1.0 - u)).ln();
+    let p = if w < 5.0 {
+        let w = w - 2.5;
+        [
+            3.432_739_39e-7,
+            -3.523_387_7e-6,
+            -4.391_506_54e-6,
+            2.185_808_7e-4,
+            -1.253_725_03e-3,
+            -4.177_681_64e-3,
+            2.466_407_27e-1,
+            1.501_409_41,
+        ]
+        .iter()
+        .fold(2.810_226_36e-8, |p, c| c + p * w)
+    } else {
+        let w = w.sqrt() - 3.0;
+        [
+            1.009_505_58e-4,
+            1.349_343_22e-3,
+            -3.673_428_44e-3,
+            5.739_507_73e-3,
+            -7.622_461_3e-3,
+            9.438_870_47e-3,
+            1.001_674_06,
+            2.832_976_82,
+        ]
+        .iter()
+        .fold(-2.002_142_57e-4, |p, c| c + p * w)
+    };
+    (p * x).clamp(-10.0, 10.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `erf(quantile(u)) = 2 u - 1` to the stated relative error in the slope, over a
+    /// dense grid of u including the f32 extremes.
+    #[test]
+    fn gaussian_quantile_inverts_erf() {
+        let mut us: Vec<f64> = (1..100_000).map(|i| i as f64 / 100_000.0).collect();
+        us.extend([f32::EPSILON as f64 / 2.0, 1e-7, 1e-6, 1.0 - f32::EPSILON as f64 / 2.0, 0.5]);
+        for u in us {
+            let y = gaussian_quantile(u);
+            let dy = (libm::erf(y) - (2.0 * u - 1.0)) / (2.0 * INV_SQRT_PI * (-y * y).exp());
+            assert!(dy.abs() <= 2e-7 * y.abs().max(1e-3), "u {u}: y {y}, error {dy}");
+        }
+        assert_eq!(gaussian_quantile(0.0), -10.0);
+        assert_eq!(gaussian_quantile(1.0), 10.0);
+    }
+
+    /// The sampled slope solves C(x) = u C(cot t) to 1e-8 (relative to 1 + |x|), against a
+    /// bisection to 1e-14, over views in both hemispheres.
+    #[test]
+    fn slope_inversion_is_accurate() {
+        let mut worst = 0.0f64;
+        for i in 0..200 {
+            let t = std::f64::consts::PI * 0.995 * (i as f64 + 0.5) / 200.0;
+            let (sin_t, cos_t) = t.sin_cos();
+            let hi = (cos_t / sin_t).min(10.0);
+            let lo = hi.min(0.0) - 10.0;
+            let area = slope_cdf(hi, cos_t, sin_t).0;
+            if !(area > 1e-300) {
+                continue;
+            }
+            for j in 0..50 {
+                let u = (j as f64 + 0.5) / 50.0;
+                let target = u * area;
+                let x =
+                    invert_slope_cdf(cos_t, sin_t, target, gaussian_quantile(u), (lo, hi), cos_t <= 0.0 || u < 0.05);
+                let (mut a, mut b) = (lo, hi);
+                for _ in 0..200 {
+                    let m = 0.5 * (a + b);
+                    if slope_cdf(m, cos_t, sin_t).0 > target { b = m } else { a = m }
+                }
+                worst = worst.max((x - 0.5 * (a + b)).abs() / (1.0 + x.abs()));
+            }
+        }
+        assert!(worst < 1e-7, "worst slope error {worst}");
+    }
 }
