@@ -97,7 +97,7 @@ def test_dtypes_and_layouts_give_the_same_values():
         (dict(fresnel="unobtainium"), "unobtainium"),
         (dict(distribution="phong"), "phong"),
         (dict(max_bounces=0), "max_bounces"),
-        (dict(model="cui2023", fresnel=("dielectric", 1.5)), "single, heitz2016 and tabulated"),
+        (dict(model="wang2022", fresnel=("dielectric", 1.5)), "single, heitz2016, cui2023 and tabulated"),
         (dict(model="single", estimator="bdpt"), "estimator"),
     ],
 )

@@ -325,7 +325,9 @@ mod tests {
     fn bad_input_gives_codes_and_messages() {
         assert!(new("cook", "one", 0.5).unwrap_err().contains("cook"));
         assert!(new("single", "one", 0.0).unwrap_err().contains("alpha"));
-        assert!(new("cui2023", "dielectric:1.5", 0.5).unwrap_err().contains("single, heitz2016 and tabulated"));
+        assert!(
+            new("wang2022", "dielectric:1.5", 0.5).unwrap_err().contains("single, heitz2016, cui2023 and tabulated")
+        );
         let b = new("single", "dielectric:1.5", 0.5).unwrap();
         let nan = MbVec3 { x: f32::NAN, y: 0.0, z: 1.0 };
         let mut s = MbSample::default();

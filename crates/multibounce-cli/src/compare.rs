@@ -286,7 +286,7 @@ fn shape_table(a: &CompareArgs) -> Result<(), String> {
 }
 
 /// Rough glass: the energy of reflection and transmission, and the shape of each lobe,
-/// of `single` and `tabulated` against the walk `heitz2016` (light arriving along `wi`:
+/// of the position-free `cui2023`, `single` and `tabulated` against the walk `heitz2016` (light arriving along `wi`:
 /// importance transport, so the energies are fractions of the incident energy).
 fn dielectric_table(a: &CompareArgs, n: u64) -> Result<(), String> {
     use multibounce::bsdf::TransportMode;
@@ -320,13 +320,14 @@ fn dielectric_table(a: &CompareArgs, n: u64) -> Result<(), String> {
             Ok([bin_masses(n, seed, wi.z < 0.0, &f).0, bin_masses(n, seed + 1, wi.z > 0.0, &f).0])
         };
         refs.push(masses("heitz2016", a.seed + 400 + 10 * c as u64)?);
-        for (i, label) in ["tabulated", "single"].iter().enumerate() {
+        for (i, label) in ["cui2023 mis", "tabulated", "single"].iter().enumerate() {
             let b = masses(label, a.seed + 500 + 10 * c as u64)?;
             let r = &refs[c];
             // Mean of f cos per bin times the hemisphere's projected solid angle (pi).
             let e = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64 * std::f64::consts::PI;
             if rows.len() <= i {
-                rows.push((label.to_string(), Vec::new()));
+                let name = if *label == "cui2023 mis" { "cui2023 (position-free)" } else { label };
+                rows.push((name.to_string(), Vec::new()));
             }
             rows[i].1.push(format!(
                 " {:.4} / {:.4} (walk {:.4} / {:.4}); {:.3} / {:.3} |",

@@ -141,7 +141,7 @@ impl Sums {
 const CHUNK: u64 = 1000;
 
 /// Measures `models` at one direction pair, `n` evaluations each, interleaved by chunks.
-fn measure_interleaved(models: &[Box<dyn Bsdf>], wi: Vec3, wo: Vec3, n: u64, seeds: &[u64]) -> Vec<Measure> {
+pub fn measure_interleaved(models: &[Box<dyn Bsdf>], wi: Vec3, wo: Vec3, n: u64, seeds: &[u64]) -> Vec<Measure> {
     let mut rngs: Vec<_> = seeds.iter().map(|s| stream(*s, 0)).collect();
     let mut sums = vec![Sums::default(); models.len()];
     let mut done = 0;

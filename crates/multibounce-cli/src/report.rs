@@ -318,6 +318,41 @@ fn dielectric_albedos(
     Ok(rows)
 }
 
+/// One row of the position-free dielectric panel: roughness, case, walk and
+/// position-free measures (same direction pair, interleaved).
+type DielectricRow = (f32, &'static str, efficiency::Measure, efficiency::Measure);
+
+/// The position-free dielectric estimator (`cui2023` with a dielectric Fresnel) against
+/// the walk (`heitz2016`): mean, variance and time of one eval, GGX, eta 1.5, in
+/// reflection and transmission from both sides.
+fn dielectric_efficiency(alphas: &[f32], n: u64, seed: u64) -> Result<Vec<DielectricRow>, String> {
+    let below = |t: f32, p: f32| {
+        let v = multibounce::direction_deg(t, p);
+        Vec3::new(v.x, v.y, -v.z)
+    };
+    let d = multibounce::direction_deg;
+    let cases: [(&'static str, Vec3, Vec3); 4] = [
+        ("R, outside: 40 to 30", d(40.0, 0.0), d(30.0, 180.0)),
+        ("T, entering: 40 to 30 below", d(40.0, 0.0), below(30.0, 180.0)),
+        ("T, leaving: 40 below to 20", below(40.0, 0.0), d(20.0, 180.0)),
+        ("R, inside: 40 to 50 below", below(40.0, 0.0), below(50.0, 90.0)),
+    ];
+    let mut rows = Vec::new();
+    for (i, &alpha) in alphas.iter().enumerate() {
+        let mf = Microfacet::isotropic(Distribution::Ggx, alpha).map_err(|e| e.to_string())?;
+        let params = Params::new(mf, Fresnel::dielectric(1.5).map_err(|e| e.to_string())?);
+        let build = |k| multibounce::models::build(k, params, Options::default()).map_err(|e| e.to_string());
+        let models =
+            vec![build(multibounce::models::ModelKind::Heitz2016)?, build(multibounce::models::ModelKind::Cui2023)?];
+        for (j, (label, wi, wo)) in cases.iter().enumerate() {
+            let s = seed + 7000 + 10 * i as u64 + j as u64;
+            let m = efficiency::measure_interleaved(&models, *wi, *wo, n, &[s, s + 500]);
+            rows.push((alpha, *label, m[0], m[1]));
+        }
+    }
+    Ok(rows)
+}
+
 /// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
 /// direction pairs, in one run, for `distribution`.
 fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
@@ -532,6 +567,42 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         &mut md,
     )?;
     let _ = writeln!(md, "MSE ratio single / heitz2016: {:.2}.\n", glass.0[1].mse.0 / glass.0[0].mse.0);
+
+    eprintln!("report: position-free dielectric estimator");
+    let alphas: &[f32] = if a.quick { &[0.1, 1.0] } else { &[0.05, 0.1, 0.2, 0.3, 0.6, 1.0] };
+    let n = if a.quick { 2_000 } else { z.samples };
+    let rows = dielectric_efficiency(alphas, n, a.seed)?;
+    let _ = writeln!(
+        md,
+        "### A position-free estimator for dielectrics\n\n`cui2023` with a dielectric Fresnel: the walk's directions (visible-normal reflection or refraction, independent of depth), the heights integrated on a 32-cell grid in `C1(h)` instead of sampled (docs/MODEL.md section 6b). Its single scattering is within 2.4e-4 of the closed form (tested). {n} evaluations per row and model, interleaved in chunks of 1000; z is the difference of the means over their combined standard error; efficiency is `1 / (variance x time)` relative to the walk.\n\n| alpha | case | walk f | position-free f | z | variance / walk's | time / walk's | efficiency vs walk |\n|---|---|---|---|---|---|---|---|"
+    );
+    let mut by_alpha: Vec<(f32, Vec<f64>)> = Vec::new();
+    for (alpha, label, w, p) in &rows {
+        let se = (w.variance / n as f64 + p.variance / n as f64).sqrt();
+        let z = if se > 0.0 { (p.mean - w.mean) / se } else { 0.0 };
+        let (vr, tr) = (p.variance / w.variance.max(1e-300), p.seconds / w.seconds.max(1e-300));
+        let eff = 1.0 / (vr * tr);
+        let _ = writeln!(
+            md,
+            "| {alpha} | {label} | {:.5} | {:.5} | {z:+.1} | {vr:.3} | {tr:.2} | {eff:.2}x |",
+            w.mean, p.mean
+        );
+        if w.variance > 0.0 && p.variance > 0.0 {
+            match by_alpha.iter_mut().find(|e| e.0 == *alpha) {
+                Some(e) => e.1.push(eff.ln()),
+                None => by_alpha.push((*alpha, vec![eff.ln()])),
+            }
+        }
+    }
+    let summary: Vec<String> = by_alpha
+        .iter()
+        .map(|(alpha, l)| format!("alpha {alpha}: {:.2}x", (l.iter().sum::<f64>() / l.len() as f64).exp()))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nGeometric mean efficiency against the walk by roughness: {}. Rough dielectrics in scenes keep the walk by default; a scene file can name `\"string multibounce\" \"cui2023\"` on a `dielectric`.\n",
+        summary.join(", ")
+    );
 
     // 5. Pixel samplers.
     eprintln!("report: pixel samplers");

@@ -74,6 +74,13 @@ fn the_walk_conserves_energy_and_single_loses_some() {
             (r + t - 1.0).abs() < 5.0 * se + 2e-3,
             "walk alpha {alpha} theta {theta} eta {eta}: R {r} + T {t} (se {se})"
         );
+        // The position-free estimator too, within its quadrature error (2.4e-4).
+        let pf = model(ModelKind::Cui2023, ggx(alpha), eta, 256);
+        let (r, t, se) = albedo_by_eval(pf.as_ref(), wi, 100_000, 50 + k as u64);
+        assert!(
+            (r + t - 1.0).abs() < 5.0 * se + 2e-3,
+            "position-free alpha {alpha} theta {theta} eta {eta}: R {r} + T {t} (se {se})"
+        );
         let mut rng = stream(k as u64, 2);
         let mut lost = 0;
         for _ in 0..20_000 {
@@ -275,7 +282,7 @@ fn nothing_breaks_near_eta_one_or_under_total_internal_reflection() {
         for eta in [1.0002f32, 1.0 / 1.0002, 1.5, 1.0 / 1.5, 4.0, 0.25] {
             for alpha in [0.01f32, 0.3, 1.5] {
                 let mf = Microfacet::isotropic(distribution, alpha).unwrap();
-                for kind in [ModelKind::Single, ModelKind::Heitz2016] {
+                for kind in [ModelKind::Single, ModelKind::Heitz2016, ModelKind::Cui2023] {
                     let m = model(kind, mf, eta, 32);
                     let mut rng = stream(3, 3);
                     for i in 0..40 {
@@ -305,10 +312,11 @@ fn nothing_breaks_near_eta_one_or_under_total_internal_reflection() {
 /// A dielectric Fresnel is refused by the conductor-only models, with a message naming
 /// the models that take it; a bad index is refused.
 #[test]
-fn dielectric_fresnel_is_for_single_and_heitz2016() {
+fn dielectric_fresnel_is_for_single_heitz2016_cui2023_and_tabulated() {
     let params = Params::new(ggx(0.5), Fresnel::dielectric(1.5).unwrap());
-    let e = build(ModelKind::Cui2023, params, Options::default()).err().unwrap().to_string();
-    assert!(e.contains("single, heitz2016 and tabulated"), "{e}");
+    let e = build(ModelKind::Bitterli2022, params, Options::default()).err().unwrap().to_string();
+    assert!(e.contains("single, heitz2016, cui2023 and tabulated"), "{e}");
+    assert!(build(ModelKind::Cui2023, params, Options::default()).is_ok());
     assert!(Fresnel::dielectric(1.0).is_err() && Fresnel::dielectric(f32::NAN).is_err());
     assert_eq!("dielectric:1.5".parse::<Fresnel>().unwrap(), Fresnel::Dielectric { eta: 1.5 });
 }
@@ -436,4 +444,69 @@ fn the_walks_first_two_orders_match_an_independent_depth_monte_carlo() {
             );
         }
     }
+}
+
+/// The position-free estimator (`cui2023` with a dielectric Fresnel: the walk's directions,
+/// heights integrated on a grid) agrees with the walk per order, in reflection and
+/// transmission, from outside and from inside, within 5 sigma plus a floor of 1e-3 of the
+/// order-1 value (the quadrature's own error is 2.4e-4 of it at most, measured against the
+/// closed form in `position_free_dielectric_single_scattering_is_the_closed_form`).
+#[test]
+fn position_free_dielectric_agrees_with_the_walk_per_order() {
+    let cases = [
+        (ggx(0.6), 1.5f32, dir(40.0, 0.0), dir(30.0, 180.0)),
+        (ggx(0.6), 1.5, dir(40.0, 0.0), dir(150.0, 180.0)),
+        (ggx(0.3), 1.5, dir(60.0, 0.0), dir(160.0, 90.0)),
+        (ggx(1.0), 1.5, dir(140.0, 0.0), dir(20.0, 180.0)),
+        (ggx(1.0), 1.5, dir(140.0, 0.0), dir(130.0, 90.0)),
+        (Microfacet::isotropic(Distribution::Beckmann, 0.8).unwrap(), 1.33, dir(20.0, 0.0), dir(170.0, 0.0)),
+    ];
+    for (i, (mf, eta, wi, wo)) in cases.into_iter().enumerate() {
+        let pf = model(ModelKind::Cui2023, mf, eta, 10);
+        let walk = model(ModelKind::Heitz2016, mf, eta, 10);
+        let n = 400_000;
+        let x = multibounce::testing::eval_mean(pf.as_ref(), wi, wo, n, 5, &mut stream(900 + i as u64, 0));
+        let y = multibounce::testing::eval_mean(walk.as_ref(), wi, wo, n, 5, &mut stream(950 + i as u64, 0));
+        for k in 0..5 {
+            let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
+            let floor = 1e-3 * y.order_value[0].abs();
+            common::assert_close(
+                &format!("case {i} order {}", k + 1),
+                x.order_value[k],
+                y.order_value[k],
+                sigma,
+                floor,
+            );
+        }
+    }
+}
+
+/// The position-free estimator's first order is deterministic (the first collision's height
+/// distribution and the escape are both on the grid) and equals Walter's closed form
+/// (`single`, whose masking is the exact height integral) to the quadrature's stated
+/// 2.4e-4, over roughness, both sides, reflection and refraction. With 16 cells the same
+/// check fails (9.5e-4).
+#[test]
+fn position_free_dielectric_single_scattering_is_the_closed_form() {
+    let mut worst = 0.0f64;
+    for alpha in [0.05f32, 0.3, 1.0, 2.0] {
+        for (wi, wo) in [
+            (dir(40.0, 0.0), dir(30.0, 180.0)),
+            (dir(40.0, 0.0), -dir(30.0, 0.0)),
+            (-dir(40.0, 0.0), dir(20.0, 0.0)),
+            (-dir(40.0, 0.0), -dir(50.0, 90.0)),
+            (dir(80.0, 0.0), -dir(10.0, 0.0)),
+        ] {
+            let pf = model(ModelKind::Cui2023, ggx(alpha), 1.5, 10);
+            let single = model(ModelKind::Single, ggx(alpha), 1.5, 1);
+            let mut orders = [multibounce::Rgb::ZERO; 1];
+            pf.eval_orders(wi, wo, &mut stream(1, 0), &mut orders);
+            let (a, b) = (f64::from(orders[0].x), f64::from(single.eval(wi, wo, &mut stream(1, 0)).x));
+            if b > 1e-6 {
+                worst = worst.max((a - b).abs() / b);
+            }
+        }
+    }
+    assert!(worst < 2.4e-4 * 1.05, "worst relative error of order 1: {worst}");
+    assert!(worst > 0.0, "compared nothing");
 }

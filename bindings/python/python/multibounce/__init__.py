@@ -83,7 +83,7 @@ class Bsdf:
     alpha: roughness, a number or (alpha_x, alpha_y), each in [1e-4, 4].
     distribution: "ggx" or "beckmann".
     fresnel: "one", a metal preset ("Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"),
-        (eta, k) RGB triples, ("schlick", f0) or ("dielectric", eta) (single, heitz2016 and tabulated).
+        (eta, k) RGB triples, ("schlick", f0) or ("dielectric", eta) (single, heitz2016, cui2023 and tabulated).
     max_bounces: 1..=256 (default 10).
     estimator, mis_pdf, sampler, uncorrelated: the models' own options, as on the command line.
     """

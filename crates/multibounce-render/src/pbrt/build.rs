@@ -290,7 +290,7 @@ fn microfacet_material(
         let v = v.or(rough).unwrap_or_else(|| constant(raw(ay)));
         if multibounce::models::build_value(model, params, options).ok().flatten().is_none() {
             st.warnings.push(format!(
-                "{}:{line}: a roughness map on {model} (a table-driven model) is rendered at its mean roughness",
+                "{}:{line}: a roughness map on {model} (a model built with tables or a height grid) is rendered at its mean roughness",
                 ctx.file
             ));
             return Ok(Material::Conductor(c));

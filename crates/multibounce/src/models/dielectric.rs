@@ -228,6 +228,45 @@ pub struct Heitz2016Dielectric {
     pub max_bounces: u32,
 }
 
+/// The phase function of a collision towards `wo` and how the path leaves from there.
+struct Exit {
+    /// Phase function (reflection or refraction into `wo`, Fresnel included).
+    phase: f32,
+    /// Whether `wo` is on the collision's side (reflection) or the other (refraction).
+    same_side: bool,
+    /// Lambda of `wo` seen from its own side: the escape probability from depth `t` of
+    /// that side is `exp(-lambda t)`.
+    lambda: f32,
+}
+
+/// The phase function of a collision of the walk `w` (its direction and side; the depth
+/// is not used) towards world direction `wo`. `None` where the microfacet cannot reach it.
+fn phase_towards(mf: &Microfacet, w: &Walk, wo: Vec3) -> Option<Exit> {
+    let i = -w.d;
+    let sigma = mf.projected_area(i);
+    if !(sigma > 0.0) {
+        return None;
+    }
+    let b = w.flip * wo;
+    if b.z > 0.0 {
+        // Reflection on this side, then escape upwards.
+        let h = (i + b).normalize();
+        if !(h.z > 0.0) || i.dot(h) <= 0.0 {
+            return None;
+        }
+        let (f_r, _) = dielectric_fresnel(i.dot(h).min(1.0), 1.0 / w.e);
+        Some(Exit { phase: f_r * mf.d(h) / (4.0 * sigma), same_side: true, lambda: mf.lambda(b) })
+    } else {
+        // Refraction into the other side, then escape from its depth.
+        let h = refraction_half(i, b, w.e)?;
+        let (ih, bh) = (i.dot(h), b.dot(h));
+        let (f_r, _) = dielectric_fresnel(ih.min(1.0), 1.0 / w.e);
+        let jacobian = w.e * w.e * bh.abs() / ((ih + w.e * bh) * (ih + w.e * bh));
+        let phase = (1.0 - f_r) * ih * mf.d(h) / sigma * jacobian;
+        Some(Exit { phase, same_side: false, lambda: mf.lambda(-b) })
+    }
+}
+
 /// The optical depth of the other side at the same height: `-ln(1 - e^-t)`.
 #[inline]
 fn other_depth(t: f32) -> f32 {
@@ -283,29 +322,10 @@ impl Heitz2016Dielectric {
     /// `wo`, times the probability of escaping towards it from that depth: the
     /// contribution of this collision to `f(wi, wo) |wo.z|` (importance).
     fn towards(&self, w: &Walk, wo: Vec3) -> f32 {
-        let mf = &self.microfacet;
-        let i = -w.d;
-        let sigma = mf.projected_area(i);
-        if !(sigma > 0.0) {
-            return 0.0;
-        }
-        let b = w.flip * wo;
-        if b.z > 0.0 {
-            // Reflection on this side, then escape upwards from depth t.
-            let h = (i + b).normalize();
-            if !(h.z > 0.0) || i.dot(h) <= 0.0 {
-                return 0.0;
-            }
-            let (f_r, _) = dielectric_fresnel(i.dot(h).min(1.0), 1.0 / w.e);
-            f_r * mf.d(h) / (4.0 * sigma) * (-mf.lambda(b) * w.t).exp()
-        } else {
-            // Refraction into the other side, then escape from its depth.
-            let Some(h) = refraction_half(i, b, w.e) else { return 0.0 };
-            let (ih, bh) = (i.dot(h), b.dot(h));
-            let (f_r, _) = dielectric_fresnel(ih.min(1.0), 1.0 / w.e);
-            let jacobian = w.e * w.e * bh.abs() / ((ih + w.e * bh) * (ih + w.e * bh));
-            let phase = (1.0 - f_r) * ih * mf.d(h) / sigma * jacobian;
-            phase * (-mf.lambda(-b) * other_depth(w.t)).exp()
+        match phase_towards(&self.microfacet, w, wo) {
+            Some(Exit { phase, same_side: true, lambda }) => phase * (-lambda * w.t).exp(),
+            Some(Exit { phase, same_side: false, lambda }) => phase * (-lambda * other_depth(w.t)).exp(),
+            None => 0.0,
         }
     }
 
@@ -383,5 +403,234 @@ impl Bsdf for Heitz2016Dielectric {
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         self.mis_pdf(wi, wo)
+    }
+}
+
+/// Cells of [`PositionFreeDielectric`]'s height grid.
+pub const HEIGHT_CELLS: usize = 32;
+
+/// A position-free estimator for rough dielectrics (docs/MODEL.md section 6b, "heights
+/// integrated numerically"): the walk's directions (visible-normal reflection or
+/// refraction, exactly as [`Heitz2016Dielectric`] samples them, independent of depth), and
+/// instead of sampled depths the distribution of the current collision's height carried
+/// on a grid and propagated deterministically.
+///
+/// Heights are read as `w = exp(-t)` in the current side's optical depth `t`, that is
+/// `w = C1(h)` outside and `w = 1 - C1(h)` inside, so that a refraction, which keeps the
+/// height, maps cell `i` of one side to cell `N - 1 - i` of the other when the grid is
+/// symmetric (`g_j = (1 - cos(pi j / N)) / 2`, clustered at both ends). In `w` a flight of
+/// rate `r` into the surface moves `w0` to `w1 < w0` with density `r w1^(r-1) / w0^r`; a
+/// flight of rate `l` out of it escapes with probability `w0^l` and otherwise stops at
+/// `w1 > w0` with density `l w0^l w1^(-l-1)`; the escape towards `wo` from `w` is `w^L`.
+/// Within a cell the height is taken as uniform, so that every transition between cells
+/// has a closed form and one step costs O(N) with prefix sums (a Volterra kernel that
+/// separates). The result is unbiased up to that quadrature (measured against the walk
+/// per order: `docs/RESULTS.md`); with `N = 32` cells the single-scattering part is within
+/// 2.4e-4 of its closed form (the error falls as `1 / N^2`: 9.5e-4 at 16 cells, 6e-5 at
+/// 64).
+///
+/// The walk's directions go on while the path's surviving probability (the grid's total
+/// mass) is not negligible: a roulette continues with probability `max(mass, 0.05)` and
+/// rescales the masses by it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PositionFreeDielectric {
+    pub microfacet: Microfacet,
+    pub eta: f32,
+    pub max_bounces: u32,
+    /// Cell boundaries `g_0 = 0 .. g_N = 1` and their logarithms.
+    grid: Box<[f64; HEIGHT_CELLS + 1]>,
+    ln_grid: Box<[f64; HEIGHT_CELLS + 1]>,
+}
+
+/// Masses of the current collision's height over the cells of its side's `w`.
+type Masses = [f64; HEIGHT_CELLS];
+
+impl PositionFreeDielectric {
+    /// The estimator with the symmetric grid.
+    #[must_use]
+    pub fn new(microfacet: Microfacet, eta: f32, max_bounces: u32) -> Self {
+        let n = HEIGHT_CELLS;
+        let mut grid = Box::new([0.0; HEIGHT_CELLS + 1]);
+        let mut ln_grid = Box::new([f64::NEG_INFINITY; HEIGHT_CELLS + 1]);
+        for j in 1..=n {
+            // (1 - cos x) / 2 = sin^2(x / 2): exact near 0, and symmetric.
+            let s = (std::f64::consts::FRAC_PI_2 * j as f64 / n as f64).sin();
+            grid[j] = if j == n { 1.0 } else { s * s };
+            ln_grid[j] = grid[j].ln();
+        }
+        // Exact symmetry g_j = 1 - g_{N-j}: a refraction reverses the cells.
+        for j in n / 2 + 1..n {
+            grid[j] = 1.0 - grid[n - j];
+            ln_grid[j] = grid[j].ln();
+        }
+        Self { microfacet, eta, max_bounces, grid, ln_grid }
+    }
+
+    /// The walk with the same microsurface (its direction sampling).
+    fn walk(&self) -> Heitz2016Dielectric {
+        Heitz2016Dielectric { microfacet: self.microfacet, eta: self.eta, max_bounces: self.max_bounces }
+    }
+
+    /// `(g_j / g_{j+1})^rate` for every cell (0 for the bottom one when `rate > 0`).
+    #[inline]
+    fn ratios(&self, rate: f64, out: &mut Masses) {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = if j == 0 { 0.0 } else { (rate * (self.ln_grid[j] - self.ln_grid[j + 1])).exp() };
+        }
+    }
+
+    /// The first collision's height from a flight of rate `r` starting at the top.
+    fn first(&self, r: f64) -> Masses {
+        let mut m = [0.0; HEIGHT_CELLS];
+        let mut below = 0.0; // g_j^r
+        for (j, mj) in m.iter_mut().enumerate() {
+            let above = if j + 1 == HEIGHT_CELLS { 1.0 } else { (r * self.ln_grid[j + 1]).exp() };
+            *mj = above - below;
+            below = above;
+        }
+        m
+    }
+
+    /// A flight of rate `r >= 1` into the surface (`w` decreasing).
+    fn down(&self, m: &mut Masses, r: f64) {
+        let g = &self.grid;
+        let mut rho = [0.0; HEIGHT_CELLS];
+        self.ratios(r, &mut rho);
+        // A_j = E[(g_j / w)^r] for w uniform in cell j = [a, b]:
+        // (a - rho b) / ((r - 1)(b - a)) = a (1 - (a / b)^(r - 1)) / ((r - 1)(b - a)),
+        // with expm1 where r is near 1 (the difference cancels there).
+        let stay = |j: usize| -> f64 {
+            if j == 0 {
+                return 0.0;
+            }
+            let (a, b) = (g[j], g[j + 1]);
+            let x = r - 1.0;
+            let frac = if x > 1e-2 {
+                (1.0 - rho[j] * b / a) / x
+            } else if x > 1e-12 {
+                -(x * (self.ln_grid[j] - self.ln_grid[j + 1])).exp_m1() / x
+            } else {
+                self.ln_grid[j + 1] - self.ln_grid[j]
+            };
+            a * frac / (b - a)
+        };
+        // S_j = sum over higher cells of what leaves them, scaled to cell j's top.
+        let mut s = 0.0;
+        for j in (0..HEIGHT_CELLS).rev() {
+            let leaves = stay(j);
+            let mj = m[j];
+            m[j] = (1.0 - rho[j]) * s + mj * (1.0 - leaves);
+            s = s * rho[j] + mj * leaves;
+        }
+    }
+
+    /// A flight of rate `l >= 0` out of the surface (`w` increasing); what escapes is
+    /// removed.
+    fn up(&self, m: &mut Masses, l: f64) {
+        if !(l > 0.0) {
+            m.fill(0.0); // straight up: nothing to hit
+            return;
+        }
+        let g = &self.grid;
+        let mut sigma = [0.0; HEIGHT_CELLS];
+        self.ratios(l, &mut sigma);
+        // B_j = E[(w / g_{j+1})^l] for w uniform in cell j: (b - a sigma) / ((l + 1)(b - a)).
+        let mut t = 0.0;
+        for j in 0..HEIGHT_CELLS {
+            let (a, b) = (g[j], g[j + 1]);
+            let reach = (b - a * sigma[j]) / ((l + 1.0) * (b - a));
+            let mj = m[j];
+            m[j] = (1.0 - sigma[j]) * t + mj * (1.0 - reach);
+            t = t * sigma[j] + mj * reach;
+        }
+    }
+
+    /// `E_j[w^L]` for `w` uniform in each cell: the escape probability towards a direction
+    /// of Lambda `L` from a collision in cell `j` of the exit side. The exit direction is
+    /// `wo` seen from its own side whatever the collision, so one table serves a whole eval.
+    fn escape_table(&self, lambda: f64) -> Masses {
+        let g = &self.grid;
+        let mut out = [0.0; HEIGHT_CELLS];
+        let mut pa = if lambda == 0.0 { 1.0 } else { 0.0 }; // g_j^L
+        for (j, o) in out.iter_mut().enumerate() {
+            let pb = if j + 1 == HEIGHT_CELLS { 1.0 } else { (lambda * self.ln_grid[j + 1]).exp() };
+            let (a, b) = (g[j], g[j + 1]);
+            *o = (b * pb - a * pa) / ((lambda + 1.0) * (b - a));
+            pa = pb;
+        }
+        out
+    }
+}
+
+impl Bsdf for PositionFreeDielectric {
+    fn name(&self) -> &'static str {
+        "cui2023"
+    }
+
+    fn flags(&self) -> BsdfFlags {
+        DIELECTRIC_FLAGS | BsdfFlags::STOCHASTIC
+    }
+
+    fn max_bounces(&self) -> u32 {
+        self.max_bounces
+    }
+
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        let walk = self.walk();
+        let mf = &self.microfacet;
+        let (flip, e) = side_of(wi, self.eta);
+        let mut w = Walk { flip, e, d: -(flip * wi), t: 0.0 };
+        let mut m = self.first(f64::from(-mf.lambda(w.d)));
+        let inv_cos = 1.0 / wo.z.abs();
+        let scale = walk.radiance_scale(wi, wo, mode);
+        let mut f = 0.0f64;
+        // Lambda of wo seen from its own side, the exit of every connection.
+        let escape = self.escape_table(f64::from(mf.lambda_unsigned(wo)));
+        for k in 1..=self.max_bounces {
+            if let Some(x) = phase_towards(mf, &w, wo) {
+                let reach: f64 = if x.same_side {
+                    m.iter().zip(&escape).map(|(a, b)| a * b).sum()
+                } else {
+                    m.iter().rev().zip(&escape).map(|(a, b)| a * b).sum()
+                };
+                let c = (f64::from(x.phase) * reach * f64::from(inv_cos * scale)) as f32;
+                if c.is_finite() {
+                    f += f64::from(c);
+                    add_order(orders, k, Rgb::splat(c));
+                }
+            }
+            if k == self.max_bounces {
+                break;
+            }
+            let side = w.flip;
+            if !walk.scatter(&mut w, uniform(rng), uniform(rng), uniform(rng)) {
+                break;
+            }
+            if w.flip != side {
+                m.reverse(); // refracted: the same heights, read from the other side
+            }
+            let lambda = f64::from(mf.lambda(w.d));
+            if w.d.z < 0.0 {
+                self.down(&mut m, -lambda)
+            } else {
+                self.up(&mut m, lambda)
+            }
+            // Roulette on the probability that the walk is still going.
+            let mass: f64 = m.iter().sum();
+            let q = mass.clamp(0.05, 1.0);
+            if !(mass > 0.0) || f64::from(uniform(rng)) >= q {
+                break;
+            }
+            m.iter_mut().for_each(|x| *x /= q);
+        }
+        Rgb::splat(f as f32)
+    }
+
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        self.walk().sample_local(wi, u, mode, rng)
+    }
+
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+        self.walk().mis_pdf(wi, wo)
     }
 }

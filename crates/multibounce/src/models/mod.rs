@@ -260,11 +260,11 @@ pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<
                 eta,
                 max_bounces: params.max_bounces(),
             }))),
-            ModelKind::Tabulated => Ok(None),
+            ModelKind::Tabulated | ModelKind::Cui2023 => Ok(None),
             other => Err(ParamError::Unsupported {
                 model: other.name(),
                 option: "a dielectric Fresnel",
-                accepted: "dielectrics: single, heitz2016 and tabulated (the others are conductor models)",
+                accepted: "dielectrics: single, heitz2016, cui2023 and tabulated (the others are conductor models)",
             }),
         };
     }
@@ -287,12 +287,14 @@ pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dy
         return Ok(with_model!(m, x => Box::new(x) as Box<dyn Bsdf>));
     }
     let (mf, fresnel) = (params.microfacet, params.fresnel);
-    Ok(match kind {
-        ModelKind::KullaConty => Box::new(KullaConty::new(mf, fresnel)),
-        ModelKind::Tabulated => match fresnel {
-            Fresnel::Dielectric { eta } => Box::new(tabulated::TabulatedDielectric::new(mf, eta)),
-            _ => Box::new(Tabulated::new(mf, fresnel)),
-        },
+    // What build_value leaves: the table-driven models and the dielectric cui2023.
+    Ok(match (kind, fresnel) {
+        (ModelKind::KullaConty, _) => Box::new(KullaConty::new(mf, fresnel)),
+        (ModelKind::Tabulated, Fresnel::Dielectric { eta }) => Box::new(tabulated::TabulatedDielectric::new(mf, eta)),
+        (ModelKind::Tabulated, _) => Box::new(Tabulated::new(mf, fresnel)),
+        (ModelKind::Cui2023, Fresnel::Dielectric { eta }) => {
+            Box::new(dielectric::PositionFreeDielectric::new(mf, eta, params.max_bounces()))
+        }
         _ => Box::new(Turquin::new(mf, fresnel)),
     })
 }
