@@ -318,6 +318,30 @@ fn dielectric_albedos(
     Ok(rows)
 }
 
+/// The renderer's traversal on the benchmark mesh (`multibounce_render::traversal`, the
+/// same scene and rays as `cargo bench -p multibounce-render --bench traversal`).
+fn traversal_section(quick: bool) -> String {
+    use multibounce_render::traversal;
+    let (levels, side) = if quick { (4, 64) } else { (8, 1024) };
+    let (v, f) = traversal::displaced_sphere(levels);
+    let prims = traversal::primitives(&v, &f);
+    let start = Instant::now();
+    let bvh = multibounce_render::geometry::Bvh::build(&prims);
+    let build = start.elapsed().as_secs_f64();
+    let primary = traversal::camera_rays(side, side);
+    let secondary = traversal::diffuse_rays(&bvh, &prims, &primary, 16);
+    let mut md = format!(
+        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the binned-SAH binary BVH built in {build:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
+        f.len()
+    );
+    for (label, rays) in [("primary (coherent)", &primary), ("secondary (incoherent)", &secondary)] {
+        let (secs, hits, _) = traversal::best_of(&bvh, &prims, rays, 3);
+        let _ = writeln!(md, "| {label} | {} | {hits} | {:.2} |", rays.len(), rays.len() as f64 / secs / 1e6);
+    }
+    md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 5.99 M primary and 3.88 M secondary rays per second on the development machine (2026-12-13), against 2.00 and 1.01 here in the same session: this BVH is 3.0x and 3.8x slower per ray. Goal (issue 16): within 1.5x.\n");
+    md
+}
+
 /// One row of the position-free dielectric panel: roughness, case, walk and
 /// position-free measures (same direction pair, interleaved).
 type DielectricRow = (f32, &'static str, efficiency::Measure, efficiency::Measure);
@@ -574,7 +598,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let rows = dielectric_efficiency(alphas, n, a.seed)?;
     let _ = writeln!(
         md,
-        "### A position-free estimator for dielectrics\n\n`cui2023` with a dielectric Fresnel: the walk's directions (visible-normal reflection or refraction, independent of depth), the heights integrated on a 32-cell grid in `C1(h)` instead of sampled (docs/MODEL.md section 6b). Its single scattering is within 2.4e-4 of the closed form (tested). {n} evaluations per row and model, interleaved in chunks of 1000; z is the difference of the means over their combined standard error; efficiency is `1 / (variance x time)` relative to the walk.\n\n| alpha | case | walk f | position-free f | z | variance / walk's | time / walk's | efficiency vs walk |\n|---|---|---|---|---|---|---|---|"
+        "### A position-free estimator for dielectrics\n\n`cui2023` with a dielectric Fresnel: the walk's directions (visible-normal reflection or refraction, independent of depth), the heights integrated on a 32-cell grid in `C1(h)` instead of sampled (docs/MODEL.md section 6b). Its single scattering is within 2.4e-4 of the closed form (tested). {n} evaluations per row and model, interleaved in chunks of 1000; z is the difference of the means over their combined standard error; efficiency is `1 / (variance x time)` relative to the walk. Rows where either variance is not known to 25 % (its relative standard error from the fourth moment) are rare-event dominated (at alpha 0.05 one path in a million carries most of the variance of both estimators: three seeds of a million evals put either variance anywhere in a 5x range) and are left out of the means.\n\n| alpha | case | walk f | position-free f | z | variance / walk's | time / walk's | efficiency vs walk |\n|---|---|---|---|---|---|---|---|"
     );
     let mut by_alpha: Vec<(f32, Vec<f64>)> = Vec::new();
     for (alpha, label, w, p) in &rows {
@@ -582,12 +606,15 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         let z = if se > 0.0 { (p.mean - w.mean) / se } else { 0.0 };
         let (vr, tr) = (p.variance / w.variance.max(1e-300), p.seconds / w.seconds.max(1e-300));
         let eff = 1.0 / (vr * tr);
+        let trusted = w.variance_rse <= efficiency::MAX_VARIANCE_RSE && p.variance_rse <= efficiency::MAX_VARIANCE_RSE;
         let _ = writeln!(
             md,
-            "| {alpha} | {label} | {:.5} | {:.5} | {z:+.1} | {vr:.3} | {tr:.2} | {eff:.2}x |",
-            w.mean, p.mean
+            "| {alpha} | {label} | {:.5} | {:.5} | {z:+.1} | {vr:.3} | {tr:.2} | {eff:.2}x{} |",
+            w.mean,
+            p.mean,
+            if trusted { "" } else { " (rare events: variance to +- 25 % unknown)" }
         );
-        if w.variance > 0.0 && p.variance > 0.0 {
+        if trusted && w.variance > 0.0 && p.variance > 0.0 {
             match by_alpha.iter_mut().find(|e| e.0 == *alpha) {
                 Some(e) => e.1.push(eff.ln()),
                 None => by_alpha.push((*alpha, vec![eff.ln()])),
@@ -600,7 +627,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         .collect();
     let _ = writeln!(
         md,
-        "\nGeometric mean efficiency against the walk by roughness: {}. Rough dielectrics in scenes keep the walk by default; a scene file can name `\"string multibounce\" \"cui2023\"` on a `dielectric`.\n",
+        "\nGeometric mean efficiency against the walk by roughness (rows with known variances): {}. Rough dielectrics in scenes keep the walk by default; a scene file can name `\"string multibounce\" \"cui2023\"` on a `dielectric`.\n",
         summary.join(", ")
     );
 
@@ -660,6 +687,10 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
         );
     }
     md.push_str("\nGoal: `single` eval at most 40 ns, `cui2023` eval at most 2.5x `single`'s, a Beckmann eval within 1.5x of the same GGX eval.\n");
+
+    // 7. Traversal.
+    eprintln!("report: traversal");
+    md.push_str(&traversal_section(a.quick));
     let _ = writeln!(md, "\nThis page took {:.0} s to generate.", started.elapsed().as_secs_f64());
     let path = a.out.join("RESULTS.md");
     crate::atomic_write(&path, md.as_bytes())?;

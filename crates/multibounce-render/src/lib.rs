@@ -17,6 +17,7 @@ pub mod sampler;
 pub mod scene;
 pub mod subdivision;
 pub mod texture;
+pub mod traversal;
 
 pub use filter::{Filter, FilterKind};
 pub use integrator::{Accumulation, RenderSettings, Stats, luminance, render, render_into};
