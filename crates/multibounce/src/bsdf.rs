@@ -330,16 +330,24 @@ pub fn upward(w: Vec3) -> bool {
 #[must_use]
 #[inline]
 pub fn vertex(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, wo: Vec3) -> Rgb {
+    vertex_with_d(mf, fresnel, d, wo).0
+}
+
+/// [`vertex`] and `D(m)` of its half vector (both 0 where `m.z <= 0`): the MIS weights
+/// of the `mis` estimator need the density the vertex term already evaluated.
+#[must_use]
+#[inline(always)]
+pub fn vertex_with_d(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, wo: Vec3) -> (Rgb, f32) {
     let h = wo - d;
     if h.z <= 0.0 {
-        return Rgb::ZERO;
+        return (Rgb::ZERO, 0.0);
     }
     let m = h.normalize();
     let dm = mf.d(m);
     if dm == 0.0 {
-        return Rgb::ZERO;
+        return (Rgb::ZERO, 0.0);
     }
-    fresnel.eval(d.dot(m).abs()) * (dm / (4.0 * d.z.abs()))
+    (fresnel.eval(d.dot(m).abs()) * (dm / (4.0 * d.z.abs())), dm)
 }
 
 /// One VNDF reflection of the travel direction `d`: `m ~ D_{-d}`, `d' = reflect(d, m)`,

@@ -10,7 +10,7 @@
 //! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
 //! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
-use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, upward, vertex};
+use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, upward, vertex, vertex_with_d};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -222,23 +222,8 @@ fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
     d_m / (4.0 * d.z.abs() * lambda_d.abs())
 }
 
-/// `v(d, w)` and `D(m)` of its half vector (0 and 0 below the horizon of `m`).
-#[inline(always)]
-fn vertex_d(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, w: Vec3) -> (Rgb, f32) {
-    let h = w - d;
-    if h.z <= 0.0 {
-        return (Rgb::ZERO, 0.0);
-    }
-    let m = h.normalize();
-    let dm = mf.d(m);
-    if dm == 0.0 {
-        return (Rgb::ZERO, 0.0);
-    }
-    (fresnel.eval(d.dot(m).abs()) * (dm / (4.0 * d.z.abs())), dm)
-}
-
 /// Unidirectional eval with two strategies for the last direction before `wo` (the
-/// default estimator, [`Estimator::Mis`]; MODEL.md section 5b).
+/// default estimator, [`Estimator::Mis`]; MODEL.md section 6).
 ///
 /// The walk is [`eval_pt`]'s (VNDF reflection from `-wi`, the exit roulette). Before it
 /// starts, one *reverse* sample `r` is drawn: `-wo` reflected by a visible normal of
@@ -278,7 +263,7 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
     let mut p_fwd = 0.0f32; // forward density of d, roulette included (unused for d0)
     for k in 1..=k_max {
         term.push(lambda);
-        let (v, d_conn) = vertex_d(mf, fresnel, d, wo);
+        let (v, d_conn) = vertex_with_d(mf, fresnel, d, wo);
         let mut c = throughput * v * (term.value() * inv_cos_o);
         if k >= 2 {
             c *= p_fwd / (p_fwd + d_conn * pr_scale);
@@ -297,7 +282,7 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
         if let Some((r, lambda_r, v_r, p_r)) = reverse
             && r.z > d.z
         {
-            let (v, d_m) = vertex_d(mf, fresnel, d, r);
+            let (v, d_m) = vertex_with_d(mf, fresnel, d, r);
             let p_f = q * forward_density(d_m, d, lambda);
             let c = throughput * v * v_r * (term.peek(lambda_r) / (p_f + p_r));
             if c.is_finite() {
