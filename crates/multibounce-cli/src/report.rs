@@ -321,22 +321,16 @@ fn dielectric_albedos(
 /// The renderer's traversal on the benchmark mesh (`multibounce_render::traversal`, the
 /// same scene and rays as `cargo bench -p multibounce-render --bench traversal`).
 fn traversal_section(quick: bool) -> String {
-    use multibounce_render::traversal;
     let (levels, side) = if quick { (4, 64) } else { (8, 1024) };
-    let (v, f) = traversal::displaced_sphere(levels);
-    let prims = traversal::primitives(&v, &f);
-    let start = Instant::now();
-    let bvh = multibounce_render::geometry::Bvh::build(&prims);
-    let build = start.elapsed().as_secs_f64();
-    let primary = traversal::camera_rays(side, side);
-    let secondary = traversal::diffuse_rays(&bvh, &prims, &primary, 16);
+    let s = multibounce_render::traversal::Setup::new(levels, side);
     let mut md = format!(
-        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the binned-SAH binary BVH built in {build:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
-        f.len()
+        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the binned-SAH binary BVH built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
+        s.triangles.len(),
+        s.build_seconds
     );
-    for (label, rays) in [("primary (coherent)", &primary), ("secondary (incoherent)", &secondary)] {
-        let (secs, hits, _) = traversal::best_of(&bvh, &prims, rays, 3);
-        let _ = writeln!(md, "| {label} | {} | {hits} | {:.2} |", rays.len(), rays.len() as f64 / secs / 1e6);
+    for (label, count, hits, _, mrays) in s.measure() {
+        let label = if label == "primary" { "primary (coherent)" } else { "secondary (incoherent)" };
+        let _ = writeln!(md, "| {label} | {count} | {hits} | {mrays:.2} |");
     }
     md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 5.99 M primary and 3.88 M secondary rays per second on the development machine (2026-12-13), against 2.00 and 1.01 here in the same session: this BVH is 3.0x and 3.8x slower per ray. Goal (issue 16): within 1.5x.\n");
     md

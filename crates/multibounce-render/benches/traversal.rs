@@ -11,10 +11,9 @@
 //! per ray) so that `benches/speed/embree_traversal.c` shoots the same rays with Embree.
 
 use glam::Vec3;
-use multibounce_render::geometry::{Bvh, Ray};
+use multibounce_render::geometry::Ray;
 use multibounce_render::traversal;
 use std::io::Write;
-use std::time::Instant;
 
 fn export(
     dir: &std::path::Path,
@@ -58,27 +57,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let export_dir =
         args.iter().position(|a| a == "--export").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
-    let (v, f) = traversal::displaced_sphere(8);
-    let prims = traversal::primitives(&v, &f);
-    let start = Instant::now();
-    let bvh = Bvh::build(&prims);
-    let build = start.elapsed().as_secs_f64();
-    let primary = traversal::camera_rays(1024, 1024);
-    let secondary = traversal::diffuse_rays(&bvh, &prims, &primary, 16);
+    let s = traversal::Setup::new(8, 1024);
     if let Some(dir) = export_dir {
-        if let Err(e) = export(&dir, &v, &f, &primary, &secondary) {
+        if let Err(e) = export(&dir, &s.vertices, &s.triangles, &s.primary, &s.secondary) {
             eprintln!("traversal: cannot write {}: {e}", dir.display());
             std::process::exit(1);
         }
         println!("wrote {}/mesh.ply, primary.bin, secondary.bin", dir.display());
     }
-    println!("{} triangles, {} vertices; BVH build {build:.2} s", f.len(), v.len());
-    for (label, rays) in [("primary", &primary), ("secondary", &secondary)] {
-        let (secs, hits, mean_t) = traversal::best_of(&bvh, &prims, rays, 3);
-        println!(
-            "{label}: {} rays, {hits} hits (mean t {mean_t:.6}), {:.2} M rays/s on one thread",
-            rays.len(),
-            rays.len() as f64 / secs / 1e6
-        );
+    println!("{} triangles, {} vertices; BVH build {:.2} s", s.triangles.len(), s.vertices.len(), s.build_seconds);
+    for (label, count, hits, mean_t, mrays) in s.measure() {
+        println!("{label}: {count} rays, {hits} hits (mean t {mean_t:.6}), {mrays:.2} M rays/s on one thread");
     }
 }

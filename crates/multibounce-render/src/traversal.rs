@@ -131,6 +131,43 @@ pub fn shoot(bvh: &Bvh, prims: &[Primitive], rays: &[Ray]) -> (f64, usize, f64) 
     (start.elapsed().as_secs_f64(), hits, sum_t / hits.max(1) as f64)
 }
 
+/// The benchmark's scene and rays: the mesh, its hierarchy (and its build time), the
+/// primary rays of a `side x side` camera and the diffuse rays from their hits.
+pub struct Setup {
+    pub vertices: Vec<Vec3>,
+    pub triangles: Vec<[u32; 3]>,
+    pub prims: Vec<Primitive>,
+    pub bvh: Bvh,
+    pub build_seconds: f64,
+    pub primary: Vec<Ray>,
+    pub secondary: Vec<Ray>,
+}
+
+impl Setup {
+    /// The mesh subdivided `levels` times (8: 1.3 million triangles) and `side^2` camera rays.
+    #[must_use]
+    pub fn new(levels: u32, side: usize) -> Self {
+        let (vertices, triangles) = displaced_sphere(levels);
+        let prims = primitives(&vertices, &triangles);
+        let start = Instant::now();
+        let bvh = Bvh::build(&prims);
+        let build_seconds = start.elapsed().as_secs_f64();
+        let primary = camera_rays(side, side);
+        let secondary = diffuse_rays(&bvh, &prims, &primary, 16);
+        Self { vertices, triangles, prims, bvh, build_seconds, primary, secondary }
+    }
+
+    /// `(label, rays, hits, mean hit distance, M rays/s)` for the primary and the secondary
+    /// rays, best of three passes on this thread.
+    #[must_use]
+    pub fn measure(&self) -> [(&'static str, usize, usize, f64, f64); 2] {
+        [("primary", &self.primary), ("secondary", &self.secondary)].map(|(label, rays)| {
+            let (secs, hits, mean_t) = best_of(&self.bvh, &self.prims, rays, 3);
+            (label, rays.len(), hits, mean_t, rays.len() as f64 / secs / 1e6)
+        })
+    }
+}
+
 /// Best of `passes` (the machine is shared): (seconds, hits, mean hit distance).
 #[must_use]
 pub fn best_of(bvh: &Bvh, prims: &[Primitive], rays: &[Ray], passes: usize) -> (f64, usize, f64) {

@@ -449,8 +449,9 @@ fn the_walks_first_two_orders_match_an_independent_depth_monte_carlo() {
 /// The position-free estimator (`cui2023` with a dielectric Fresnel: the walk's directions,
 /// heights integrated on a grid) agrees with the walk per order, in reflection and
 /// transmission, from outside and from inside, within 5 sigma plus a floor of 1e-3 of the
-/// order-1 value (the quadrature's own error is 2.4e-4 of it at most, measured against the
-/// closed form in `position_free_dielectric_single_scattering_is_the_closed_form`).
+/// same order's value (the quadrature's bound is 2.5e-4 of order 1, checked against the
+/// closed form in `position_free_dielectric_single_scattering_is_the_closed_form`) and
+/// 1e-7 absolute (orders whose values vanish).
 #[test]
 fn position_free_dielectric_agrees_with_the_walk_per_order() {
     let cases = [
@@ -469,7 +470,7 @@ fn position_free_dielectric_agrees_with_the_walk_per_order() {
         let y = multibounce::testing::eval_mean(walk.as_ref(), wi, wo, n, 5, &mut stream(950 + i as u64, 0));
         for k in 0..5 {
             let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
-            let floor = 1e-3 * y.order_value[0].abs();
+            let floor = 1e-3 * y.order_value[k].abs() + 1e-7;
             common::assert_close(
                 &format!("case {i} order {}", k + 1),
                 x.order_value[k],
@@ -483,9 +484,10 @@ fn position_free_dielectric_agrees_with_the_walk_per_order() {
 
 /// The position-free estimator's first order is deterministic (the first collision's height
 /// distribution and the escape are both on the grid) and equals Walter's closed form
-/// (`single`, whose masking is the exact height integral) to the quadrature's stated
-/// 2.4e-4, over roughness, both sides, reflection and refraction. With 16 cells the same
-/// check fails (9.5e-4).
+/// (`single`, whose masking is the exact height integral) within the bound the docs
+/// state, 2.5e-4, over roughness, both sides, reflection and refraction. The error is the
+/// quadrature's (uniform height within a cell), deterministic, and falls as `1 / N^2`:
+/// with 16 cells this check fails (9.5e-4).
 #[test]
 fn position_free_dielectric_single_scattering_is_the_closed_form() {
     let mut worst = 0.0f64;
@@ -507,6 +509,6 @@ fn position_free_dielectric_single_scattering_is_the_closed_form() {
             }
         }
     }
-    assert!(worst < 2.4e-4 * 1.05, "worst relative error of order 1: {worst}");
+    assert!(worst < 2.5e-4, "worst relative error of order 1: {worst}");
     assert!(worst > 0.0, "compared nothing");
 }

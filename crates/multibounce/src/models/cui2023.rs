@@ -22,8 +22,8 @@
 //!   only roulette is the exit roulette: after an upward direction continue with
 //!   probability `Lambda / (1 + Lambda)`, as the random walk escapes; a depth roulette on
 //!   top only added variance (`docs/RESULTS.md`). [`Sampler::Paper`] uses the released
-//!   code's `clamp(S, 0.3, 0.95)` from `rr_depth` on, and always this estimator (the
-//!   paper's own setting, whatever `estimator` says);
+//!   code's `clamp(S, 0.3, 0.95)` from `rr_depth` on, and takes this estimator in place
+//!   of the default `mis` (the paper's own setting; `bdpt` stays `bdpt`);
 //! - eval, `--estimator bdpt`: the bidirectional estimator of Wang et al. 2022 with this
 //!   segment term ([`crate::models::position_free::eval_bdpt`]);
 //! - sample, [`Sampler::Walk`] (default): the random walk in optical depth, whose weight is
@@ -156,7 +156,11 @@ impl Bsdf for Cui2023 {
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let p = &self.params;
         let small = p.max_bounces() <= SMALL_CAP as u32;
-        let estimator = if self.sampler == Sampler::Paper { Estimator::Pt } else { self.estimator };
+        // The paper's setting is its own estimator; an explicit bdpt stays bdpt.
+        let estimator = match (self.estimator, self.sampler) {
+            (Estimator::Mis, Sampler::Paper) => Estimator::Pt,
+            (e, _) => e,
+        };
         match (estimator, small) {
             (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),

@@ -479,16 +479,21 @@ impl PositionFreeDielectric {
         }
     }
 
-    /// The first collision's height from a flight of rate `r` starting at the top.
+    /// `g_j^x` for every cell boundary (`0^0 = 1`, `g_N = 1`).
+    #[inline]
+    fn powers(&self, x: f64) -> [f64; HEIGHT_CELLS + 1] {
+        std::array::from_fn(|j| match j {
+            0 if x != 0.0 => 0.0,
+            0 | HEIGHT_CELLS => 1.0,
+            _ => (x * self.ln_grid[j]).exp(),
+        })
+    }
+
+    /// The first collision's height from a flight of rate `r` starting at the top: cell
+    /// `j` holds `g_{j+1}^r - g_j^r`.
     fn first(&self, r: f64) -> Masses {
-        let mut m = [0.0; HEIGHT_CELLS];
-        let mut below = 0.0; // g_j^r
-        for (j, mj) in m.iter_mut().enumerate() {
-            let above = if j + 1 == HEIGHT_CELLS { 1.0 } else { (r * self.ln_grid[j + 1]).exp() };
-            *mj = above - below;
-            below = above;
-        }
-        m
+        let p = self.powers(r);
+        std::array::from_fn(|j| p[j + 1] - p[j])
     }
 
     /// A flight of rate `r >= 1` into the surface (`w` decreasing).
@@ -549,16 +554,8 @@ impl PositionFreeDielectric {
     /// of Lambda `L` from a collision in cell `j` of the exit side. The exit direction is
     /// `wo` seen from its own side whatever the collision, so one table serves a whole eval.
     fn escape_table(&self, lambda: f64) -> Masses {
-        let g = &self.grid;
-        let mut out = [0.0; HEIGHT_CELLS];
-        let mut pa = if lambda == 0.0 { 1.0 } else { 0.0 }; // g_j^L
-        for (j, o) in out.iter_mut().enumerate() {
-            let pb = if j + 1 == HEIGHT_CELLS { 1.0 } else { (lambda * self.ln_grid[j + 1]).exp() };
-            let (a, b) = (g[j], g[j + 1]);
-            *o = (b * pb - a * pa) / ((lambda + 1.0) * (b - a));
-            pa = pb;
-        }
-        out
+        let (g, p) = (&self.grid, self.powers(lambda));
+        std::array::from_fn(|j| (g[j + 1] * p[j + 1] - g[j] * p[j]) / ((lambda + 1.0) * (g[j + 1] - g[j])))
     }
 }
 
