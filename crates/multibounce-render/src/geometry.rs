@@ -1,12 +1,19 @@
 //! Rays, spheres, triangles and a bounding volume hierarchy over both.
 //!
-//! The BVH is written here rather than taken from a crate: the maintained Rust BVH crates
-//! either bring a second linear-algebra library (nalgebra) or do not mix analytic spheres
-//! with triangles; ours is a binned-SAH build (deterministic: no threads, stable sorts) and
-//! a stack traversal, ~150 lines, tested against brute force and benchmarked
-//! (`cargo bench -p multibounce-render`).
+//! The hierarchy is obvhs's compressed 8-wide BVH over the primitives' boxes (the crate is
+//! glam-based and only needs boxes, so spheres and triangles mix); the intersection tests
+//! are ours. It replaced a hand-written binary SAH BVH in issue 16: on the traversal
+//! benchmark (1.3 M triangles, one thread) 1.1x the primary and 1.5x the secondary rays per
+//! second, and a 2.4x faster build. Tested against brute force; benchmarked by
+//! `cargo bench -p multibounce-render`.
 
-use glam::Vec3;
+use glam::{UVec2, Vec3};
+use obvhs::aabb::Aabb as ObAabb;
+use obvhs::cwbvh::builder::build_cwbvh;
+use obvhs::cwbvh::{CwBvh, Traversal};
+use obvhs::faststack::{FastStack, HeapStack, StackStack};
+use obvhs::ray::Ray as ObRay;
+use obvhs::{BvhBuildParams, traverse};
 
 /// A ray `o + t d`, `d` normalized.
 #[derive(Clone, Copy, Debug)]
@@ -118,8 +125,6 @@ impl Aabb {
         0.5 * (self.min + self.max)
     }
 
-    /// Slab test: whether the ray enters the box before `t_max`.
-    #[inline]
     /// The box around this box's corners moved by the affine `m`.
     #[must_use]
     pub fn transformed(&self, m: &glam::Mat4) -> Self {
@@ -131,14 +136,6 @@ impl Aabb {
             );
             b.grow(m.transform_point3(c))
         })
-    }
-
-    fn hit(&self, o: Vec3, inv_d: Vec3, t_max: f32) -> bool {
-        let t0 = (self.min - o) * inv_d;
-        let t1 = (self.max - o) * inv_d;
-        let near = t0.min(t1).max_element().max(0.0);
-        let far = t0.max(t1).min_element().min(t_max);
-        near <= far
     }
 }
 
@@ -167,6 +164,15 @@ impl Primitive {
     #[must_use]
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32, prim: u32) -> Option<Hit> {
+        self.distance(ray, t_max).map(|(t, bary)| self.hit_at(ray, t, bary, prim))
+    }
+
+    /// The intersection test alone: the nearest `t` in `(eps, t_max)` and the barycentric
+    /// coordinates there (zero for a sphere). The traversal calls this for every candidate
+    /// and [`Primitive::hit_at`] once for the nearest.
+    #[must_use]
+    #[inline]
+    pub fn distance(&self, ray: &Ray, t_max: f32) -> Option<(f32, glam::Vec2)> {
         const EPS: f32 = 1e-4;
         match self {
             Self::Sphere { center, radius } => {
@@ -179,14 +185,9 @@ impl Primitive {
                 }
                 let s = disc.sqrt();
                 let t = if -b - s > EPS * radius.max(1.0) { -b - s } else { -b + s };
-                if !(t > EPS * radius.max(1.0) && t < t_max) {
-                    return None;
-                }
-                let p = ray.o + t * ray.d;
-                let n = ((p - *center) / *radius).normalize();
-                Some(Hit { t, p, ng: n, ns: n, prim, bary: glam::Vec2::ZERO, instance: NO_INSTANCE })
+                (t > EPS * radius.max(1.0) && t < t_max).then_some((t, glam::Vec2::ZERO))
             }
-            Self::Triangle { p, n } => {
+            Self::Triangle { p, .. } => {
                 // Moller-Trumbore.
                 let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
                 let pv = ray.d.cross(e2);
@@ -206,199 +207,179 @@ impl Primitive {
                     return None;
                 }
                 let t = e2.dot(qv) * inv;
-                if !(t > EPS && t < t_max) {
-                    return None;
-                }
-                let ng = e1.cross(e2).normalize();
+                (t > EPS && t < t_max).then_some((t, glam::Vec2::new(u, v)))
+            }
+        }
+    }
+
+    /// The hit record at distance `t` (barycentrics `bary`) found by [`Primitive::distance`].
+    #[must_use]
+    pub fn hit_at(&self, ray: &Ray, t: f32, bary: glam::Vec2, prim: u32) -> Hit {
+        let p = ray.o + t * ray.d;
+        match self {
+            Self::Sphere { center, radius } => {
+                let n = ((p - *center) / *radius).normalize();
+                Hit { t, p, ng: n, ns: n, prim, bary, instance: NO_INSTANCE }
+            }
+            Self::Triangle { p: v, n } => {
+                let ng = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+                let (u, w) = (bary.x, bary.y);
                 let ns = match n {
                     Some(n) => {
-                        let s = (n[0] * (1.0 - u - v) + n[1] * u + n[2] * v).normalize();
+                        let s = (n[0] * (1.0 - u - w) + n[1] * u + n[2] * w).normalize();
                         if s.is_finite() { if s.dot(ng) < 0.0 { -s } else { s } } else { ng }
                     }
                     None => ng,
                 };
-                Some(Hit { t, p: ray.o + t * ray.d, ng, ns, prim, bary: glam::Vec2::new(u, v), instance: NO_INSTANCE })
+                Hit { t, p, ng, ns, prim, bary, instance: NO_INSTANCE }
             }
         }
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    bounds: Aabb,
-    /// Leaf: first primitive index in `order`; inner: index of the right child (left is next).
-    offset: u32,
-    /// Number of primitives for a leaf, 0 for an inner node.
-    count: u32,
-}
-
-/// Bounding volume hierarchy over primitives.
+/// Bounding volume hierarchy over primitives (or boxes): obvhs's compressed 8-wide BVH
+/// (Ylitie et al. 2017; PLOC build with reinsertion, SSE tests of four children at a time).
+///
+/// Only boxes that can be hit (finite, `min <= max`) enter the tree. obvhs's traversal
+/// stack holds 32 groups and silently drops the oldest when full, so the build measures
+/// the tree's depth and a tree deeper than [`STACK`] levels (never seen in a real scene;
+/// possible for adversarial input) is walked with a stack on the heap sized to it.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
-    order: Vec<u32>,
+    tree: CwBvh,
+    /// The leaf entry (index into the caller's primitives or boxes) of each of the tree's
+    /// primitive slots.
+    entries: Vec<u32>,
+    /// The tree's depth in nodes when it exceeds [`STACK`], else `None`.
+    deep: Option<usize>,
 }
 
-const BINS: usize = 12;
-const LEAF: usize = 4;
-/// Deepest node the build makes (deeper subtrees become one leaf): the traversal stack
-/// holds at most depth + 1 entries, so [`STACK`] can never overflow.
-const MAX_DEPTH: usize = 62;
-/// Traversal stack size.
-const STACK: usize = MAX_DEPTH + 2;
+/// Deepest tree walked with a fixed stack of `STACK + 2` groups (each level pushes at most
+/// one).
+const STACK: usize = 30;
+
+/// The state obvhs's `traverse!` macro walks with (the fields it names), over a stack `S`.
+struct Walk<S> {
+    stack: S,
+    current_group: UVec2,
+    primitive_group: UVec2,
+    oct_inv4: u32,
+    primitive_id: u32,
+    hitmask: u32,
+}
+
+impl<S> Walk<S> {
+    fn new(stack: S, start: &Traversal) -> Self {
+        Self {
+            stack,
+            current_group: start.current_group,
+            primitive_group: start.primitive_group,
+            oct_inv4: start.oct_inv4,
+            primitive_id: 0,
+            hitmask: 0,
+        }
+    }
+}
 
 impl Bvh {
-    /// Builds the hierarchy (binned surface-area heuristic).
+    /// Builds the hierarchy.
     #[must_use]
     pub fn build(prims: &[Primitive]) -> Self {
-        Self::build_bounded(prims, MAX_DEPTH)
-    }
-
-    /// The build with subtrees below `max_depth` (at most [`MAX_DEPTH`]) made leaves.
-    fn build_bounded(prims: &[Primitive], max_depth: usize) -> Self {
         let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
-        Self::build_over(&bounds, max_depth)
+        Self::build_boxes(&bounds)
     }
 
     /// A hierarchy over boxes (leaf entries index `bounds`): the instances' top level.
     #[must_use]
     pub fn build_boxes(bounds: &[Aabb]) -> Self {
-        Self::build_over(bounds, MAX_DEPTH)
+        let usable = |b: &Aabb| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all();
+        let (kept, boxes): (Vec<u32>, Vec<ObAabb>) = bounds
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| usable(b))
+            .map(|(i, b)| (i as u32, ObAabb::new(b.min.into(), b.max.into())))
+            .unzip();
+        if boxes.is_empty() {
+            return Self { tree: CwBvh::default(), entries: Vec::new(), deep: None };
+        }
+        let tree = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut std::time::Duration::default());
+        let entries = tree.primitive_indices.iter().map(|&i| kept[i as usize]).collect();
+        let depth = Self::depth_of(&tree);
+        Self { tree, entries, deep: (depth > STACK).then_some(depth) }
     }
 
-    fn build_over(bounds: &[Aabb], max_depth: usize) -> Self {
-        let centres: Vec<Vec3> = bounds.iter().map(Aabb::centre).collect();
-        let mut order: Vec<u32> = (0..bounds.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * bounds.len().max(1));
-        if !bounds.is_empty() {
-            let max_depth = max_depth.min(MAX_DEPTH);
-            Self::split(&mut nodes, &mut order, (0, bounds.len()), (0, max_depth), bounds, &centres);
-        }
-        Self { nodes, order }
-    }
-
-    fn split(
-        nodes: &mut Vec<Node>,
-        order: &mut [u32],
-        (start, end): (usize, usize),
-        (depth, max_depth): (usize, usize),
-        b: &[Aabb],
-        c: &[Vec3],
-    ) -> usize {
-        let me = nodes.len();
-        let bounds = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.union(b[i as usize]));
-        nodes.push(Node { bounds, offset: start as u32, count: (end - start) as u32 });
-        let n = end - start;
-        if n <= LEAF || depth >= max_depth {
-            return me;
-        }
-        let cb = order[start..end].iter().fold(Aabb::EMPTY, |a, &i| a.grow(c[i as usize]));
-        let extent = cb.max - cb.min;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z {
-            0
-        } else if extent.y >= extent.z {
-            1
-        } else {
-            2
-        };
-        if !(extent[axis] > 0.0) {
-            return me; // all centres coincide: keep a leaf
-        }
-        let bin_of =
-            |i: u32| (((c[i as usize][axis] - cb.min[axis]) / extent[axis] * BINS as f32) as usize).min(BINS - 1);
-        let mut bin_bounds = [Aabb::EMPTY; BINS];
-        let mut bin_count = [0usize; BINS];
-        for &i in &order[start..end] {
-            let k = bin_of(i);
-            bin_bounds[k] = bin_bounds[k].union(b[i as usize]);
-            bin_count[k] += 1;
-        }
-        let (mut best, mut best_cost) = (BINS, f32::INFINITY);
-        for s in 1..BINS {
-            let (l, lc) = (0..s).fold((Aabb::EMPTY, 0), |(a, n), k| (a.union(bin_bounds[k]), n + bin_count[k]));
-            let (r, rc) = (s..BINS).fold((Aabb::EMPTY, 0), |(a, n), k| (a.union(bin_bounds[k]), n + bin_count[k]));
-            if lc == 0 || rc == 0 {
-                continue;
-            }
-            let cost = l.area() * lc as f32 + r.area() * rc as f32;
-            if cost < best_cost {
-                best_cost = cost;
-                best = s;
+    /// The number of node levels of `tree` (the root alone: 1).
+    fn depth_of(tree: &CwBvh) -> usize {
+        let mut deepest = 0;
+        let mut todo = vec![(0usize, 1usize)];
+        while let Some((idx, depth)) = todo.pop() {
+            deepest = deepest.max(depth);
+            let node = &tree.nodes[idx];
+            // Inner children are stored contiguously from child_base_idx.
+            for k in 0..node.imask.count_ones() as usize {
+                todo.push((node.child_base_idx as usize + k, depth + 1));
             }
         }
-        if best == BINS {
-            return me;
-        }
-        // Stable partition by bin.
-        let slice = &mut order[start..end];
-        slice.sort_by_key(|&i| usize::from(bin_of(i) >= best));
-        let mid = start + slice.iter().filter(|&&i| bin_of(i) < best).count();
-        nodes[me].count = 0;
-        Self::split(nodes, order, (start, mid), (depth + 1, max_depth), b, c);
-        let right = Self::split(nodes, order, (mid, end), (depth + 1, max_depth), b, c);
-        nodes[me].offset = right as u32;
-        me
+        deepest
     }
 
     /// The nearest hit along `ray` before `t_max`.
     #[must_use]
     pub fn intersect(&self, prims: &[Primitive], ray: &Ray, t_max: f32) -> Option<Hit> {
-        self.traverse(prims, ray, t_max, false)
+        let (i, t, bary) = self.traverse_with(ray, t_max, false, |i, t| prims[i as usize].distance(ray, t))?;
+        Some(prims[i as usize].hit_at(ray, t, bary, i))
     }
 
     /// Whether anything blocks the segment `(eps, t_max)` along `ray`.
     #[must_use]
     pub fn occluded(&self, prims: &[Primitive], ray: &Ray, t_max: f32) -> bool {
-        self.traverse(prims, ray, t_max, true).is_some()
+        self.traverse_with(ray, t_max, true, |i, t| prims[i as usize].distance(ray, t)).is_some()
     }
 
-    /// Stack traversal: the nearest hit, or with `any` the first one found.
-    fn traverse(&self, prims: &[Primitive], ray: &Ray, t_max: f32, any: bool) -> Option<Hit> {
-        self.traverse_with(ray, t_max, any, |i, t| prims[i as usize].intersect(ray, t, i))
-    }
-
-    /// The traversal with `leaf(entry, t_max)` intersecting one leaf entry (a primitive,
-    /// or an instance for the top level); hits must be nearer than `t_max`.
-    pub fn traverse_with(
+    /// The traversal with `leaf(entry, t_max)` testing one leaf entry (a primitive, or an
+    /// instance for the top level): `Some((t, data))` for a hit nearer than `t_max`. Returns
+    /// the nearest hit's `(entry, t, data)`, or with `any` the first one found.
+    pub fn traverse_with<T>(
         &self,
         ray: &Ray,
         t_max: f32,
         any: bool,
-        mut leaf: impl FnMut(u32, f32) -> Option<Hit>,
-    ) -> Option<Hit> {
-        if self.nodes.is_empty() {
+        leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
+    ) -> Option<(u32, f32, T)> {
+        if self.entries.is_empty() || !(t_max > 0.0) {
             return None;
         }
-        let inv_d = Vec3::ONE / ray.d;
-        let mut stack = [0u32; STACK];
-        let mut top = 1usize;
-        let mut best: Option<Hit> = None;
-        let mut t_max = t_max;
-        while top > 0 {
-            top -= 1;
-            let idx = stack[top];
-            let node = &self.nodes[idx as usize];
-            if !node.bounds.hit(ray.o, inv_d, t_max) {
-                continue;
-            }
-            if node.count > 0 {
-                for &i in &self.order[node.offset as usize..(node.offset + node.count) as usize] {
-                    if let Some(h) = leaf(i, t_max) {
-                        if any {
-                            return Some(h);
-                        }
-                        t_max = h.t;
-                        best = Some(h);
+        let r = ObRay::new(ray.o.into(), ray.d.into(), 0.0, t_max);
+        let start = self.tree.new_traversal(r.direction);
+        match self.deep {
+            None => self.walk(r, Walk::new(StackStack::<UVec2, { STACK + 2 }>::default(), &start), any, leaf),
+            Some(depth) => self.walk(r, Walk::new(HeapStack::new_with_capacity(depth + 1), &start), any, leaf),
+        }
+    }
+
+    /// obvhs's traversal loop (its `traverse!` macro) from `state`.
+    #[inline(always)]
+    fn walk<S: FastStack<UVec2>, T>(
+        &self,
+        mut r: ObRay,
+        mut state: Walk<S>,
+        any: bool,
+        mut leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
+    ) -> Option<(u32, f32, T)> {
+        let mut best = None;
+        let tree = &self.tree;
+        let mut node;
+        'walk: {
+            traverse!(tree, node, state, node.intersect_ray(&r, state.oct_inv4), {
+                let entry = self.entries[state.primitive_id as usize];
+                if let Some((t, data)) = leaf(entry, r.tmax) {
+                    r.tmax = t;
+                    best = Some((entry, t, data));
+                    if any {
+                        break 'walk;
                     }
                 }
-            } else {
-                // Right child below, left child (stored right after its parent) on top.
-                // The depth bound of the build keeps `top + 2 <= STACK`.
-                debug_assert!(top + 2 <= STACK);
-                stack[top] = node.offset;
-                stack[top + 1] = idx + 1;
-                top += 2;
-            }
+            });
         }
         best
     }
@@ -422,17 +403,12 @@ pub fn intersect_all(prims: &[Primitive], ray: &Ray, t_max: f32) -> Option<Hit> 
 mod bvh_tests {
     use super::*;
 
-    /// The depth bound makes leaves of whatever lies below it (real scenes of a million
-    /// triangles reach depth 30 or so; the bound is there so that no scene can overflow
-    /// the traversal stack, which used to drop children when full). A bounded build must
-    /// still find every hit brute force finds; checked at bounds 1, 3 and 8 on random
-    /// spheres and triangles.
-    #[test]
-    fn a_depth_bounded_hierarchy_loses_no_hit() {
-        let mut rng = multibounce::sampling::stream(3, 0);
+    /// Random spheres and triangles, and rays through their region.
+    fn scene(seed: u64, n: usize) -> (Vec<Primitive>, Vec<Ray>) {
+        let mut rng = multibounce::sampling::stream(seed, 0);
         let mut u = || multibounce::sampling::uniform(&mut rng);
         let mut prims = Vec::new();
-        for _ in 0..600 {
+        for _ in 0..n {
             let c = Vec3::new(u() * 10.0 - 5.0, u() * 10.0 - 5.0, u() * 10.0 - 5.0);
             if u() < 0.5 {
                 prims.push(Primitive::Sphere { center: c, radius: 0.05 + 0.2 * u() });
@@ -441,30 +417,80 @@ mod bvh_tests {
                 prims.push(Primitive::Triangle { p: [c, c + e(&mut u), c + e(&mut u)], n: None });
             }
         }
-        for bound in [1, 3, 8] {
-            let bvh = Bvh::build_bounded(&prims, bound);
-            assert_eq!(bvh.depth(0), bound);
-            let mut found = 0;
-            for _ in 0..2000 {
+        // Half the rays aimed at a primitive's box centre, half anywhere.
+        let rays = (0..2000)
+            .map(|k| {
                 let o = Vec3::new(u() * 12.0 - 6.0, -8.0, u() * 12.0 - 6.0);
-                let d = (Vec3::new(u() * 10.0 - 5.0, 0.0, u() * 10.0 - 5.0) - o).normalize();
-                let ray = Ray { o, d };
-                let (a, b) = (bvh.intersect(&prims, &ray, f32::INFINITY), intersect_all(&prims, &ray, f32::INFINITY));
-                assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "bound {bound}");
-                assert_eq!(bvh.occluded(&prims, &ray, f32::INFINITY), b.is_some());
-                found += usize::from(a.is_some());
-            }
-            assert!(found > 500, "{found} hits");
-        }
-        assert!(Bvh::build(&prims).depth(0) <= MAX_DEPTH);
+                let target = if k % 2 == 0 {
+                    prims[((u() * n as f32) as usize).min(n - 1)].bounds().centre()
+                } else {
+                    Vec3::new(u() * 10.0 - 5.0, 0.0, u() * 10.0 - 5.0)
+                };
+                Ray { o, d: (target - o).normalize() }
+            })
+            .collect();
+        (prims, rays)
     }
 
-    impl Bvh {
-        /// Depth of the subtree at `node` (a leaf: 0).
-        fn depth(&self, node: usize) -> usize {
-            let nd = &self.nodes[node];
-            if nd.count > 0 { 0 } else { 1 + self.depth(node + 1).max(self.depth(nd.offset as usize)) }
+    /// The hierarchy finds the primitive brute force finds, nearest and any-hit, at 1, 7
+    /// and 600 primitives, walked with the fixed stack and with the heap stack of deep
+    /// trees (forced here: no random scene is that deep). A traversal that dropped stack
+    /// entries (the old hand-written BVH did, when its stack was full) fails this.
+    #[test]
+    fn the_hierarchy_finds_what_brute_force_finds() {
+        for (seed, n) in [(3, 600), (4, 7), (5, 1)] {
+            let (prims, rays) = scene(seed, n);
+            let fixed = Bvh::build(&prims);
+            assert!(fixed.deep.is_none());
+            let heap = Bvh { deep: Some(Bvh::depth_of(&fixed.tree)), ..fixed.clone() };
+            let mut found = 0;
+            for bvh in [&fixed, &heap] {
+                for ray in &rays {
+                    let (a, b) = (bvh.intersect(&prims, ray, f32::INFINITY), intersect_all(&prims, ray, f32::INFINITY));
+                    assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "{n} primitives");
+                    assert_eq!(bvh.occluded(&prims, ray, f32::INFINITY), b.is_some());
+                    if let Some(h) = b {
+                        // Shortened before the nearest hit: nothing.
+                        assert!(bvh.intersect(&prims, ray, 0.999 * h.t).is_none());
+                    }
+                    found += usize::from(a.is_some());
+                }
+            }
+            assert!(found > 1000, "{found} hits of {n} primitives");
         }
+    }
+
+    /// Boxes that cannot be hit (an empty prototype's, a non-finite one) stay out of the
+    /// tree; the others keep their indices; no boxes at all is an empty hierarchy.
+    #[test]
+    fn unusable_boxes_are_left_out() {
+        let unit = Aabb { min: Vec3::splat(-1.0), max: Vec3::splat(1.0) };
+        let far = Aabb { min: Vec3::new(-1.0, 9.0, -1.0), max: Vec3::new(1.0, 11.0, 1.0) };
+        let nan = Aabb { min: Vec3::splat(f32::NAN), max: Vec3::ONE };
+        let bvh = Bvh::build_boxes(&[Aabb::EMPTY, unit, nan, far]);
+        let mut kept = bvh.entries.clone();
+        kept.sort_unstable();
+        assert_eq!(kept, [1, 3]);
+        let ray = Ray { o: Vec3::new(0.0, -5.0, 0.0), d: Vec3::Y };
+        let mut seen = Vec::new();
+        let _ = bvh.traverse_with(&ray, f32::INFINITY, false, |i, _| {
+            seen.push(i);
+            None::<(f32, ())>
+        });
+        seen.sort_unstable();
+        assert_eq!(seen, [1, 3]);
+        let empty = Bvh::build_boxes(&[Aabb::EMPTY]);
+        assert!(empty.traverse_with(&ray, f32::INFINITY, false, |_, _| -> Option<(f32, ())> { unreachable!() }).is_none());
+    }
+
+    /// The depth measure counts node levels: a handful of boxes fit in the root.
+    #[test]
+    fn depth_counts_levels() {
+        let (prims, _) = scene(6, 4);
+        assert_eq!(Bvh::depth_of(&Bvh::build(&prims).tree), 1);
+        let (prims, _) = scene(7, 600);
+        let d = Bvh::depth_of(&Bvh::build(&prims).tree);
+        assert!((3..=STACK).contains(&d), "depth {d}");
     }
 }
 

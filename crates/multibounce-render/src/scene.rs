@@ -430,7 +430,7 @@ impl Scene {
     /// world space: the ray moved into the prototype's space, its direction normalised
     /// there (distances scale by its length), the hit moved back.
     fn intersect_instances(&self, ray: &Ray, t_max: f32, any: bool) -> Option<Hit> {
-        self.instance_bvh.traverse_with(ray, t_max, any, |i, t_max| {
+        let (_, _, hit) = self.instance_bvh.traverse_with(ray, t_max, any, |i, t_max| {
             let inst = &self.instances[i as usize];
             let proto = &self.prototypes[inst.prototype as usize];
             let d = inst.object_from_world.transform_vector3(ray.d);
@@ -440,20 +440,20 @@ impl Scene {
             }
             let local = Ray { o: inst.object_from_world.transform_point3(ray.o), d: d / scale };
             let prims = &self.primitives[proto.first as usize..(proto.first + proto.len) as usize];
-            let first = proto.first;
-            let h = proto
-                .bvh
-                .traverse_with(&local, t_max * scale, any, |j, t| prims[j as usize].intersect(&local, t, first + j))?;
+            let (j, t, bary) = proto.bvh.traverse_with(&local, t_max * scale, any, |j, t| prims[j as usize].distance(&local, t))?;
+            let h = prims[j as usize].hit_at(&local, t, bary, proto.first + j);
             let normal = |n: Vec3| inst.object_from_world.transpose().transform_vector3(n).normalize_or(n);
-            Some(Hit {
+            let world = Hit {
                 t: h.t / scale,
                 p: inst.world_from_object.transform_point3(h.p),
                 ng: normal(h.ng),
                 ns: normal(h.ns),
                 instance: i,
                 ..h
-            })
-        })
+            };
+            Some((world.t, world))
+        })?;
+        Some(hit)
     }
 
     /// The surface coordinates of a hit (for textures), in the prototype's space for an
