@@ -2,15 +2,16 @@
 //!
 //! The hierarchy is obvhs's compressed 8-wide BVH over the primitives' boxes (the crate is
 //! glam-based and only needs boxes, so spheres and triangles mix); the intersection tests
-//! are ours. It replaced a hand-written binary SAH BVH in issue 16: on the traversal
-//! benchmark (1.3 M triangles, one thread) 1.1x the primary and 1.5x the secondary rays per
-//! second, and a 2.4x faster build. Tested against brute force; benchmarked by
+//! are ours, on a copy of each primitive's test data in the tree's leaf order. It replaced
+//! a hand-written binary SAH BVH in issue 16: on the traversal benchmark (1.3 M triangles,
+//! one thread) 1.14x the primary and 1.56x the secondary rays per second, and a 2.2x faster
+//! build. Tested against brute force and the tests against f64; benchmarked by
 //! `cargo bench -p multibounce-render`.
 
-use glam::{UVec2, Vec3};
+use glam::{UVec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb as ObAabb;
+use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh;
-use obvhs::cwbvh::{CwBvh, Traversal};
 use obvhs::faststack::{FastStack, HeapStack, StackStack};
 use obvhs::ray::Ray as ObRay;
 use obvhs::{BvhBuildParams, traverse};
@@ -173,43 +174,7 @@ impl Primitive {
     #[must_use]
     #[inline]
     pub fn distance(&self, ray: &Ray, t_max: f32) -> Option<(f32, glam::Vec2)> {
-        const EPS: f32 = 1e-4;
-        match self {
-            Self::Sphere { center, radius } => {
-                let oc = ray.o - *center;
-                let b = oc.dot(ray.d);
-                let c = oc.length_squared() - radius * radius;
-                let disc = b * b - c;
-                if disc < 0.0 {
-                    return None;
-                }
-                let s = disc.sqrt();
-                let t = if -b - s > EPS * radius.max(1.0) { -b - s } else { -b + s };
-                (t > EPS * radius.max(1.0) && t < t_max).then_some((t, glam::Vec2::ZERO))
-            }
-            Self::Triangle { p, .. } => {
-                // Moller-Trumbore.
-                let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
-                let pv = ray.d.cross(e2);
-                let det = e1.dot(pv);
-                if det.abs() < 1e-12 {
-                    return None;
-                }
-                let inv = 1.0 / det;
-                let tv = ray.o - p[0];
-                let u = tv.dot(pv) * inv;
-                if !(0.0..=1.0).contains(&u) {
-                    return None;
-                }
-                let qv = tv.cross(e1);
-                let v = ray.d.dot(qv) * inv;
-                if v < 0.0 || u + v > 1.0 {
-                    return None;
-                }
-                let t = e2.dot(qv) * inv;
-                (t > EPS && t < t_max).then_some((t, glam::Vec2::new(u, v)))
-            }
-        }
+        Packed::from(self).distance(ray, t_max)
     }
 
     /// The hit record at distance `t` (barycentrics `bary`) found by [`Primitive::distance`].
@@ -237,19 +202,84 @@ impl Primitive {
     }
 }
 
+/// What the intersection test reads of a primitive, 48 bytes: a triangle's first vertex and
+/// two edges, or a sphere's centre and radius (`e1.x`; `e2` NaN marks a sphere). The
+/// hierarchy keeps a copy in its leaf order, so that the candidates of a leaf lie next to
+/// each other in memory.
+#[derive(Clone, Copy, Debug)]
+struct Packed {
+    a: Vec3A,
+    e1: Vec3A,
+    e2: Vec3A,
+}
+
+impl From<&Primitive> for Packed {
+    #[inline]
+    fn from(p: &Primitive) -> Self {
+        match p {
+            Primitive::Sphere { center, radius } => {
+                Self { a: (*center).into(), e1: Vec3A::new(*radius, 0.0, 0.0), e2: Vec3A::NAN }
+            }
+            Primitive::Triangle { p, .. } => {
+                Self { a: p[0].into(), e1: (p[1] - p[0]).into(), e2: (p[2] - p[0]).into() }
+            }
+        }
+    }
+}
+
+impl Packed {
+    /// See [`Primitive::distance`].
+    #[inline]
+    fn distance(&self, ray: &Ray, t_max: f32) -> Option<(f32, glam::Vec2)> {
+        const EPS: f32 = 1e-4;
+        let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
+        if self.e2.x.is_nan() {
+            let (center, radius) = (self.a, self.e1.x);
+            let oc = o - center;
+            let b = oc.dot(d);
+            let c = oc.length_squared() - radius * radius;
+            let disc = b * b - c;
+            if disc < 0.0 {
+                return None;
+            }
+            let s = disc.sqrt();
+            let t = if -b - s > EPS * radius.max(1.0) { -b - s } else { -b + s };
+            return (t > EPS * radius.max(1.0) && t < t_max).then_some((t, glam::Vec2::ZERO));
+        }
+        // Cramer's rule for o + t d = a + u e1 + v e2 with n = e1 x e2, c = a - o and
+        // r = d x c: t = (c.n) / (d.n), u = -(r.e2) / (d.n), v = (r.e1) / (d.n). The inside
+        // tests are combined without short-circuits (no branches to mispredict).
+        let n = self.e1.cross(self.e2);
+        let c = self.a - o;
+        let r = d.cross(c);
+        let dn = d.dot(n);
+        let inv = 1.0 / dn;
+        let u = -r.dot(self.e2) * inv;
+        let v = r.dot(self.e1) * inv;
+        if !((dn.abs() >= 1e-12) & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)) {
+            return None;
+        }
+        let t = c.dot(n) * inv;
+        (t > EPS && t < t_max).then_some((t, glam::Vec2::new(u, v)))
+    }
+}
+
 /// Bounding volume hierarchy over primitives (or boxes): obvhs's compressed 8-wide BVH
 /// (Ylitie et al. 2017; PLOC build with reinsertion, SSE tests of four children at a time).
 ///
-/// Only boxes that can be hit (finite, `min <= max`) enter the tree. obvhs's traversal
-/// stack holds 32 groups and silently drops the oldest when full, so the build measures
-/// the tree's depth and a tree deeper than [`STACK`] levels (never seen in a real scene;
-/// possible for adversarial input) is walked with a stack on the heap sized to it.
+/// Only boxes that can be hit (finite, `min <= max`) enter the tree. The traversal's fixed
+/// stack (obvhs's `StackStack` of 32 groups) silently overwrites its top entry when full,
+/// so the build measures the tree's depth and a tree deeper than 30 levels (never seen in
+/// a real scene; possible for adversarial input) is walked with a stack on the heap sized
+/// to it. At most 8 primitives (one node) are searched by testing each.
 #[derive(Clone, Debug)]
 pub struct Bvh {
     tree: CwBvh,
     /// The leaf entry (index into the caller's primitives or boxes) of each of the tree's
     /// primitive slots.
     entries: Vec<u32>,
+    /// The primitives' test data by slot (empty for a hierarchy over boxes).
+    packed: Vec<Packed>,
     /// The tree's depth in nodes when it exceeds [`STACK`], else `None`.
     deep: Option<usize>,
 }
@@ -257,6 +287,10 @@ pub struct Bvh {
 /// Deepest tree walked with a fixed stack of `STACK + 2` groups (each level pushes at most
 /// one).
 const STACK: usize = 30;
+
+/// Hierarchies of at most this many primitives (one node) are searched by testing each:
+/// on `benches/speed/spheres.pbrt` (7 primitives) 1.10x the samples per second.
+const SMALL: usize = 8;
 
 /// The state obvhs's `traverse!` macro walks with (the fields it names), over a stack `S`.
 struct Walk<S> {
@@ -269,12 +303,17 @@ struct Walk<S> {
 }
 
 impl<S> Walk<S> {
-    fn new(stack: S, start: &Traversal) -> Self {
+    /// The start at the root (the tree is not empty) for direction `d`: the root group, and
+    /// the direction's octant in the form the compressed nodes' child order reads (each
+    /// byte `4 [d.x >= 0] + 2 [d.y >= 0] + [d.z >= 0]`, as obvhs's `new_traversal` makes it).
+    #[inline]
+    fn new(stack: S, d: Vec3) -> Self {
+        let octant = 4 * u32::from(!(d.x < 0.0)) + 2 * u32::from(!(d.y < 0.0)) + u32::from(!(d.z < 0.0));
         Self {
             stack,
-            current_group: start.current_group,
-            primitive_group: start.primitive_group,
-            oct_inv4: start.oct_inv4,
+            current_group: UVec2::new(0, 0x8000_0000),
+            primitive_group: UVec2::ZERO,
+            oct_inv4: octant * 0x0101_0101,
             primitive_id: 0,
             hitmask: 0,
         }
@@ -286,7 +325,9 @@ impl Bvh {
     #[must_use]
     pub fn build(prims: &[Primitive]) -> Self {
         let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
-        Self::build_boxes(&bounds)
+        let mut bvh = Self::build_boxes(&bounds);
+        bvh.packed = bvh.entries.iter().map(|&e| Packed::from(&prims[e as usize])).collect();
+        bvh
     }
 
     /// A hierarchy over boxes (leaf entries index `bounds`): the instances' top level.
@@ -300,12 +341,12 @@ impl Bvh {
             .map(|(i, b)| (i as u32, ObAabb::new(b.min.into(), b.max.into())))
             .unzip();
         if boxes.is_empty() {
-            return Self { tree: CwBvh::default(), entries: Vec::new(), deep: None };
+            return Self { tree: CwBvh::default(), entries: Vec::new(), packed: Vec::new(), deep: None };
         }
         let tree = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut std::time::Duration::default());
         let entries = tree.primitive_indices.iter().map(|&i| kept[i as usize]).collect();
         let depth = Self::depth_of(&tree);
-        Self { tree, entries, deep: (depth > STACK).then_some(depth) }
+        Self { tree, entries, packed: Vec::new(), deep: (depth > STACK).then_some(depth) }
     }
 
     /// The number of node levels of `tree` (the root alone: 1).
@@ -323,17 +364,42 @@ impl Bvh {
         deepest
     }
 
-    /// The nearest hit along `ray` before `t_max`.
+    /// The nearest hit along `ray` before `t_max` (`prims` as built).
     #[must_use]
     pub fn intersect(&self, prims: &[Primitive], ray: &Ray, t_max: f32) -> Option<Hit> {
-        let (i, t, bary) = self.traverse_with(ray, t_max, false, |i, t| prims[i as usize].distance(ray, t))?;
+        let (i, t, bary) = self.distance(ray, t_max, false)?;
         Some(prims[i as usize].hit_at(ray, t, bary, i))
     }
 
     /// Whether anything blocks the segment `(eps, t_max)` along `ray`.
     #[must_use]
-    pub fn occluded(&self, prims: &[Primitive], ray: &Ray, t_max: f32) -> bool {
-        self.traverse_with(ray, t_max, true, |i, t| prims[i as usize].distance(ray, t)).is_some()
+    pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        self.distance(ray, t_max, true).is_some()
+    }
+
+    /// The nearest (with `any`: the first found) primitive along `ray` before `t_max`, as
+    /// `(index, t, barycentrics)` for [`Primitive::hit_at`]; for a hierarchy made by
+    /// [`Bvh::build`].
+    #[must_use]
+    pub fn distance(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
+        debug_assert_eq!(self.packed.len(), self.entries.len(), "built by Bvh::build");
+        if self.packed.len() <= SMALL {
+            // A tree of one node: testing every primitive is cheaper than the node test.
+            let mut best = None;
+            let mut t_max = t_max;
+            for (p, &i) in self.packed.iter().zip(&self.entries) {
+                if let Some((t, bary)) = p.distance(ray, t_max) {
+                    t_max = t;
+                    best = Some((i, t, bary));
+                    if any {
+                        break;
+                    }
+                }
+            }
+            return best;
+        }
+        let (slot, t, bary) = self.walk_slots(ray, t_max, any, |k, t| self.packed[k as usize].distance(ray, t))?;
+        Some((self.entries[slot as usize], t, bary))
     }
 
     /// The traversal with `leaf(entry, t_max)` testing one leaf entry (a primitive, or an
@@ -344,16 +410,28 @@ impl Bvh {
         ray: &Ray,
         t_max: f32,
         any: bool,
+        mut leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
+    ) -> Option<(u32, f32, T)> {
+        let (slot, t, data) = self.walk_slots(ray, t_max, any, |k, t| leaf(self.entries[k as usize], t))?;
+        Some((self.entries[slot as usize], t, data))
+    }
+
+    /// The traversal by the tree's primitive slots.
+    #[inline(always)]
+    fn walk_slots<T>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        any: bool,
         leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
     ) -> Option<(u32, f32, T)> {
         if self.entries.is_empty() || !(t_max > 0.0) {
             return None;
         }
         let r = ObRay::new(ray.o.into(), ray.d.into(), 0.0, t_max);
-        let start = self.tree.new_traversal(r.direction);
         match self.deep {
-            None => self.walk(r, Walk::new(StackStack::<UVec2, { STACK + 2 }>::default(), &start), any, leaf),
-            Some(depth) => self.walk(r, Walk::new(HeapStack::new_with_capacity(depth + 1), &start), any, leaf),
+            None => self.walk(r, Walk::new(StackStack::<UVec2, { STACK + 2 }>::default(), ray.d), any, leaf),
+            Some(depth) => self.walk(r, Walk::new(HeapStack::new_with_capacity(depth + 1), ray.d), any, leaf),
         }
     }
 
@@ -371,10 +449,10 @@ impl Bvh {
         let mut node;
         'walk: {
             traverse!(tree, node, state, node.intersect_ray(&r, state.oct_inv4), {
-                let entry = self.entries[state.primitive_id as usize];
-                if let Some((t, data)) = leaf(entry, r.tmax) {
+                let slot = state.primitive_id;
+                if let Some((t, data)) = leaf(slot, r.tmax) {
                     r.tmax = t;
-                    best = Some((entry, t, data));
+                    best = Some((slot, t, data));
                     if any {
                         break 'walk;
                     }
@@ -432,13 +510,13 @@ mod bvh_tests {
         (prims, rays)
     }
 
-    /// The hierarchy finds the primitive brute force finds, nearest and any-hit, at 1, 7
-    /// and 600 primitives, walked with the fixed stack and with the heap stack of deep
-    /// trees (forced here: no random scene is that deep). A traversal that dropped stack
+    /// The hierarchy finds the primitive brute force finds, nearest and any-hit, at 1 and 8
+    /// primitives (searched without the tree), 9 and 600, walked with the fixed stack and
+    /// with the heap stack of deep trees (forced here: no random scene is that deep). A traversal that dropped stack
     /// entries (the old hand-written BVH did, when its stack was full) fails this.
     #[test]
     fn the_hierarchy_finds_what_brute_force_finds() {
-        for (seed, n) in [(3, 600), (4, 7), (5, 1)] {
+        for (seed, n) in [(3, 600), (4, 9), (5, 1), (6, SMALL)] {
             let (prims, rays) = scene(seed, n);
             let fixed = Bvh::build(&prims);
             assert!(fixed.deep.is_none());
@@ -448,7 +526,7 @@ mod bvh_tests {
                 for ray in &rays {
                     let (a, b) = (bvh.intersect(&prims, ray, f32::INFINITY), intersect_all(&prims, ray, f32::INFINITY));
                     assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "{n} primitives");
-                    assert_eq!(bvh.occluded(&prims, ray, f32::INFINITY), b.is_some());
+                    assert_eq!(bvh.occluded(ray, f32::INFINITY), b.is_some());
                     if let Some(h) = b {
                         // Shortened before the nearest hit: nothing.
                         assert!(bvh.intersect(&prims, ray, 0.999 * h.t).is_none());
@@ -458,6 +536,77 @@ mod bvh_tests {
             }
             assert!(found > 1000, "{found} hits of {n} primitives");
         }
+    }
+
+    /// The triangle and sphere tests against the same intersections solved in f64 (a
+    /// linear solve for the triangle, the quadratic for the sphere): hit or miss agree
+    /// wherever the ray passes more than 1e-4 (in barycentrics or radii) from an edge, and
+    /// where both hit, `t` and the barycentrics agree to 1e-4.
+    #[test]
+    fn the_intersection_tests_agree_with_f64() {
+        let mut rng = multibounce::sampling::stream(11, 0);
+        let mut u = || f64::from(multibounce::sampling::uniform(&mut rng));
+        let (mut hits, mut checked) = (0, 0);
+        for _ in 0..20000 {
+            let mut v3 = |s: f64| [s * (u() - 0.5), s * (u() - 0.5), s * (u() - 0.5)];
+            let (o, target, p0, p1, p2) = (v3(8.0), v3(1.0), v3(2.0), v3(2.0), v3(2.0));
+            let f = |a: [f64; 3]| Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32);
+            let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+            let cross = |a: [f64; 3], b: [f64; 3]| {
+                [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+            };
+            let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            let d = sub(target, o);
+            let len = dot(d, d).sqrt();
+            let d = [d[0] / len, d[1] / len, d[2] / len];
+            // Use the f32-rounded inputs in f64 so that only the arithmetic differs.
+            let g = |a: [f64; 3]| {
+                let v = f(a);
+                [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
+            };
+            let (o, d, p0, p1, p2) = (g(o), g(d), g(p0), g(p1), g(p2));
+            let ray = Ray { o: f(o), d: f(d) };
+            // Triangle: o + t d = p0 + b1 e1 + b2 e2 by Cramer's rule.
+            let (e1, e2) = (sub(p1, p0), sub(p2, p0));
+            let m = [-d[0], -d[1], -d[2]];
+            let det = dot(m, cross(e1, e2));
+            let rhs = sub(o, p0);
+            let t = dot(rhs, cross(e1, e2)) / det;
+            let b1 = dot(m, cross(rhs, e2)) / det;
+            let b2 = dot(m, cross(e1, rhs)) / det;
+            let margin = b1.min(b2).min(1.0 - b1 - b2);
+            let tri = Primitive::Triangle { p: [f(p0), f(p1), f(p2)], n: None };
+            let got = tri.distance(&ray, f32::INFINITY);
+            if margin.abs() > 1e-4 && t.abs() > 1e-3 {
+                checked += 1;
+                let expect = margin > 0.0 && t > 0.0;
+                assert_eq!(got.is_some(), expect, "t {t} bary {b1} {b2}");
+                if let Some((tt, bary)) = got {
+                    hits += 1;
+                    assert!((f64::from(tt) - t).abs() < 1e-4 * t.max(1.0), "t {tt} vs {t}");
+                    assert!((f64::from(bary.x) - b1).abs() < 1e-4 && (f64::from(bary.y) - b2).abs() < 1e-4);
+                }
+            }
+            // Sphere at p0, radius 0.5 + |e1| / 4.
+            let radius = f64::from((0.5 + dot(e1, e1).sqrt() / 4.0) as f32);
+            let oc = sub(o, p0);
+            let (b, c) = (dot(oc, d), dot(oc, oc) - radius * radius);
+            let disc = b * b - c;
+            let sphere = Primitive::Sphere { center: f(p0), radius: radius as f32 };
+            let got = sphere.distance(&ray, f32::INFINITY);
+            if disc.abs() > 1e-4 * radius * radius {
+                let near = if disc > 0.0 {
+                    [-b - disc.sqrt(), -b + disc.sqrt()].into_iter().find(|&t| t > 1e-3)
+                } else {
+                    None
+                };
+                assert_eq!(got.is_some(), near.is_some(), "sphere disc {disc}");
+                if let (Some((tt, _)), Some(t)) = (got, near) {
+                    assert!((f64::from(tt) - t).abs() < 1e-4 * t.max(1.0), "sphere t {tt} vs {t}");
+                }
+            }
+        }
+        assert!(checked > 15000 && hits > 2000, "{checked} checked, {hits} hits");
     }
 
     /// Boxes that cannot be hit (an empty prototype's, a non-finite one) stay out of the
@@ -480,7 +629,30 @@ mod bvh_tests {
         seen.sort_unstable();
         assert_eq!(seen, [1, 3]);
         let empty = Bvh::build_boxes(&[Aabb::EMPTY]);
-        assert!(empty.traverse_with(&ray, f32::INFINITY, false, |_, _| -> Option<(f32, ())> { unreachable!() }).is_none());
+        assert!(
+            empty.traverse_with(&ray, f32::INFINITY, false, |_, _| -> Option<(f32, ())> { unreachable!() }).is_none()
+        );
+    }
+
+    /// The traversal's start is the one obvhs makes, in every octant (its format, checked
+    /// against the crate's own `new_traversal` so that an update that changes it fails here).
+    #[test]
+    fn the_start_state_is_obvhs_own() {
+        let (prims, _) = scene(8, 50);
+        let bvh = Bvh::build(&prims);
+        for k in 0..8 {
+            let d = Vec3::new(
+                if k & 1 == 0 { 0.3 } else { -0.3 },
+                if k & 2 == 0 { 0.5 } else { -0.5 },
+                if k & 4 == 0 { 0.8 } else { -0.8 },
+            );
+            let ours = Walk::new((), d);
+            let theirs = bvh.tree.new_traversal(d.into());
+            assert_eq!(
+                (ours.current_group, ours.primitive_group, ours.oct_inv4),
+                (theirs.current_group, theirs.primitive_group, theirs.oct_inv4)
+            );
+        }
     }
 
     /// The depth measure counts node levels: a handful of boxes fit in the root.

@@ -209,14 +209,15 @@ struct Work {
     shadow: u64,
 }
 
-/// Times one BSDF call in 16 (scaled by 16) into `work`.
+/// Times one BSDF call in 64 (scaled by 64) into `work` (two clock reads per call timed
+/// cost 1.4 % of a render when one call in 16 was timed).
 #[inline]
 fn timed_call<T>(counter: &mut u32, work: &mut Work, f: impl FnOnce() -> T) -> T {
     *counter += 1;
-    if counter.is_multiple_of(16) {
+    if counter.is_multiple_of(64) {
         let t = Instant::now();
         let r = f();
-        work.brdf_nanos += 16 * t.elapsed().as_nanos() as u64;
+        work.brdf_nanos += 64 * t.elapsed().as_nanos() as u64;
         r
     } else {
         f()

@@ -18,6 +18,8 @@ pub struct Camera {
     pub world_from_camera: Mat4,
     /// Field of view of the shorter image axis, degrees (pbrt's convention).
     pub fov: f32,
+    /// `tan(fov / 2)`, made once.
+    tan_half: f32,
 }
 
 impl Camera {
@@ -27,21 +29,21 @@ impl Camera {
         let forward = (to - from).normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
-        Self {
-            world_from_camera: Mat4::from_cols(
-                right.extend(0.0),
-                up.extend(0.0),
-                forward.extend(0.0),
-                from.extend(1.0),
-            ),
-            fov,
-        }
+        let world_from_camera =
+            Mat4::from_cols(right.extend(0.0), up.extend(0.0), forward.extend(0.0), from.extend(1.0));
+        Self::new(world_from_camera, fov)
+    }
+
+    /// A camera placed by `world_from_camera` with field of view `fov` (degrees).
+    #[must_use]
+    pub fn new(world_from_camera: Mat4, fov: f32) -> Self {
+        Self { world_from_camera, fov, tan_half: (0.5 * fov.to_radians()).tan() }
     }
 
     /// The primary ray through film position `(x, y)` in pixels (y down).
     #[must_use]
     pub fn ray(&self, width: u32, height: u32, x: f32, y: f32) -> Ray {
-        let scale = (0.5 * self.fov.to_radians()).tan();
+        let scale = self.tan_half;
         let short = width.min(height) as f32;
         let sx = (2.0 * x - width as f32) / short * scale;
         let sy = (height as f32 - 2.0 * y) / short * scale;
@@ -440,7 +442,7 @@ impl Scene {
             }
             let local = Ray { o: inst.object_from_world.transform_point3(ray.o), d: d / scale };
             let prims = &self.primitives[proto.first as usize..(proto.first + proto.len) as usize];
-            let (j, t, bary) = proto.bvh.traverse_with(&local, t_max * scale, any, |j, t| prims[j as usize].distance(&local, t))?;
+            let (j, t, bary) = proto.bvh.distance(&local, t_max * scale, any)?;
             let h = prims[j as usize].hit_at(&local, t, bary, proto.first + j);
             let normal = |n: Vec3| inst.object_from_world.transpose().transform_vector3(n).normalize_or(n);
             let world = Hit {
@@ -478,7 +480,7 @@ impl Scene {
     /// Whether the segment from `ray.o` to distance `t_max` is blocked.
     #[must_use]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        self.bvh.occluded(&self.primitives[..self.flat()], ray, t_max)
+        self.bvh.occluded(ray, t_max)
             || (!self.instances.is_empty() && self.intersect_instances(ray, t_max, true).is_some())
     }
 

@@ -235,7 +235,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
     if !st.camera_seen {
         st.warnings.push(format!("{file}: no Camera directive; using a 90-degree perspective camera at the origin"));
     }
-    let camera = Camera { world_from_camera: st.camera_from_world.inverse(), fov: st.fov };
+    let camera = Camera::new(st.camera_from_world.inverse(), st.fov);
     // Instanced prototypes follow the scene's own primitives.
     let flat = st.prims.len() as u32;
     st.prims.append(&mut st.proto_prims);
