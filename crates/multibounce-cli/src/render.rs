@@ -77,7 +77,7 @@ pub struct RenderArgs {
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub exposure: f32,
-    /// Write render statistics (wall time, spp, samples per second, BRDF time share) as JSON.
+    /// Write render statistics (wall time, spp, samples per second, rays per second, BRDF and traversal time shares) as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
     /// Save the render state here when done or interrupted (default on interrupt:

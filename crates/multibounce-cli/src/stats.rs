@@ -12,12 +12,13 @@ pub fn print(all_stats: &[Rendered]) {
     for (label, w, h, s) in all_stats {
         let [primary, secondary, shadow] = s.rays_per_second.map(|r| r * 1e-6);
         eprintln!(
-            "{label}: {w}x{h}, {} spp in {:.2} s, {:.3} M samples/s on {} threads ({:.0} % of the time in the BRDF); M rays/s: {primary:.3} camera, {secondary:.3} continuation, {shadow:.3} shadow",
+            "{label}: {w}x{h}, {} spp in {:.2} s, {:.3} M samples/s on {} threads ({:.0} % of the time in the BRDF, {:.0} % in traversal); M rays/s: {primary:.3} camera, {secondary:.3} continuation, {shadow:.3} shadow",
             s.spp,
             s.wall_seconds,
             s.samples_per_second * 1e-6,
             s.threads,
-            100.0 * s.brdf_time_share
+            100.0 * s.brdf_time_share,
+            100.0 * s.traversal_time_share
         );
     }
 }
@@ -29,7 +30,7 @@ pub fn write_json(path: &Path, scene: &str, seed: u64, partial: bool, all_stats:
         .map(|(label, w, h, s)| {
             json!({"model": label, "scene": scene, "width": w, "height": h, "wall_seconds": s.wall_seconds, "spp": s.spp,
                    "samples_per_second": s.samples_per_second, "samples_per_second_per_core": s.samples_per_second / s.threads as f64,
-                   "brdf_time_share": s.brdf_time_share, "threads": s.threads, "seed": seed, "partial": partial,
+                   "brdf_time_share": s.brdf_time_share, "traversal_time_share": s.traversal_time_share, "threads": s.threads, "seed": seed, "partial": partial,
                    "rays_per_second": {"camera": s.rays_per_second[0], "continuation": s.rays_per_second[1], "shadow": s.rays_per_second[2]}})
         })
         .collect();

@@ -274,9 +274,12 @@ fn example_scene_file_renders_and_diff_compares() {
     assert!(err.contains("warning:") && err.contains("all.pbrt:"), "{err}");
     render("2", "b.pfm");
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("stats.json")).unwrap()).unwrap();
-    for k in ["wall_seconds", "spp", "samples_per_second", "brdf_time_share"] {
+    for k in ["wall_seconds", "spp", "samples_per_second", "brdf_time_share", "traversal_time_share"] {
         assert!(stats.get(k).is_some(), "stats lack {k}");
     }
+    // Both shares are sampled estimates of disjoint parts of the time.
+    let (b, t) = (stats["brdf_time_share"].as_f64().unwrap(), stats["traversal_time_share"].as_f64().unwrap());
+    assert!(b > 0.0 && t > 0.0 && b + t < 1.2, "{stats}");
     // One camera ray per sample; the scene has lights, so paths continue and cast shadow rays.
     let rays = &stats["rays_per_second"];
     assert_eq!(rays["camera"].as_f64(), stats["samples_per_second"].as_f64(), "{stats}");

@@ -86,8 +86,10 @@ pub struct Stats {
     pub spp: u32,
     pub samples_per_second: f64,
     /// Estimated share of the rendering time spent inside BRDF eval/sample/pdf (one call
-    /// in 16 is timed and scaled).
+    /// in 64 is timed and scaled).
     pub brdf_time_share: f64,
+    /// Estimated share spent finding hits and testing shadow rays (one ray in 64 timed).
+    pub traversal_time_share: f64,
     /// Rays traced per second of wall time: camera rays (one per sample), continuation
     /// rays of the paths, and shadow rays of next-event estimation.
     pub rays_per_second: [f64; 3],
@@ -114,9 +116,10 @@ pub fn render_into(
     stop: &AtomicBool,
 ) -> Stats {
     let start = Instant::now();
-    let (brdf_nanos, secondary, shadow) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+    let [brdf_nanos, trace_nanos, secondary, shadow] = [(); 4].map(|()| AtomicU64::new(0));
     let first = acc.passes;
     let width = scene.width as usize;
+    let clock = clock_overhead();
     let mut partial = false;
     while acc.passes < settings.spp {
         if let Some(budget) = settings.time
@@ -132,7 +135,7 @@ pub fn render_into(
         let pass = acc.passes;
         acc.sum.par_chunks_mut(width).zip(acc.sum_sq.par_chunks_mut(width)).enumerate().for_each(
             |(y, (row, row_sq))| {
-                let mut work = Work::default();
+                let mut work = Work { clock_nanos: clock, ..Work::default() };
                 for x in 0..width {
                     let pixel = (y * width + x) as u64;
                     let l = sample_pixel(scene, settings, pixel, x as u32, y as u32, pass, &mut work);
@@ -142,6 +145,7 @@ pub fn render_into(
                     row_sq[x] += lum * lum;
                 }
                 brdf_nanos.fetch_add(work.brdf_nanos, Ordering::Relaxed);
+                trace_nanos.fetch_add(work.trace_nanos, Ordering::Relaxed);
                 secondary.fetch_add(work.secondary, Ordering::Relaxed);
                 shadow.fetch_add(work.shadow, Ordering::Relaxed);
             },
@@ -152,12 +156,14 @@ pub fn render_into(
     let wall = start.elapsed().as_secs_f64();
     let done = (acc.passes - first) as f64 * (scene.width * scene.height) as f64;
     let threads = rayon::current_num_threads();
+    let share =
+        |nanos: &AtomicU64| (nanos.load(Ordering::Relaxed) as f64 * 1e-9 / (wall * threads as f64).max(1e-9)).min(1.0);
     Stats {
         wall_seconds: wall,
         spp: acc.passes,
         samples_per_second: done / wall.max(1e-9),
-        brdf_time_share: (brdf_nanos.load(Ordering::Relaxed) as f64 * 1e-9 / (wall * threads as f64).max(1e-9))
-            .min(1.0),
+        brdf_time_share: share(&brdf_nanos),
+        traversal_time_share: share(&trace_nanos),
         rays_per_second: [done, secondary.load(Ordering::Relaxed) as f64, shadow.load(Ordering::Relaxed) as f64]
             .map(|n| n / wall.max(1e-9)),
         threads,
@@ -200,28 +206,45 @@ fn mis(a: f32, b: f32) -> f32 {
     if a + b > 0.0 { a / (a + b) } else { 0.0 }
 }
 
-/// What one worker's paths did: BSDF time (sampled), and the rays traced after the
-/// camera rays (continuations) and for next-event estimation (shadow rays).
+/// What one worker's paths did: BSDF and traversal time (sampled), and the rays traced
+/// after the camera rays (continuations) and for next-event estimation (shadow rays).
 #[derive(Clone, Copy, Debug, Default)]
 struct Work {
     brdf_nanos: u64,
+    trace_nanos: u64,
     secondary: u64,
     shadow: u64,
+    /// What a timed interval around nothing measures (subtracted from every timed call).
+    clock_nanos: u64,
 }
 
-/// Times one BSDF call in 64 (scaled by 64) into `work` (two clock reads per call timed
-/// cost 1.4 % of a render when one call in 16 was timed).
+/// The shortest of 64 timed empty intervals: the clock's own cost, which would otherwise
+/// dominate the timing of calls of a few tens of nanoseconds.
+fn clock_overhead() -> u64 {
+    (0..64).map(|_| Instant::now().elapsed().as_nanos() as u64).min().unwrap_or(0)
+}
+
+/// Times one call in 64 of `f` (scaled by 64, less the clock's cost `clock`) into
+/// `nanos`; `counter` counts the calls
+/// (two clock reads per call timed cost 1.4 % of a render when one call in 16 was timed).
 #[inline]
-fn timed_call<T>(counter: &mut u32, work: &mut Work, f: impl FnOnce() -> T) -> T {
+fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
     *counter += 1;
     if counter.is_multiple_of(64) {
         let t = Instant::now();
         let r = f();
-        work.brdf_nanos += 64 * t.elapsed().as_nanos() as u64;
+        *nanos += 64 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
         r
     } else {
         f()
     }
+}
+
+/// The call counters of one path for [`timed`] (started at the pixel's index, so that
+/// the timed calls fall on every kind of call across pixels).
+struct Clocks {
+    bsdf: u32,
+    rays: u32,
 }
 
 /// The shading point of one path vertex.
@@ -252,7 +275,7 @@ fn sample_ld(
     v: &Vertex,
     smp: &mut PathSamples,
     bsdf_rng: &mut Stream,
-    calls: &mut u32,
+    clocks: &mut Clocks,
     work: &mut Work,
 ) -> Rgb {
     let n = scene.lights.len();
@@ -267,12 +290,14 @@ fn sample_ld(
     if !(transmits || (l.z > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
-    let (f, bsdf_pdf) = timed_call(calls, work, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
+    let (f, bsdf_pdf) =
+        timed(&mut clocks.bsdf, &mut work.brdf_nanos, work.clock_nanos, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
     if f.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
     work.shadow += 1;
-    if scene.occluded(&Ray { o: v.origin(ls.dir), d: ls.dir }, ls.dist) {
+    let shadow = Ray { o: v.origin(ls.dir), d: ls.dir };
+    if timed(&mut clocks.rays, &mut work.trace_nanos, work.clock_nanos, || scene.occluded(&shadow, ls.dist)) {
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
@@ -313,7 +338,7 @@ fn trace(
     let mut prev_pdf: Option<f32> = None;
     // Shading normal of the vertex `ray` left (for the environment's light pdf).
     let mut prev_ns = Vec3::Z;
-    let mut calls = pixel as u32;
+    let mut clocks = Clocks { bsdf: pixel as u32, rays: pixel as u32 };
     let max_depth = s.max_depth;
     // Up to `max_depth` scattering vertices (0: only the emission the camera sees); the ray
     // the last one samples is still traced for the emission it finds (with its MIS weight),
@@ -321,7 +346,8 @@ fn trace(
     // at the last bounce is lost.
     for depth in 0..=max_depth {
         work.secondary += u64::from(depth > 0);
-        let Some(hit) = scene.intersect(&ray) else {
+        let Some(hit) = timed(&mut clocks.rays, &mut work.trace_nanos, work.clock_nanos, || scene.intersect(&ray))
+        else {
             if let Some(env) = &scene.environment {
                 let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
                 radiance += beta * env.radiance(ray.d) * w;
@@ -350,11 +376,13 @@ fn trace(
         let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut calls, work);
+            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut clocks, work);
         }
         let uc = smp.get1d();
         let u = SampleValues { uc, u: smp.get2d() };
-        let Some(bs) = timed_call(&mut calls, work, || bsdf.sample(view, u, &mut bsdf_rng)) else {
+        let Some(bs) =
+            timed(&mut clocks.bsdf, &mut work.brdf_nanos, work.clock_nanos, || bsdf.sample(view, u, &mut bsdf_rng))
+        else {
             break;
         };
         let dir = frame.to_world(bs.wo);
