@@ -11,7 +11,7 @@ use multibounce::testing::{
     HemisphereGrid, albedo, albedo_quadrature, chi2_sample_vs_pdf, chi2_weighted_sample_vs_eval, eval_mean,
 };
 use multibounce::{
-    Bsdf, BsdfFlags, BsdfSample, Distribution, Fresnel, Microfacet, SampleValues, Stream, TransportMode,
+    Bsdf, BsdfFlags, BsdfSample, Distribution, Fresnel, Microfacet, Params, SampleValues, Stream, TransportMode,
 };
 
 fn furnace(model: ModelKind, mf: Microfacet, theta: f32, samples: u64) {
@@ -266,6 +266,59 @@ fn pdfs_are_finite_and_non_negative_on_the_hemisphere() {
                         assert!(p.is_finite() && p >= 0.0, "{name} {mf:?} {ti} {to} {phi}: {p}");
                     }
                 }
+            }
+        }
+    }
+}
+
+/// The pdf a sample carries is the one `pdf(wi, wo)` gives for its direction (the MIS
+/// weights of a renderer mix the two), for every model on GGX and Beckmann, smooth to
+/// rough, near-normal to grazing `wi`. Where the sample's pdf is computed from the sampled
+/// normal rather than the half vector the two differ by rounding only (1e-4 relative).
+#[test]
+fn the_sample_pdf_is_the_pdf_of_its_direction() {
+    let mut rng = stream(29, 0);
+    for model in ModelKind::ALL {
+        for (d, alpha) in [(Distribution::Ggx, 0.3), (Distribution::Ggx, 1.0), (Distribution::Beckmann, 0.6)] {
+            let mf = Microfacet::isotropic(d, alpha).unwrap();
+            let m = build(model, Params::new(mf, Fresnel::preset("Au").unwrap()), Options::default()).unwrap();
+            let mut checked = 0;
+            for ti in [5.0f32, 45.0, 75.0] {
+                let wi = dir(ti, 30.0);
+                for _ in 0..200 {
+                    if let Some(s) = m.sample_stream(wi, &mut rng) {
+                        let p = m.pdf(wi, s.wo);
+                        assert!(
+                            (s.pdf - p).abs() <= 1e-4 * p.max(s.pdf) + 1e-7,
+                            "{} {d:?} {alpha} theta {ti}: sample pdf {} against pdf {p}",
+                            model.name(),
+                            s.pdf
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+            assert!(checked > 300, "{}: {checked} samples", model.name());
+        }
+    }
+}
+
+/// `eval_pdf` (what next-event estimation calls; `single` fuses the two) gives exactly
+/// what `eval` and `pdf` give alone, for every model, from the same stream.
+#[test]
+fn eval_pdf_is_eval_and_pdf() {
+    let mut rng = stream(31, 0);
+    for model in ModelKind::ALL {
+        for (d, alpha) in [(Distribution::Ggx, 0.4), (Distribution::Beckmann, 0.8)] {
+            let mf = Microfacet::isotropic(d, alpha).unwrap();
+            let m = build(model, Params::new(mf, Fresnel::preset("Cu").unwrap()), Options::default()).unwrap();
+            for k in 0..64u64 {
+                let u = |rng: &mut Stream| multibounce::sampling::uniform(rng);
+                let (wi, wo) =
+                    (dir(88.0 * u(&mut rng), 360.0 * u(&mut rng)), dir(88.0 * u(&mut rng), 360.0 * u(&mut rng)));
+                let (f, p) = m.eval_pdf(wi, wo, &mut stream(k, 1));
+                let f_alone = m.eval(wi, wo, &mut stream(k, 1));
+                assert_eq!((f, p), (f_alone, m.pdf(wi, wo)), "{} {d:?} {wi} {wo}", model.name());
             }
         }
     }

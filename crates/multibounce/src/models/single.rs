@@ -10,7 +10,7 @@
 //! exact pdf `D(h) G1(wi) / (4 cos_i)`. Unbiased for the single-scattering Smith model; it
 //! loses the energy of every higher order (MODEL.md section 7).
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward, vertex};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward, vertex, vertex_with_d};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::sampling::Stream;
@@ -36,14 +36,18 @@ impl Single {
     /// The masking-shadowing factor in use for upward `wi`, `wo`.
     #[inline]
     fn shadowing(&self, wi: Vec3, wo: Vec3) -> f32 {
+        self.masking(wi, wo).1
+    }
+
+    /// `(G1(wi), G)` for upward `wi`, `wo`, with one Lambda of `wi`. G2 is written as the
+    /// one-segment term `S1(-wi, wo)`, the same float operations as the first connection
+    /// of the multiple-bounce estimators (`Lambda(-wi) = -1 - Lambda(wi)` exactly).
+    #[inline]
+    fn masking(&self, wi: Vec3, wo: Vec3) -> (f32, f32) {
         let mf = &self.microfacet;
-        if self.correlated {
-            // G2 written as the one-segment term S1(-wi, wo): the same float operations
-            // as the first connection of the multiple-bounce estimators.
-            s1(mf.lambda(-wi), mf.lambda(wo))
-        } else {
-            mf.g1(wi) * mf.g1(wo)
-        }
+        let lambda_i = mf.lambda_unsigned(wi);
+        let g1_i = 1.0 / (1.0 + lambda_i);
+        (g1_i, if self.correlated { s1(-1.0 - lambda_i, mf.lambda(wo)) } else { g1_i * mf.g1(wo) })
     }
 
     /// The exact VNDF sampling pdf `D(h) G1(wi) / (4 cos_i)` of `wo`.
@@ -81,6 +85,19 @@ impl Bsdf for Single {
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         Self::vndf_pdf(&self.microfacet, wi, wo)
     }
+
+    /// `eval` and `pdf` sharing the half vector, D and Lambda(wi) (the same float
+    /// operations as each alone: next-event estimation calls this).
+    fn eval_pdf(&self, wi: Vec3, wo: Vec3, _: &mut Stream) -> (Rgb, f32) {
+        if !self.accepts(wi, wo) {
+            return (Rgb::ZERO, 0.0);
+        }
+        let (v, dm) = vertex_with_d(&self.microfacet, &self.fresnel, -wi, wo);
+        let (g1_i, shadowing) = self.masking(wi, wo);
+        let f = v * shadowing / wo.z;
+        let p = dm * g1_i / (4.0 * wi.z);
+        (if is_valid(f) { f } else { Rgb::ZERO }, if p.is_finite() && p > 0.0 { p } else { 0.0 })
+    }
 }
 
 impl Single {
@@ -99,11 +116,15 @@ impl Single {
             return None;
         }
         // f cos / p = F G / G1(wi): D and the half-vector Jacobian cancel.
-        let weight = self.fresnel.eval(c) * (self.shadowing(wi, wo) / mf.g1(wi));
+        let (g1_i, shadowing) = self.masking(wi, wo);
+        let weight = self.fresnel.eval(c) * (shadowing / g1_i);
         if !is_valid(weight) {
             return None; // grazing wi where G1 underflows: a null set
         }
+        // The pdf D(m) G1(wi) / (4 cos_i) at the sampled normal (the half vector of wi, wo).
+        let pdf = mf.d(m) * g1_i / (4.0 * wi.z);
+        let pdf = if pdf.is_finite() { pdf } else { 0.0 };
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
-        Some(BsdfSample { wo, weight, pdf: Self::vndf_pdf(mf, wi, wo), pdf_is_density: true, lobe, bounces: 1 })
+        Some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
     }
 }
