@@ -115,17 +115,6 @@ impl Aabb {
         Self { min: self.min.min(p), max: self.max.max(p) }
     }
 
-    #[must_use]
-    pub fn area(&self) -> f32 {
-        let d = (self.max - self.min).max(Vec3::ZERO);
-        2.0 * (d.x * d.y + d.y * d.z + d.z * d.x)
-    }
-
-    #[must_use]
-    pub fn centre(&self) -> Vec3 {
-        0.5 * (self.min + self.max)
-    }
-
     /// The box around this box's corners moved by the affine `m`.
     #[must_use]
     pub fn transformed(&self, m: &glam::Mat4) -> Self {
@@ -174,7 +163,7 @@ impl Primitive {
     #[must_use]
     #[inline]
     pub fn distance(&self, ray: &Ray, t_max: f32) -> Option<(f32, glam::Vec2)> {
-        Packed::from(self).distance(ray, t_max)
+        Packed::from(self).distance(ray.o.into(), ray.d.into(), t_max)
     }
 
     /// The hit record at distance `t` (barycentrics `bary`) found by [`Primitive::distance`].
@@ -228,11 +217,10 @@ impl From<&Primitive> for Packed {
 }
 
 impl Packed {
-    /// See [`Primitive::distance`].
+    /// See [`Primitive::distance`]: the ray `o + t d` (converted once per query).
     #[inline]
-    fn distance(&self, ray: &Ray, t_max: f32) -> Option<(f32, glam::Vec2)> {
+    fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
         const EPS: f32 = 1e-4;
-        let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
         if self.e2.x.is_nan() {
             let (center, radius) = (self.a, self.e1.x);
             let oc = o - center;
@@ -383,12 +371,13 @@ impl Bvh {
     #[must_use]
     pub fn distance(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
         debug_assert_eq!(self.packed.len(), self.entries.len(), "built by Bvh::build");
+        let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
         if self.packed.len() <= SMALL {
             // A tree of one node: testing every primitive is cheaper than the node test.
             let mut best = None;
             let mut t_max = t_max;
             for (p, &i) in self.packed.iter().zip(&self.entries) {
-                if let Some((t, bary)) = p.distance(ray, t_max) {
+                if let Some((t, bary)) = p.distance(o, d, t_max) {
                     t_max = t;
                     best = Some((i, t, bary));
                     if any {
@@ -398,7 +387,7 @@ impl Bvh {
             }
             return best;
         }
-        let (slot, t, bary) = self.walk_slots(ray, t_max, any, |k, t| self.packed[k as usize].distance(ray, t))?;
+        let (slot, t, bary) = self.walk_slots(ray, t_max, any, |k, t| self.packed[k as usize].distance(o, d, t))?;
         Some((self.entries[slot as usize], t, bary))
     }
 
@@ -500,7 +489,10 @@ mod bvh_tests {
             .map(|k| {
                 let o = Vec3::new(u() * 12.0 - 6.0, -8.0, u() * 12.0 - 6.0);
                 let target = if k % 2 == 0 {
-                    prims[((u() * n as f32) as usize).min(n - 1)].bounds().centre()
+                    {
+                        let b = prims[((u() * n as f32) as usize).min(n - 1)].bounds();
+                        0.5 * (b.min + b.max)
+                    }
                 } else {
                     Vec3::new(u() * 10.0 - 5.0, 0.0, u() * 10.0 - 5.0)
                 };

@@ -214,7 +214,7 @@ struct Work {
     trace_nanos: u64,
     secondary: u64,
     shadow: u64,
-    /// What a timed interval around nothing measures (subtracted from every timed call).
+    /// The clock's own cost ([`clock_overhead`]), which the timed calls subtract.
     clock_nanos: u64,
 }
 
@@ -224,27 +224,41 @@ fn clock_overhead() -> u64 {
     (0..64).map(|_| Instant::now().elapsed().as_nanos() as u64).min().unwrap_or(0)
 }
 
-/// Times one call in 64 of `f` (scaled by 64, less the clock's cost `clock`) into
-/// `nanos`; `counter` counts the calls
-/// (two clock reads per call timed cost 1.4 % of a render when one call in 16 was timed).
-#[inline]
-fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
-    *counter += 1;
-    if counter.is_multiple_of(64) {
-        let t = Instant::now();
-        let r = f();
-        *nanos += 64 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
-        r
-    } else {
-        f()
-    }
-}
-
-/// The call counters of one path for [`timed`] (started at the pixel's index, so that
-/// the timed calls fall on every kind of call across pixels).
+/// The timing of one path's calls: one BSDF call in 64 and one ray query in 64 are timed
+/// (scaled by 64, less `clock`, the clock's own cost); the counters start at the pixel's
+/// index, so that across pixels the timed calls fall on every kind of call. Two clock reads
+/// per timed call cost 1.4 % of a render when one call in 16 was timed.
 struct Clocks {
     bsdf: u32,
     rays: u32,
+    clock: u64,
+}
+
+impl Clocks {
+    /// A BSDF call, its time into `work.brdf_nanos`.
+    #[inline]
+    fn bsdf<T>(&mut self, work: &mut Work, f: impl FnOnce() -> T) -> T {
+        Self::timed(&mut self.bsdf, &mut work.brdf_nanos, self.clock, f)
+    }
+
+    /// A ray query, its time into `work.trace_nanos`.
+    #[inline]
+    fn ray<T>(&mut self, work: &mut Work, f: impl FnOnce() -> T) -> T {
+        Self::timed(&mut self.rays, &mut work.trace_nanos, self.clock, f)
+    }
+
+    #[inline]
+    fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
+        *counter += 1;
+        if counter.is_multiple_of(64) {
+            let t = Instant::now();
+            let r = f();
+            *nanos += 64 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
+            r
+        } else {
+            f()
+        }
+    }
 }
 
 /// The shading point of one path vertex.
@@ -290,14 +304,13 @@ fn sample_ld(
     if !(transmits || (l.z > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
-    let (f, bsdf_pdf) =
-        timed(&mut clocks.bsdf, &mut work.brdf_nanos, work.clock_nanos, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
+    let (f, bsdf_pdf) = clocks.bsdf(work, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
     if f.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
     work.shadow += 1;
     let shadow = Ray { o: v.origin(ls.dir), d: ls.dir };
-    if timed(&mut clocks.rays, &mut work.trace_nanos, work.clock_nanos, || scene.occluded(&shadow, ls.dist)) {
+    if clocks.ray(work, || scene.occluded(&shadow, ls.dist)) {
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
@@ -338,7 +351,7 @@ fn trace(
     let mut prev_pdf: Option<f32> = None;
     // Shading normal of the vertex `ray` left (for the environment's light pdf).
     let mut prev_ns = Vec3::Z;
-    let mut clocks = Clocks { bsdf: pixel as u32, rays: pixel as u32 };
+    let mut clocks = Clocks { bsdf: pixel as u32, rays: pixel as u32, clock: work.clock_nanos };
     let max_depth = s.max_depth;
     // Up to `max_depth` scattering vertices (0: only the emission the camera sees); the ray
     // the last one samples is still traced for the emission it finds (with its MIS weight),
@@ -346,8 +359,7 @@ fn trace(
     // at the last bounce is lost.
     for depth in 0..=max_depth {
         work.secondary += u64::from(depth > 0);
-        let Some(hit) = timed(&mut clocks.rays, &mut work.trace_nanos, work.clock_nanos, || scene.intersect(&ray))
-        else {
+        let Some(hit) = clocks.ray(work, || scene.intersect(&ray)) else {
             if let Some(env) = &scene.environment {
                 let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
                 radiance += beta * env.radiance(ray.d) * w;
@@ -380,9 +392,7 @@ fn trace(
         }
         let uc = smp.get1d();
         let u = SampleValues { uc, u: smp.get2d() };
-        let Some(bs) =
-            timed(&mut clocks.bsdf, &mut work.brdf_nanos, work.clock_nanos, || bsdf.sample(view, u, &mut bsdf_rng))
-        else {
+        let Some(bs) = clocks.bsdf(work, || bsdf.sample(view, u, &mut bsdf_rng)) else {
             break;
         };
         let dir = frame.to_world(bs.wo);

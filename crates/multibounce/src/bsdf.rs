@@ -255,8 +255,7 @@ pub trait Bsdf: Send + Sync {
         if !self.accepts(wi, wo) {
             return Rgb::ZERO;
         }
-        let f = self.eval_local(wi, wo, mode, rng, orders);
-        if is_valid(f) { f } else { Rgb::ZERO }
+        value_or_zero(self.eval_local(wi, wo, mode, rng, orders))
     }
 
     /// The MIS pdf of `wo` given `wi`, finite and `>= 0`.
@@ -264,8 +263,7 @@ pub trait Bsdf: Send + Sync {
         if !self.accepts(wi, wo) {
             return 0.0;
         }
-        let p = self.pdf_local(wi, wo);
-        if p.is_finite() && p > 0.0 { p } else { 0.0 }
+        density_or_zero(self.pdf_local(wi, wo))
     }
 
     /// `f(wi, wo)` and the MIS pdf together (one input check; what next-event estimation
@@ -275,8 +273,7 @@ pub trait Bsdf: Send + Sync {
             return (Rgb::ZERO, 0.0);
         }
         let f = self.eval_local(wi, wo, TransportMode::Radiance, rng, &mut []);
-        let p = self.pdf_local(wi, wo);
-        (if is_valid(f) { f } else { Rgb::ZERO }, if p.is_finite() && p > 0.0 { p } else { 0.0 })
+        (value_or_zero(f), density_or_zero(self.pdf_local(wi, wo)))
     }
 
     /// Samples `wo` for radiance transport from the sample values `u` (and, for the
@@ -323,6 +320,20 @@ pub fn usable(w: Vec3) -> bool {
 #[inline]
 pub fn upward(w: Vec3) -> bool {
     w.z > MIN_COS && usable(w)
+}
+
+/// What the provided methods return for a value: `f` where it is finite and `>= 0`, else 0.
+#[must_use]
+#[inline]
+pub(crate) fn value_or_zero(f: Rgb) -> Rgb {
+    if is_valid(f) { f } else { Rgb::ZERO }
+}
+
+/// What the provided methods return for a pdf: `p` where it is finite and `> 0`, else 0.
+#[must_use]
+#[inline]
+pub(crate) fn density_or_zero(p: f32) -> f32 {
+    if p.is_finite() && p > 0.0 { p } else { 0.0 }
 }
 
 /// The position-free vertex term `v(d, wo) = F(|d.m|) D(m) / (4 |d.z|)` with

@@ -10,7 +10,10 @@
 //! exact pdf `D(h) G1(wi) / (4 cos_i)`. Unbiased for the single-scattering Smith model; it
 //! loses the energy of every higher order (MODEL.md section 7).
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward, vertex, vertex_with_d};
+use crate::bsdf::{
+    Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, density_or_zero, upward, value_or_zero,
+    vertex_with_d,
+};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::sampling::Stream;
@@ -33,12 +36,6 @@ impl Single {
         Self { microfacet, fresnel, correlated: true }
     }
 
-    /// The masking-shadowing factor in use for upward `wi`, `wo`.
-    #[inline]
-    fn shadowing(&self, wi: Vec3, wo: Vec3) -> f32 {
-        self.masking(wi, wo).1
-    }
-
     /// `(G1(wi), G)` for upward `wi`, `wo`, with one Lambda of `wi`. G2 is written as the
     /// one-segment term `S1(-wi, wo)`, the same float operations as the first connection
     /// of the multiple-bounce estimators (`Lambda(-wi) = -1 - Lambda(wi)` exactly).
@@ -57,10 +54,24 @@ impl Single {
         if !upward(wi) || !upward(wo) {
             return 0.0;
         }
-        let h = (wi + wo).normalize();
-        let p = mf.d(h) * mf.g1(wi) / (4.0 * wi.z);
-        if p.is_finite() { p } else { 0.0 }
+        vndf_density(mf.d((wi + wo).normalize()), mf.g1(wi), wi.z)
     }
+
+    /// `f(wi, wo)` and the VNDF pdf for upward `wi`, `wo`, sharing the half vector, D and
+    /// Lambda(wi) (the same float operations as [`Single::vndf_pdf`] for the pdf).
+    #[inline(always)]
+    fn value_pdf(&self, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
+        let (v, dm) = vertex_with_d(&self.microfacet, &self.fresnel, -wi, wo);
+        let (g1_i, shadowing) = self.masking(wi, wo);
+        (v * shadowing / wo.z, vndf_density(dm, g1_i, wi.z))
+    }
+}
+
+/// The VNDF pdf `D(m) G1(wi) / (4 cos_i)` from its parts (0 where not finite).
+#[inline]
+fn vndf_density(d: f32, g1_i: f32, cos_i: f32) -> f32 {
+    let p = d * g1_i / (4.0 * cos_i);
+    if p.is_finite() { p } else { 0.0 }
 }
 
 impl Bsdf for Single {
@@ -73,7 +84,7 @@ impl Bsdf for Single {
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, _: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        let f = vertex(&self.microfacet, &self.fresnel, -wi, wo) * self.shadowing(wi, wo) / wo.z;
+        let f = self.value_pdf(wi, wo).0;
         add_order(orders, 1, f);
         f
     }
@@ -86,17 +97,14 @@ impl Bsdf for Single {
         Self::vndf_pdf(&self.microfacet, wi, wo)
     }
 
-    /// `eval` and `pdf` sharing the half vector, D and Lambda(wi) (the same float
-    /// operations as each alone: next-event estimation calls this).
+    /// `eval` and `pdf` in one pass (the same float operations as each alone: next-event
+    /// estimation calls this).
     fn eval_pdf(&self, wi: Vec3, wo: Vec3, _: &mut Stream) -> (Rgb, f32) {
         if !self.accepts(wi, wo) {
             return (Rgb::ZERO, 0.0);
         }
-        let (v, dm) = vertex_with_d(&self.microfacet, &self.fresnel, -wi, wo);
-        let (g1_i, shadowing) = self.masking(wi, wo);
-        let f = v * shadowing / wo.z;
-        let p = dm * g1_i / (4.0 * wi.z);
-        (if is_valid(f) { f } else { Rgb::ZERO }, if p.is_finite() && p > 0.0 { p } else { 0.0 })
+        let (f, p) = self.value_pdf(wi, wo);
+        (value_or_zero(f), density_or_zero(p))
     }
 }
 
@@ -122,8 +130,7 @@ impl Single {
             return None; // grazing wi where G1 underflows: a null set
         }
         // The pdf D(m) G1(wi) / (4 cos_i) at the sampled normal (the half vector of wi, wo).
-        let pdf = mf.d(m) * g1_i / (4.0 * wi.z);
-        let pdf = if pdf.is_finite() { pdf } else { 0.0 };
+        let pdf = vndf_density(mf.d(m), g1_i, wi.z);
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
         Some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
     }
