@@ -16,6 +16,8 @@ use obvhs::faststack::{FastStack, HeapStack, StackStack};
 use obvhs::ray::Ray as ObRay;
 use obvhs::{BvhBuildParams, traverse};
 
+use crate::wide::Packed4;
+
 /// A ray `o + t d`, `d` normalized.
 #[derive(Clone, Copy, Debug)]
 pub struct Ray {
@@ -270,14 +272,18 @@ pub struct Bvh {
     packed: Vec<Packed>,
     /// The tree's depth in nodes when it exceeds [`STACK`], else `None`.
     deep: Option<usize>,
+    /// The primitives in groups of four, for a hierarchy of at most [`SMALL`] (searched by
+    /// testing each).
+    small: Option<Packed4>,
 }
 
 /// Deepest tree walked with a fixed stack of `STACK + 2` groups (each level pushes at most
 /// one).
 const STACK: usize = 30;
 
-/// Hierarchies of at most this many primitives (one node) are searched by testing each:
-/// on `benches/speed/spheres.pbrt` (7 primitives) 1.10x the samples per second.
+/// Hierarchies of at most this many primitives (one node) are searched by testing each,
+/// four at a time: on `benches/speed/spheres.pbrt` (7 primitives) one at a time was 1.10x
+/// the samples per second of the tree.
 const SMALL: usize = 8;
 
 /// The state obvhs's `traverse!` macro walks with (the fields it names), over a stack `S`.
@@ -315,6 +321,17 @@ impl Bvh {
         let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
         let mut bvh = Self::build_boxes(&bounds);
         bvh.packed = bvh.entries.iter().map(|&e| Packed::from(&prims[e as usize])).collect();
+        if bvh.packed.len() <= SMALL {
+            let (mut triangles, mut spheres) = (Vec::new(), Vec::new());
+            // In the caller's order, so that of two hits at the same distance the primitive
+            // listed first is found.
+            let mut listed: Vec<(u32, &Packed)> = bvh.entries.iter().copied().zip(&bvh.packed).collect();
+            listed.sort_unstable_by_key(|&(e, _)| e);
+            for (e, p) in listed {
+                if p.e2.x.is_nan() { spheres.push((e, p.a, p.e1.x)) } else { triangles.push((e, [p.a, p.e1, p.e2])) }
+            }
+            bvh.small = Some(Packed4::new(&triangles, &spheres));
+        }
         bvh
     }
 
@@ -329,12 +346,12 @@ impl Bvh {
             .map(|(i, b)| (i as u32, ObAabb::new(b.min.into(), b.max.into())))
             .unzip();
         if boxes.is_empty() {
-            return Self { tree: CwBvh::default(), entries: Vec::new(), packed: Vec::new(), deep: None };
+            return Self { tree: CwBvh::default(), entries: Vec::new(), packed: Vec::new(), deep: None, small: None };
         }
         let tree = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut std::time::Duration::default());
         let entries = tree.primitive_indices.iter().map(|&i| kept[i as usize]).collect();
         let depth = Self::depth_of(&tree);
-        Self { tree, entries, packed: Vec::new(), deep: (depth > STACK).then_some(depth) }
+        Self { tree, entries, packed: Vec::new(), deep: (depth > STACK).then_some(depth), small: None }
     }
 
     /// The number of node levels of `tree` (the root alone: 1).
@@ -372,20 +389,9 @@ impl Bvh {
     pub fn distance(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
         debug_assert_eq!(self.packed.len(), self.entries.len(), "built by Bvh::build");
         let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
-        if self.packed.len() <= SMALL {
+        if let Some(small) = &self.small {
             // A tree of one node: testing every primitive is cheaper than the node test.
-            let mut best = None;
-            let mut t_max = t_max;
-            for (p, &i) in self.packed.iter().zip(&self.entries) {
-                if let Some((t, bary)) = p.distance(o, d, t_max) {
-                    t_max = t;
-                    best = Some((i, t, bary));
-                    if any {
-                        break;
-                    }
-                }
-            }
-            return best;
+            return small.distance(o, d, t_max, any);
         }
         let (slot, t, bary) = self.walk_slots(ray, t_max, any, |k, t| self.packed[k as usize].distance(o, d, t))?;
         Some((self.entries[slot as usize], t, bary))
@@ -527,6 +533,65 @@ mod bvh_tests {
                 }
             }
             assert!(found > 1000, "{found} hits of {n} primitives");
+        }
+    }
+
+    /// The four-wide search of small sets finds what testing each primitive alone finds,
+    /// bit for bit (entry, `t`, barycentrics), for every count from 1 to [`SMALL`] (so both
+    /// full and part-filled groups of four), with `t_max` just short of the hit, from
+    /// outside and from inside spheres (the far root), and for four copies of one triangle
+    /// (equal `t`: the first listed wins, as one at a time).
+    #[test]
+    fn four_at_a_time_is_one_at_a_time() {
+        for n in 1..=SMALL + 1 {
+            let (mut prims, mut rays) = if n <= SMALL { scene(20 + n as u64, n) } else { scene(20, 1) };
+            if n > SMALL {
+                let t = Primitive::Triangle {
+                    p: [Vec3::new(-3.0, 0.0, -3.0), Vec3::new(3.0, 0.0, -3.0), Vec3::Z * 3.0],
+                    n: None,
+                };
+                prims = vec![t; 4];
+            }
+            let mut rng = multibounce::sampling::stream(n as u64, 1);
+            let mut u = || 2.0 * multibounce::sampling::uniform(&mut rng) - 1.0;
+            for p in prims.clone() {
+                if let Primitive::Sphere { center, .. } = p {
+                    rays.extend((0..200).map(|_| Ray { o: center, d: Vec3::new(u(), u(), u()).normalize() }));
+                }
+            }
+            let bvh = Bvh::build(&prims);
+            let small = bvh.small.as_ref().expect("searched without the tree");
+            let one_at_a_time = |ray: &Ray, t_max: f32| {
+                let mut best = None;
+                let mut t_max = t_max;
+                for (i, p) in prims.iter().enumerate() {
+                    if let Some((t, bary)) = p.distance(ray, t_max) {
+                        (t_max, best) = (t, Some((i as u32, t, bary)));
+                    }
+                }
+                best
+            };
+            let mut found = 0;
+            for ray in &rays {
+                let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
+                let want = one_at_a_time(ray, f32::INFINITY);
+                let got = small.distance(o, d, f32::INFINITY, false);
+                assert_eq!(
+                    got.map(|h| (h.0, h.1.to_bits(), h.2.x.to_bits(), h.2.y.to_bits())),
+                    want.map(|h| (h.0, h.1.to_bits(), h.2.x.to_bits(), h.2.y.to_bits())),
+                    "{n} primitives"
+                );
+                assert_eq!(small.distance(o, d, f32::INFINITY, true).is_some(), want.is_some());
+                if let Some((_, t, _)) = want {
+                    assert!(small.distance(o, d, t, false).is_none());
+                    assert!(small.distance(o, d, t, true).is_none());
+                    found += 1;
+                }
+            }
+            assert!(found > if n > SMALL { 100 } else { 300 }, "{found} hits of {} primitives", prims.len());
+            if n > SMALL {
+                assert!(rays.iter().any(|r| one_at_a_time(r, f32::INFINITY).is_some_and(|h| h.0 == 0)));
+            }
         }
     }
 

@@ -18,6 +18,7 @@ pub mod scene;
 pub mod subdivision;
 pub mod texture;
 pub mod traversal;
+mod wide;
 
 pub use filter::{Filter, FilterKind};
 pub use integrator::{Accumulation, RenderSettings, Stats, luminance, render, render_into};

@@ -16,7 +16,7 @@ use crate::geometry::{Frame, Primitive};
 use crate::scene::{Environment, Light, Scene};
 use glam::Vec3;
 use multibounce::Rgb;
-use multibounce::sampling::cosine_hemisphere;
+use multibounce::sampling::{cosine_hemisphere, sin_cos_turns};
 use std::f32::consts::{FRAC_1_PI, PI};
 
 /// One light sample seen from a shading point.
@@ -36,7 +36,7 @@ pub struct LightSample {
 fn sample_sphere(u1: f32, u2: f32) -> Vec3 {
     let z = 1.0 - 2.0 * u1;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let (sin, cos) = (2.0 * PI * u2).sin_cos();
+    let (sin, cos) = sin_cos_turns(u2);
     Vec3::new(r * cos, r * sin, z)
 }
 
@@ -77,7 +77,7 @@ pub(crate) fn sample_light_point(prim: &Primitive, p: Vec3, u1: f32, u2: f32) ->
     let axis = (*center - p).normalize();
     let cos = 1.0 - u1 * (1.0 - cos_max);
     let sin = (1.0 - cos * cos).max(0.0).sqrt();
-    let (s, c) = (2.0 * PI * u2).sin_cos();
+    let (s, c) = sin_cos_turns(u2);
     let d = Frame::new(axis).to_world(Vec3::new(sin * c, sin * s, cos));
     // The nearer intersection with the sphere (a grazing direction: the tangent point).
     let oc = p - *center;

@@ -76,9 +76,9 @@ fn sample_hg(d: Vec3, g: f32, u1: f32, u2: f32) -> Vec3 {
         ((1.0 + g * g - s * s) / (2.0 * g)).clamp(-1.0, 1.0)
     };
     let sin = (1.0 - cos * cos).max(0.0).sqrt();
-    let phi = 2.0 * PI * u2;
+    let (sin_p, cos_p) = crate::sampling::sin_cos_turns(u2);
     let (t, b) = d.any_orthonormal_pair();
-    (sin * phi.cos() * t + sin * phi.sin() * b + cos * d).normalize()
+    (sin * cos_p * t + sin * sin_p * b + cos * d).normalize()
 }
 
 /// Where a path is inside the slab: height (0 the base, `thickness` the coating), travel

@@ -37,7 +37,7 @@ pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
 #[inline]
 pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec3 {
     let v = Vec3::new(ax * w.x, ay * w.y, w.z).normalize();
-    let (sin_p, cos_p) = (std::f32::consts::TAU * u1).sin_cos();
+    let (sin_p, cos_p) = crate::sampling::sin_cos_turns(u1);
     let r2 = v.x * v.x + v.y * v.y;
     let one_plus_vz = if v.z >= 0.0 { 1.0 + v.z } else { r2 / (1.0 - v.z) };
     let t = u2 * one_plus_vz;
