@@ -353,12 +353,14 @@ pub fn vertex_with_d(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, wo: Vec3) -> (
     if h.z <= 0.0 {
         return (Rgb::ZERO, 0.0);
     }
-    let m = h.normalize();
-    let dm = mf.d(m);
+    // Without normalising h: D from h and h.h, and the collision cosine from
+    // (d.m)^2 = (d.h)^2 / h.h = -(d.h) / 2 (unit d and wo: d.h = d.wo - 1 and
+    // h.h = 2 - 2 d.wo), which stays accurate where h is short.
+    let dm = mf.d_half(h, h.length_squared());
     if dm == 0.0 {
         return (Rgb::ZERO, 0.0);
     }
-    (fresnel.eval(d.dot(m).abs()) * (dm / (4.0 * d.z.abs())), dm)
+    (fresnel.eval_cos2(-0.5 * d.dot(h)) * (dm / (4.0 * d.z.abs())), dm)
 }
 
 /// One VNDF reflection of the travel direction `d`: `m ~ D_{-d}`, `d' = reflect(d, m)`,

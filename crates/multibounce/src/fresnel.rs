@@ -128,6 +128,19 @@ impl Fresnel {
         }
     }
 
+    /// [`Fresnel::eval`] from the squared cosine `c2` (clamped to `[0, 1]`): the vertex
+    /// terms know `c^2` before `c`, and the conductor needs `c` only late, so its square
+    /// root runs beside the rest.
+    #[must_use]
+    #[inline]
+    pub fn eval_cos2(&self, c2: f32) -> Rgb {
+        let c2 = c2.clamp(0.0, 1.0);
+        match *self {
+            Self::Conductor { eta, k } => conductor_parts(c2.sqrt(), c2, 1.0 - c2, eta, k),
+            _ => self.eval(c2.sqrt()),
+        }
+    }
+
     /// Normal-incidence reflectance `F(1)`.
     #[must_use]
     pub fn f0(&self) -> Rgb {
@@ -148,9 +161,13 @@ impl Fresnel {
 /// for a non-absorbing `eta <= 1` at its critical angle, where `sqrt(re)` is ill-conditioned).
 #[inline]
 fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
+    conductor_parts(c, c * c, (1.0 - c) * (1.0 + c), eta, k)
+}
+
+/// [`conductor`] from `c`, `c2 = c^2` and `s2 = 1 - c^2`.
+#[inline]
+fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
     let (eta, k) = (Vec3A::from(eta), Vec3A::from(k));
-    let c2 = c * c;
-    let s2 = (1.0 - c) * (1.0 + c);
     let re = eta * eta - k * k - Vec3A::splat(s2);
     let im = 2.0 * eta * k;
     let t = sqrt3(re * re + im * im);
@@ -291,6 +308,10 @@ mod tests {
                 let c = i as f32 / 2000.0;
                 let (got, want) = (f.eval(c).x, conductor_f64(c, eta, k));
                 assert!(got.is_finite(), "eta {eta} k {k} cos {c}: {got}");
+                // The same from the squared cosine (the vertex terms' form).
+                let from_c2 = f.eval_cos2(c * c).x;
+                let tol = if k < 0.1 && eta <= 1.0 { 5e-3 } else { 2e-6 };
+                assert!((from_c2 - want).abs() < tol, "eta {eta} k {k} cos^2 {}: {from_c2} vs {want}", c * c);
                 worst = worst.max((got - want).abs());
                 // Without absorption and with eta <= 1 (not a metal) a = sqrt(re) is
                 // ill-conditioned where re = eta^2 - sin^2 crosses 0 (the critical

@@ -21,6 +21,17 @@ pub(super) fn d(m: Vec3, ax: f32, ay: f32) -> f32 {
     e / (std::f32::consts::PI * ax * ay * z2 * z2)
 }
 
+/// [`d`] at `m = h / |h|` from `h` and `hh = h.h`: the slopes are scale-free and
+/// `m.z^2 = h.z^2 / hh`.
+#[inline]
+pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {
+    let z2 = h.z * h.z;
+    let (x, y) = (h.x / ax, h.y / ay);
+    let e = (-(x * x + y * y) / z2).exp();
+    let mz2 = z2 / hh;
+    e / (std::f32::consts::PI * ax * ay * mz2 * mz2)
+}
+
 /// Unsigned Lambda with `a = z / sqrt(r2)`: `(exp(-a^2) / (a sqrt pi) - erfc(a)) / 2`,
 /// computed in f64 (the two terms nearly cancel for large `a`).
 #[inline]

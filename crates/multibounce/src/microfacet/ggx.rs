@@ -14,6 +14,16 @@ pub(super) fn d(m: Vec3, ax: f32, ay: f32) -> f32 {
     axy * axy * axy / (std::f32::consts::PI * t * t)
 }
 
+/// [`d`] at `m = h / |h|` from `h` and `hh = h.h`: the sum `t` above is `t(h) / hh`, so
+/// `D = (ax ay hh / t(h))^2 ax ay / pi` (grouped so that a short `h` underflows nothing).
+#[inline]
+pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {
+    let axy = ax * ay;
+    let t = (h.x * ay) * (h.x * ay) + (h.y * ax) * (h.y * ax) + (h.z * axy) * (h.z * axy);
+    let r = axy * hh / t;
+    r * r * (axy * std::f32::consts::FRAC_1_PI)
+}
+
 /// Unsigned Lambda from `r2 = ax^2 x^2 + ay^2 y^2` and `z2 = z^2`:
 /// `(-1 + sqrt(1 + r2/z2)) / 2`, written as `a / (2 (1 + sqrt(1 + a)))` to avoid the
 /// cancellation near normal incidence.

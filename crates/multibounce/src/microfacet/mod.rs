@@ -112,6 +112,22 @@ impl Microfacet {
         }
     }
 
+    /// `D(h / |h|)` for an unnormalised `h` and its squared length `hh = h.h > 0` (the half
+    /// vector `wo - d` as it comes): no square root or division to normalise it first. Zero
+    /// for `h.z <= 0`.
+    #[must_use]
+    #[inline]
+    pub fn d_half(&self, h: Vec3, hh: f32) -> f32 {
+        if h.z <= 0.0 {
+            return 0.0;
+        }
+        let (ax, ay) = (self.alpha_x, self.alpha_y);
+        match self.distribution {
+            Distribution::Ggx => ggx::d_half(h, hh, ax, ay),
+            Distribution::Beckmann => beckmann::d_half(h, hh, ax, ay),
+        }
+    }
+
     /// The unsigned Smith Lambda of the line through `w`, that is `Lambda(w)` for the
     /// upward member of `{w, -w}`. Infinite for horizontal `w`.
     #[must_use]
@@ -213,4 +229,54 @@ fn unstretch_normal(h: [f64; 3], ax: f32, ay: f32) -> Vec3 {
     }
     let m = Vec3::new((m[0] / n) as f32, (m[1] / n) as f32, (m[2] / n) as f32);
     if m.z > 0.0 { m } else { Vec3::new(m.x, m.y, f32::MIN_POSITIVE).normalize() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `D` in f64 from the normal `h / |h|`, written as the textbook formulas, and its
+    /// condition number: Beckmann's `exp(-E)` has relative error `E` times that of `E`.
+    fn d_f64(mf: &Microfacet, h: Vec3) -> (f64, f64) {
+        let (ax, ay) = (f64::from(mf.alpha_x), f64::from(mf.alpha_y));
+        let n = f64::from(h.length());
+        let (x, y, z) = (f64::from(h.x) / n, f64::from(h.y) / n, f64::from(h.z) / n);
+        let slopes = (x / ax).powi(2) + (y / ay).powi(2);
+        match mf.distribution {
+            Distribution::Ggx => (1.0 / (std::f64::consts::PI * ax * ay * (slopes + z * z).powi(2)), 1.0),
+            Distribution::Beckmann => {
+                let e = slopes / (z * z);
+                ((-e).exp() / (std::f64::consts::PI * ax * ay * z.powi(4)), 1.0 + e)
+            }
+        }
+    }
+
+    /// `d_half` (no normalisation) against D in f64 at the normalised vector, for half
+    /// vectors of length 2 down to 1e-6 (as `wo - d` gets for a `d` close to `wo`), GGX and
+    /// Beckmann at the ends of the roughness range and anisotropic: within 1e-5 relative
+    /// (times the condition number of Beckmann's exponential).
+    #[test]
+    fn d_of_an_unnormalised_half_vector_is_d() {
+        let mut rng = crate::sampling::stream(5, 0);
+        let mut checked = 0;
+        for distribution in [Distribution::Ggx, Distribution::Beckmann] {
+            for (ax, ay) in [(1e-3, 1e-3), (0.05, 0.05), (0.5, 0.5), (0.2, 0.9), (4.0, 4.0)] {
+                let mf = Microfacet::new(distribution, ax, ay).unwrap();
+                for _ in 0..2000 {
+                    let mut u = || crate::sampling::uniform(&mut rng);
+                    let m = crate::direction_deg(89.0 * u(), 360.0 * u());
+                    let h = m * 10f32.powf(-6.0 * u()) * 2.0;
+                    let ((want, condition), got) = (d_f64(&mf, h), f64::from(mf.d_half(h, h.length_squared())));
+                    if want < 1e-30 || want > 1e30 {
+                        continue; // under- or overflows f32 either way
+                    }
+                    let tol = 1e-5 * condition * want;
+                    assert!((got - want).abs() <= tol, "{distribution:?} {ax} {ay} h {h}: {got} vs {want}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 15_000, "{checked}");
+        assert_eq!(Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap().d_half(-Vec3::Z, 1.0), 0.0);
+    }
 }

@@ -54,7 +54,8 @@ impl Single {
         if !upward(wi) || !upward(wo) {
             return 0.0;
         }
-        vndf_density(mf.d((wi + wo).normalize()), mf.g1(wi), wi.z)
+        let h = wi + wo;
+        vndf_density(mf.d_half(h, h.length_squared()), mf.g1(wi), wi.z)
     }
 
     /// `f(wi, wo)` and the VNDF pdf for upward `wi`, `wo`, sharing the half vector, D and
