@@ -174,7 +174,7 @@ impl Primitive {
         let p = ray.o + t * ray.d;
         match self {
             Self::Sphere { center, radius } => {
-                let n = ((p - *center) / *radius).normalize();
+                let n = ((p - *center) * (1.0 / *radius)).normalize();
                 Hit { t, p, ng: n, ns: n, prim, bary, instance: NO_INSTANCE }
             }
             Self::Triangle { p: v, n } => {

@@ -143,24 +143,27 @@ impl Light {
         let n = scene.lights.len() as f32;
         match self {
             Light::Point { position, intensity } => {
+                // One division (glam divides a vector by a scalar per lane).
                 let d = *position - origin;
                 let dist = d.length();
+                let inv = 1.0 / dist;
                 Some(LightSample {
-                    dir: d / dist,
+                    dir: d * inv,
                     dist: dist * 0.999,
-                    li_over_pdf: *intensity / (dist * dist) * n,
+                    li_over_pdf: *intensity * (inv * inv * n),
                     pdf: None,
                 })
             }
             Light::Spot { position, axis, cos_total, cos_start, intensity } => {
                 let d = *position - origin;
                 let dist = d.length();
-                let dir = d / dist;
+                let inv = 1.0 / dist;
+                let dir = d * inv;
                 let falloff = smoothstep(*cos_total, *cos_start, (-dir).dot(*axis));
                 (falloff > 0.0).then(|| LightSample {
                     dir,
                     dist: dist * 0.999,
-                    li_over_pdf: *intensity * (falloff / (dist * dist) * n),
+                    li_over_pdf: *intensity * (falloff * inv * inv * n),
                     pdf: None,
                 })
             }
@@ -171,10 +174,15 @@ impl Light {
                 let (q, nq) = sample_light_point(&scene.primitives[*object as usize], origin, u[0], u[1]);
                 let d = q - origin;
                 let dist = d.length();
-                let dir = d / dist;
+                let dir = d * (1.0 / dist);
                 let pdf = area_pdf(scene, *object, origin, q, nq);
                 let e = emitted(scene, *object, nq, dir)?;
-                (pdf > 0.0).then(|| LightSample { dir, dist: dist * 0.999, li_over_pdf: e / pdf, pdf: Some(pdf) })
+                (pdf > 0.0).then(|| LightSample {
+                    dir,
+                    dist: dist * 0.999,
+                    li_over_pdf: e * (1.0 / pdf),
+                    pdf: Some(pdf),
+                })
             }
             Light::Infinite => {
                 let env = scene.environment.as_ref()?;
@@ -188,7 +196,7 @@ impl Light {
                 (pdf > 0.0).then(|| LightSample {
                     dir,
                     dist: f32::INFINITY,
-                    li_over_pdf: env.radiance(dir) / pdf,
+                    li_over_pdf: env.radiance(dir) * (1.0 / pdf),
                     pdf: Some(pdf),
                 })
             }

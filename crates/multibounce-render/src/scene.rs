@@ -47,7 +47,8 @@ impl Camera {
         let short = width.min(height) as f32;
         let sx = (2.0 * x - width as f32) / short * scale;
         let sy = (height as f32 - 2.0 * y) / short * scale;
-        let o = self.world_from_camera.transform_point3(Vec3::ZERO);
+        // The image of the camera's origin: the matrix's translation.
+        let o = self.world_from_camera.w_axis.truncate();
         let d = self.world_from_camera.transform_vector3(Vec3::new(sx, sy, 1.0)).normalize();
         Ray { o, d }
     }
