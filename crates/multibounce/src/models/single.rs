@@ -15,7 +15,7 @@ use crate::bsdf::{
     vertex_with_d,
 };
 use crate::fresnel::Fresnel;
-use crate::microfacet::Microfacet;
+use crate::microfacet::{Distribution, Microfacet};
 use crate::sampling::Stream;
 use crate::segment::s1;
 use crate::spectrum::{Rgb, is_valid};
@@ -55,17 +55,57 @@ impl Single {
             return 0.0;
         }
         let h = wi + wo;
-        vndf_density(mf.d_half(h, h.length_squared()), mf.g1(wi), wi.z)
+        let d = mf.d_half(h, h.length_squared());
+        match mf.distribution() {
+            Distribution::Ggx => ggx_vndf_density(d, wi.z, stretched_length(mf, wi)),
+            Distribution::Beckmann => vndf_density(d, mf.g1(wi), wi.z),
+        }
     }
 
     /// `f(wi, wo)` and the VNDF pdf for upward `wi`, `wo`, sharing the half vector, D and
     /// Lambda(wi) (the same float operations as [`Single::vndf_pdf`] for the pdf).
     #[inline(always)]
     fn value_pdf(&self, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
+        if self.microfacet.distribution() == Distribution::Ggx {
+            return self.value_pdf_ggx(wi, wo);
+        }
         let (v, dm) = vertex_with_d(&self.microfacet, &self.fresnel, -wi, wo);
         let (g1_i, shadowing) = self.masking(wi, wo);
         (v * shadowing / wo.z, vndf_density(dm, g1_i, wi.z))
     }
+
+    /// [`Single::value_pdf`] for GGX, where Smith's terms have closed forms in the lengths
+    /// `s = |(ax x, ay y, z)|` of the stretched directions (`1 + 2 Lambda(w) = s / z`):
+    /// `G1(wi) = 2 zi / (zi + si)`, `G2 = 2 zi zo / (si zo + so zi)`, so that
+    /// `D G2 / (4 zi zo) = D / (2 (si zo + so zi))` and the pdf `D G1(wi) / (4 zi)` is
+    /// `D / (2 (zi + si))` (the height-correlated visibility term of Heitz 2014, section 6):
+    /// two square roots and two divisions where the Lambda form takes two of each and five
+    /// divisions. Together with D from the unnormalised half vector and the Fresnel term
+    /// from `cos^2`, nothing is normalised.
+    #[inline(always)]
+    fn value_pdf_ggx(&self, wi: Vec3, wo: Vec3) -> (Rgb, f32) {
+        let mf = &self.microfacet;
+        let h = wi + wo;
+        let d = mf.d_half(h, h.length_squared());
+        let (si, so) = (stretched_length(mf, wi), stretched_length(mf, wo));
+        let v = if self.correlated { d / (2.0 * (si * wo.z + so * wi.z)) } else { d / ((wi.z + si) * (wo.z + so)) };
+        // (wi.m)^2 = (wi.h)^2 / h.h = (wi.h) / 2 for unit wi, wo.
+        (self.fresnel.eval_cos2(0.5 * wi.dot(h)) * v, ggx_vndf_density(d, wi.z, si))
+    }
+}
+
+/// `|(ax w.x, ay w.y, w.z)|`: GGX's `1 + 2 Lambda(w)` times `w.z`.
+#[inline(always)]
+fn stretched_length(mf: &Microfacet, w: Vec3) -> f32 {
+    let (ax, ay) = mf.alpha();
+    ((ax * w.x) * (ax * w.x) + (ay * w.y) * (ay * w.y) + w.z * w.z).sqrt()
+}
+
+/// GGX's VNDF pdf `D G1(wi) / (4 cos_i) = D / (2 (cos_i + s_i))` (0 where not finite).
+#[inline(always)]
+fn ggx_vndf_density(d: f32, cos_i: f32, s_i: f32) -> f32 {
+    let p = d / (2.0 * (cos_i + s_i));
+    if p.is_finite() { p } else { 0.0 }
 }
 
 /// The VNDF pdf `D(m) G1(wi) / (4 cos_i)` from its parts (0 where not finite).
@@ -124,14 +164,22 @@ impl Single {
         if !upward(wo) {
             return None;
         }
-        // f cos / p = F G / G1(wi): D and the half-vector Jacobian cancel.
-        let (g1_i, shadowing) = self.masking(wi, wo);
-        let weight = self.fresnel.eval(c) * (shadowing / g1_i);
+        // f cos / p = F G / G1(wi): D and the half-vector Jacobian cancel. The pdf is
+        // D(m) G1(wi) / (4 cos_i) at the sampled normal (the half vector of wi, wo).
+        let (gain, pdf) = if mf.distribution() == Distribution::Ggx {
+            // G / G1(wi) in the stretched lengths (see `value_pdf_ggx`).
+            let (si, so) = (stretched_length(mf, wi), stretched_length(mf, wo));
+            let gain =
+                if self.correlated { wo.z * (wi.z + si) / (si * wo.z + so * wi.z) } else { 2.0 * wo.z / (wo.z + so) };
+            (gain, ggx_vndf_density(mf.d(m), wi.z, si))
+        } else {
+            let (g1_i, shadowing) = self.masking(wi, wo);
+            (shadowing / g1_i, vndf_density(mf.d(m), g1_i, wi.z))
+        };
+        let weight = self.fresnel.eval(c) * gain;
         if !is_valid(weight) {
             return None; // grazing wi where G1 underflows: a null set
         }
-        // The pdf D(m) G1(wi) / (4 cos_i) at the sampled normal (the half vector of wi, wo).
-        let pdf = vndf_density(mf.d(m), g1_i, wi.z);
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
         Some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
     }
