@@ -267,7 +267,7 @@ mod tests {
                     let m = crate::direction_deg(89.0 * u(), 360.0 * u());
                     let h = m * 10f32.powf(-6.0 * u()) * 2.0;
                     let ((want, condition), got) = (d_f64(&mf, h), f64::from(mf.d_half(h, h.length_squared())));
-                    if want < 1e-30 || want > 1e30 {
+                    if !(1e-30..=1e30).contains(&want) {
                         continue; // under- or overflows f32 either way
                     }
                     let tol = 1e-5 * condition * want;
