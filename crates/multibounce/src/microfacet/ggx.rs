@@ -24,16 +24,17 @@ pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {
     r * r * (axy * std::f32::consts::FRAC_1_PI)
 }
 
-/// Unsigned Lambda from `r2 = ax^2 x^2 + ay^2 y^2` and `z2 = z^2`:
-/// `(-1 + sqrt(1 + r2/z2)) / 2`, written as `a / (2 (1 + sqrt(1 + a)))` to avoid the
-/// cancellation near normal incidence.
+/// Unsigned Lambda from `r2 = ax^2 x^2 + ay^2 y^2` and `z = |w.z|`:
+/// `(-1 + sqrt(1 + r2/z^2)) / 2 = (s - z) / (2 z)` with `s = sqrt(r2 + z^2)`, written as
+/// `r2 / (2 z (s + z))` (`s - z = r2 / (s + z)`) to avoid the cancellation near normal
+/// incidence: one square root and one division.
 #[inline]
-pub(super) fn lambda(r2: f32, z2: f32) -> f32 {
-    if z2 == 0.0 {
+pub(super) fn lambda(r2: f32, z: f32) -> f32 {
+    if z == 0.0 {
         return f32::INFINITY;
     }
-    let a = r2 / z2;
-    a / (2.0 * (1.0 + (1.0 + a).sqrt()))
+    let s = (r2 + z * z).sqrt();
+    r2 / (2.0 * z * (s + z))
 }
 
 /// Visible normal for the view `w` (either hemisphere). In the stretched configuration the

@@ -136,10 +136,9 @@ impl Microfacet {
         let (ax, ay) = (self.alpha_x, self.alpha_y);
         // Projected roughness squared times tan^2(theta): (ax^2 x^2 + ay^2 y^2) / z^2.
         let r2 = (ax * w.x) * (ax * w.x) + (ay * w.y) * (ay * w.y);
-        let z2 = w.z * w.z;
         match self.distribution {
-            Distribution::Ggx => ggx::lambda(r2, z2),
-            Distribution::Beckmann => beckmann::lambda(r2, z2),
+            Distribution::Ggx => ggx::lambda(r2, w.z.abs()),
+            Distribution::Beckmann => beckmann::lambda(r2, w.z * w.z),
         }
     }
 
