@@ -36,9 +36,10 @@ impl Single {
         Self { microfacet, fresnel, correlated: true }
     }
 
-    /// `(G1(wi), G)` for upward `wi`, `wo`, with one Lambda of `wi`. G2 is written as the
-    /// one-segment term `S1(-wi, wo)`, the same float operations as the first connection
-    /// of the multiple-bounce estimators (`Lambda(-wi) = -1 - Lambda(wi)` exactly).
+    /// `(G1(wi), G)` for upward `wi`, `wo`, with one Lambda of `wi` (Beckmann; GGX takes
+    /// the closed forms of [`Single::value_pdf_ggx`]). G2 is written as the one-segment
+    /// term `S1(-wi, wo)`, the same float operations as the first connection of the
+    /// multiple-bounce estimators (`Lambda(-wi) = -1 - Lambda(wi)` exactly).
     #[inline]
     fn masking(&self, wi: Vec3, wo: Vec3) -> (f32, f32) {
         let mf = &self.microfacet;
