@@ -5,7 +5,8 @@
 //! are ours, on a copy of each primitive's test data in the tree's leaf order. It replaced
 //! a hand-written binary SAH BVH in issue 16: on the traversal benchmark (1.3 M triangles,
 //! one thread) 1.14x the primary and 1.56x the secondary rays per second, and a 2.2x faster
-//! build. Tested against brute force and the tests against f64; benchmarked by
+//! build. Sets of at most 8 primitives skip the tree and are tested four at a time
+//! (`wide.rs`). Tested against brute force and the tests against f64; benchmarked by
 //! `cargo bench -p multibounce-render`.
 
 use glam::{UVec2, Vec3, Vec3A};
