@@ -156,7 +156,8 @@ impl Fresnel {
 /// Principles of Optics, section 14.2, multiplied through by `c^2` so that grazing
 /// incidence needs no division by `c`). Only `a` is needed; it is taken as
 /// `sqrt((t + re) / 2)` where `re >= 0` and as `(im / 2) / sqrt((t - re) / 2)` where
-/// `re < 0`, so that neither form cancels. In f32 lanes: within 2e-6 of the f64
+/// `re < 0`, so that neither form cancels; the second form's division is folded into the
+/// final one (one division in all, none between the square roots and the end). In f32 lanes: within 2e-6 of the f64
 /// evaluation [`conductor_f64`] for every preset and absorbing material (tested; up to 2e-3
 /// for a non-absorbing `eta <= 1` at its critical angle, where `sqrt(re)` is ill-conditioned).
 #[inline]
@@ -173,20 +174,23 @@ fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
     let t = sqrt3(re * re + im * im);
     let a_plus = sqrt3((0.5 * (t + re)).max(Vec3A::ZERO));
     let b_minus = sqrt3((0.5 * (t - re)).max(Vec3A::ZERO));
-    let a_minus = Vec3A::select(b_minus.cmpgt(Vec3A::ZERO), 0.5 * im / b_minus, Vec3A::ZERO);
-    let a = Vec3A::select(re.cmpge(Vec3A::ZERO), a_plus, a_minus);
-    let two_ac = 2.0 * c * a;
-    // rs = A / B, rp = rs C / E, so (rs + rp) / 2 = A (E + C) / (2 B E): one division.
-    let (a_s, b_s) = (t + Vec3A::splat(c2) - two_ac, t + Vec3A::splat(c2) + two_ac);
-    let (tc2, s4) = (t * c2, Vec3A::splat(s2 * s2));
-    let (c_p, e_p) = (tc2 - two_ac * s2 + s4, tc2 + two_ac * s2 + s4);
-    let r = 0.5 * a_s * (e_p + c_p) / (b_s * e_p);
+    // 2 a c as a fraction n / q: 2 c a_plus / 1 where re >= 0, c im / b_minus where re < 0
+    // (a = im / (2 b) there; b > 0 whenever re < 0), so that no division waits for a.
+    let plus = re.cmpge(Vec3A::ZERO);
+    let n = Vec3A::select(plus, 2.0 * c * a_plus, c * im);
+    let q = Vec3A::select(plus, Vec3A::ONE, b_minus);
+    // rs = A / B with A, B = P -+ 2 a c, P = t + c^2; rp = rs C / E with C, E = R -+ 2 a c s^2,
+    // R = t c^2 + s^4; so (rs + rp) / 2 = A R / (B E), and with every factor times q:
+    // (P q - n) R q / ((P q + n) (R q + n s^2)): one division.
+    let (pq, rr) = ((t + Vec3A::splat(c2)) * q, t * c2 + Vec3A::splat(s2 * s2));
+    let rq = rr * q;
+    let r = (pq - n) * rq / ((pq + n) * (rq + n * s2));
     // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
     Rgb::from(Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE))
 }
 
-/// Lane-wise square root: one SSE instruction on x86-64 (glam 0.30 has no `Vec3A::sqrt`),
-/// three scalar ones elsewhere.
+/// Lane-wise square root: one SSE instruction on x86-64 (glam's `Vec3A::sqrt` takes three
+/// scalar ones), three scalar ones elsewhere.
 #[inline]
 fn sqrt3(v: Vec3A) -> Vec3A {
     #[cfg(target_arch = "x86_64")]
