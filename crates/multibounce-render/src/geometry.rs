@@ -194,6 +194,10 @@ impl Primitive {
     }
 }
 
+/// The smallest distance a hit may have (scaled by the radius for spheres larger than 1):
+/// the one-primitive tests here and the four-wide ones (`wide.rs`) share it.
+pub(crate) const EPS: f32 = 1e-4;
+
 /// What the intersection test reads of a primitive, 48 bytes: a triangle's first vertex and
 /// two edges, or a sphere's centre and radius (`e1.x`; `e2` NaN marks a sphere). The
 /// hierarchy keeps a copy in its leaf order, so that the candidates of a leaf lie next to
@@ -223,7 +227,6 @@ impl Packed {
     /// See [`Primitive::distance`]: the ray `o + t d` (converted once per query).
     #[inline]
     fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
-        const EPS: f32 = 1e-4;
         if self.e2.x.is_nan() {
             let (center, radius) = (self.a, self.e1.x);
             let oc = o - center;

@@ -7,6 +7,7 @@
 //! the nearest `t`, and among equal `t` the primitive listed first (triangles before
 //! spheres: the two kinds are grouped apart).
 
+use crate::geometry::EPS;
 use glam::{BVec4A, Vec2, Vec3A, Vec4};
 
 /// What [`Packed4::distance`] returns: `(entry, t, barycentrics)` of the nearest hit.
@@ -79,10 +80,6 @@ pub(crate) struct Packed4 {
     triangles: Vec<Triangles4>,
     spheres: Vec<Spheres4>,
 }
-
-/// The smallest distance a hit may have (as in `geometry.rs`: `1e-4`, scaled by the
-/// radius for spheres larger than 1).
-const EPS: f32 = 1e-4;
 
 impl Packed4 {
     /// Groups the primitives `(entry, test data)` in their order, triangles and spheres
