@@ -12,16 +12,8 @@ use glam::Vec3;
 
 const INV_SQRT_PI: f64 = 0.564_189_583_547_756_3;
 
-/// `D(m) = exp(-(x^2/ax^2 + y^2/ay^2) / z^2) / (pi ax ay z^4)`.
-#[inline]
-pub(super) fn d(m: Vec3, ax: f32, ay: f32) -> f32 {
-    let z2 = m.z * m.z;
-    let (x, y) = (m.x / ax, m.y / ay);
-    let e = (-(x * x + y * y) / z2).exp();
-    e / (std::f32::consts::PI * ax * ay * z2 * z2)
-}
-
-/// [`d`] at `m = h / |h|` from `h` and `hh = h.h`: the slopes are scale-free and
+/// `D(m) = exp(-(x^2/ax^2 + y^2/ay^2) / z^2) / (pi ax ay z^4)` at `m = h / |h|`, from `h`
+/// and `hh = h.h` (`hh = 1` for a normalised `m`): the slopes are scale-free and
 /// `m.z^2 = h.z^2 / hh`.
 #[inline]
 pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {

@@ -3,19 +3,11 @@
 
 use glam::Vec3;
 
-/// `D(m) = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2)` for normalized `m`, `m.z > 0`,
-/// multiplied through by `(ax ay)^4` so that it takes one division:
-/// `(ax ay)^3 / (pi (x^2 ay^2 + y^2 ax^2 + z^2 ax^2 ay^2)^2)`. With both roughnesses in
-/// [`super::ALPHA_RANGE`] and `m` normalized, neither factor leaves f32's normal range.
-#[inline]
-pub(super) fn d(m: Vec3, ax: f32, ay: f32) -> f32 {
-    let axy = ax * ay;
-    let t = (m.x * ay) * (m.x * ay) + (m.y * ax) * (m.y * ax) + (m.z * axy) * (m.z * axy);
-    axy * axy * axy / (std::f32::consts::PI * t * t)
-}
-
-/// [`d`] at `m = h / |h|` from `h` and `hh = h.h`: the sum `t` above is `t(h) / hh`, so
-/// `D = (ax ay hh / t(h))^2 ax ay / pi` (grouped so that a short `h` underflows nothing).
+/// `D(m) = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2)` at `m = h / |h|`, from `h` and
+/// `hh = h.h` (`hh = 1` for a normalised `m`): multiplied through by `(ax ay)^4`, the sum
+/// is `t(m) = x^2 ay^2 + y^2 ax^2 + z^2 ax^2 ay^2 = t(h) / hh`, so
+/// `D = (ax ay hh / t(h))^2 ax ay / pi`: one division, grouped so that a short `h`
+/// underflows nothing.
 #[inline]
 pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {
     let axy = ax * ay;

@@ -98,18 +98,11 @@ impl Microfacet {
     }
 
     /// Normal distribution `D(m)` per unit solid angle of `m` (`int D(m) m.z dm = 1`).
-    /// Zero for `m.z <= 0`. `m` must be normalized.
+    /// Zero for `m.z <= 0`. `m` must be normalized: [`Microfacet::d_half`] with `h.h = 1`.
     #[must_use]
     #[inline]
     pub fn d(&self, m: Vec3) -> f32 {
-        if m.z <= 0.0 {
-            return 0.0;
-        }
-        let (ax, ay) = (self.alpha_x, self.alpha_y);
-        match self.distribution {
-            Distribution::Ggx => ggx::d(m, ax, ay),
-            Distribution::Beckmann => beckmann::d(m, ax, ay),
-        }
+        self.d_half(m, 1.0)
     }
 
     /// `D(h / |h|)` for an unnormalised `h` and its squared length `hh = h.h > 0` (the half
