@@ -67,7 +67,7 @@ pub struct RenderArgs {
     pub filter: Option<FilterKind>,
     /// Where the paths' sample values come from: independent or sobol (shuffled,
     /// Owen-scrambled Sobol' points per pixel). Default: the scene file's Sampler (sobol
-    /// for pbrt-v4's default zsobol), independent for built-in scenes.
+    /// for pbrt-v4's default zsobol), sobol for built-in scenes.
     #[arg(long, value_parser = parse_pixel_sampler)]
     pub pixel_sampler: Option<PixelSampler>,
     /// Output image(s): .exr (linear), .png (sRGB), .pfm; repeat for several.

@@ -72,11 +72,13 @@ fn shoot(
     spp: u32,
     budget: Option<f64>,
     seed: u64,
-    sampler: PixelSampler,
+    sampler: Option<PixelSampler>,
 ) -> Result<(Image, u32, f64), String> {
     let mut s = builtin::scene(scene, c, None)?;
     (s.width, s.height) = res;
-    s.sampler = sampler;
+    if let Some(sampler) = sampler {
+        s.sampler = sampler;
+    }
     let settings = RenderSettings { spp, time: budget.map(Duration::from_secs_f64), seed, max_depth: s.max_depth };
     let (acc, stats) = render(&s, &settings, &|_| {}, &AtomicBool::new(false));
     Ok((Image { width: res.0, height: res.1, pixels: acc.image() }, acc.passes, stats.wall_seconds))
@@ -110,6 +112,10 @@ struct EqualTime {
     fireflies: usize,
 }
 
+/// A labelled variant of an equal-time study: its model choice and its sample values
+/// (`None`: the built-in scenes' default, [`builtin::PIXEL_SAMPLER`]).
+type RenderVariant = (String, ModelChoice, Option<PixelSampler>);
+
 /// The equal-time study of one scene: a converged reference, then each variant at the same
 /// budget, `z.repeats` times with different seeds (interleaved: repeat 1 of every
 /// variant, then repeat 2, ...).
@@ -117,7 +123,7 @@ struct EqualTime {
 fn equal_time(
     scene: &str,
     reference: &ModelChoice,
-    variants: &[(String, ModelChoice)],
+    variants: &[RenderVariant],
     z: &Sizes,
     seed: u64,
     out: &Path,
@@ -127,10 +133,8 @@ fn equal_time(
     // Two independent references: their mean is the reference, and a quarter of their MSE
     // to each other is its own variance, subtracted from every MSE below (the expected
     // squared error of an image against a noisy reference is the sum of both variances).
-    let (r1, ref_spp, t1) =
-        shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed, PixelSampler::Independent)?;
-    let (r2, _, t2) =
-        shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed ^ 0xa11, PixelSampler::Independent)?;
+    let (r1, ref_spp, t1) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed, None)?;
+    let (r2, _, t2) = shoot(scene, reference, z.resolution, z.reference_spp, None, seed ^ 0x5eed ^ 0xa11, None)?;
     let reference_noise = image_io::metrics(&r1, &r2)?.0 / 4.0;
     let refimg = Image {
         width: r1.width,
@@ -140,7 +144,7 @@ fn equal_time(
     let reference_out = Reference { image: refimg.clone(), noise: reference_noise };
     let _ = writeln!(
         md,
-        "Reference: the mean of two independent `{}` renders of {ref_spp} spp ({:.0} s); {}x{} pixels; its own noise ({reference_noise:.2e}, a quarter of the two renders' MSE to each other) is subtracted from every MSE. Every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats.\n",
+        "Reference: the mean of two independent `{}` renders of {ref_spp} spp ({:.0} s); {}x{} pixels; its own noise ({reference_noise:.2e}, a quarter of the two renders' MSE to each other) is subtracted from every MSE. Every other image gets {:.1} s of wall-clock time, {} times with different seeds (interleaved). MSE is the mean over the repeats, with the smallest and largest in brackets; fireflies are pixels off the reference by more than max(0.5, 2x its value), summed over the repeats. Sample values: Sobol' points (the built-in scenes' default) where the label does not say `independent`.\n",
         reference.model,
         t1 + t2,
         z.resolution.0,
@@ -154,16 +158,9 @@ fn equal_time(
     let mut spps = vec![0u32; variants.len()];
     let mut flies = vec![0usize; variants.len()];
     for r in 0..z.repeats {
-        for (i, (label, c)) in variants.iter().enumerate() {
-            let (img, spp, _) = shoot(
-                scene,
-                c,
-                z.resolution,
-                1_000_000,
-                Some(z.budget),
-                seed + 101 * r as u64,
-                PixelSampler::Independent,
-            )?;
+        for (i, (label, c, sampler)) in variants.iter().enumerate() {
+            let (img, spp, _) =
+                shoot(scene, c, z.resolution, 1_000_000, Some(z.budget), seed + 101 * r as u64, *sampler)?;
             let mse = image_io::metrics(&img, &refimg)?.0 - reference_noise;
             if !mse.is_finite() {
                 return Err(format!("{label}: MSE is not finite"));
@@ -179,7 +176,7 @@ fn equal_time(
     let results: Vec<EqualTime> = variants
         .iter()
         .enumerate()
-        .map(|(i, (label, _))| EqualTime {
+        .map(|(i, (label, _, _))| EqualTime {
             label: label.clone(),
             mse: spread(&mses[i]),
             spp: spps[i] as f64 / z.repeats as f64,
@@ -245,7 +242,7 @@ fn samplers(
         let mut reached = [0u32; 2];
         for r in 0..z.repeats {
             for (k, sampler) in [PixelSampler::Independent, PixelSampler::Sobol].into_iter().enumerate() {
-                let (img, n, _) = shoot(scene, c, z.resolution, spp, time, seed + 31 * r as u64, sampler)?;
+                let (img, n, _) = shoot(scene, c, z.resolution, spp, time, seed + 31 * r as u64, Some(sampler))?;
                 let e = image_io::metrics(&img, &reference.image)?.0 - reference.noise;
                 if !e.is_finite() {
                     return Err(format!("{scene} {sampler}: MSE is not finite"));
@@ -410,11 +407,19 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
 }
 
 /// The render variants: the baseline first.
-fn render_variants() -> Result<Vec<(String, ModelChoice)>, String> {
-    ["heitz2016", "cui2023 mis", "cui2023 pt", "cui2023 paper", "bitterli2022 mis", "bitterli2022 pt"]
-        .iter()
-        .map(|l| variants::by_label(l).map(|v| (l.to_string(), choice(&v))).ok_or_else(|| format!("no variant '{l}'")))
-        .collect()
+fn render_variants() -> Result<Vec<RenderVariant>, String> {
+    let by_label = |l: &str| variants::by_label(l).map(|v| choice(&v)).ok_or_else(|| format!("no variant '{l}'"));
+    let mut out: Vec<RenderVariant> =
+        ["heitz2016", "cui2023 mis", "cui2023 pt", "cui2023 paper", "bitterli2022 mis", "bitterli2022 pt"]
+            .iter()
+            .map(|l| Ok((l.to_string(), by_label(l)?, None)))
+            .collect::<Result<_, String>>()?;
+    // The headline pair with independent sample values too, the sampler of the studies
+    // before the built-in scenes took Sobol' points.
+    for l in ["heitz2016", "cui2023 mis"] {
+        out.push((format!("{l}, independent"), by_label(l)?, Some(PixelSampler::Independent)));
+    }
+    Ok(out)
 }
 
 pub fn run(a: ReportArgs) -> Result<(), String> {
@@ -496,12 +501,13 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         let mse_of = |l: &str| r.iter().find(|p| p.label == l).map_or(f64::NAN, |p| p.mse.0);
         let _ = writeln!(
             md,
-            "MSE ratios: cui2023 (mis, the default) / heitz2016 = {:.3}, cui2023 / bitterli2022 mis = {:.3}, cui2023 / bitterli2022 pt = {:.3}, cui2023 pt / heitz2016 = {:.3}, cui2023 with the paper's sampler / heitz2016 = {:.3}.\n",
+            "MSE ratios: cui2023 (mis, the default) / heitz2016 = {:.3}, cui2023 / bitterli2022 mis = {:.3}, cui2023 / bitterli2022 pt = {:.3}, cui2023 pt / heitz2016 = {:.3}, cui2023 with the paper's sampler / heitz2016 = {:.3}; with independent sample values cui2023 / heitz2016 = {:.3}.\n",
             mse_of("cui2023 mis") / mse_of("heitz2016"),
             mse_of("cui2023 mis") / mse_of("bitterli2022 mis"),
             mse_of("cui2023 mis") / mse_of("bitterli2022 pt"),
             mse_of("cui2023 pt") / mse_of("heitz2016"),
             mse_of("cui2023 paper") / mse_of("heitz2016"),
+            mse_of("cui2023 mis, independent") / mse_of("heitz2016, independent"),
         );
         ratios.push((scene, mse_of("cui2023 mis") / mse_of("heitz2016")));
     }
@@ -513,8 +519,8 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let cui = variants::by_label("cui2023 mis").ok_or("no cui2023 variant")?;
     let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..cui };
     let mis_variants = vec![
-        ("cui2023, H-function pdf".to_string(), choice(&cui)),
-        ("cui2023, single + Lambert pdf".to_string(), choice(&lambert)),
+        ("cui2023, H-function pdf".to_string(), choice(&cui), None),
+        ("cui2023, single + Lambert pdf".to_string(), choice(&lambert), None),
     ];
     let (mis, mis_reference) =
         equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
@@ -577,7 +583,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     let glass = equal_time(
         "glass",
         &walk_choice,
-        &[("heitz2016".to_string(), walk_choice.clone()), ("single".to_string(), single_choice)],
+        &[("heitz2016".to_string(), walk_choice.clone(), None), ("single".to_string(), single_choice, None)],
         &glass_z,
         a.seed + 17,
         &results,

@@ -1,9 +1,11 @@
 //! Built-in scenes (no files needed): `spheres`, `furnace`, `paper`, `mis`, `glass`.
 //!
 //! World space is z-up. Every conductor uses the model chosen on the command line; each
-//! scene picks its own metal and roughness (overridden by `--alpha`).
+//! scene picks its own metal and roughness (overridden by `--alpha`). Their paths draw
+//! [`PIXEL_SAMPLER`]'s values, as pbrt-v4's scenes do by default.
 
 use crate::geometry::Primitive;
+use crate::sampler::PixelSampler;
 use crate::scene::{Camera, Conductor, Environment, Material, Object, Scene};
 use glam::{Mat3, Vec3};
 use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
@@ -12,6 +14,12 @@ use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
 
 /// Names of the built-in scenes, default first.
 pub const BUILTIN_SCENES: [&str; 5] = ["spheres", "furnace", "paper", "mis", "glass"];
+
+/// The sample values of the built-in scenes: Sobol' points, the counterpart of pbrt-v4's
+/// default `zsobol`. At equal time they lower the MSE of the default scene to about 0.65x
+/// that of independent values (`docs/RESULTS.md`, "Pixel samplers"); the BSDFs' own walks
+/// keep their independent streams.
+pub const PIXEL_SAMPLER: PixelSampler = PixelSampler::Sobol;
 
 /// The conductor model every metal of a scene uses.
 #[derive(Clone, Debug)]
@@ -119,6 +127,13 @@ fn torus(big: f32, small: f32, nu: usize, nv: usize, rot: Mat3, at: Vec3) -> Vec
 
 /// Builds a built-in scene. `alpha` overrides every conductor's roughness.
 pub fn scene(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Scene, String> {
+    let mut scene = geometry_of(name, choice, alpha)?;
+    scene.sampler = PIXEL_SAMPLER;
+    Ok(scene)
+}
+
+/// The camera, shapes, materials and lights of built-in scene `name`.
+fn geometry_of(name: &str, choice: &ModelChoice, alpha: Option<f32>) -> Result<Scene, String> {
     let mut b = Builder::default();
     match name {
         "spheres" => {

@@ -64,7 +64,8 @@ impl Accumulation {
         self.sum.iter().map(|s| (*s * inv).as_vec3()).collect()
     }
 
-    /// Variance of each pixel's mean luminance.
+    /// Variance of each pixel's mean luminance, for independent passes (Sobol' passes are
+    /// not independent: the mean's error is then usually smaller than this says).
     #[must_use]
     pub fn variance(&self) -> Vec<f64> {
         let n = self.passes.max(1) as f64;

@@ -6,7 +6,7 @@ use multibounce::sampling::{stream, uniform};
 use multibounce_render::builtin::{self, ModelChoice};
 use multibounce_render::geometry::{Ray, intersect_all};
 use multibounce_render::image_io::{self, Image};
-use multibounce_render::{RenderSettings, Scene, pbrt, render};
+use multibounce_render::{PixelSampler, RenderSettings, Scene, pbrt, render};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -20,6 +20,9 @@ fn furnace(
     let mut scene = builtin::scene("furnace", &choice, Some(alpha)).unwrap();
     scene.width = size;
     scene.height = size;
+    // The tests' standard errors come from per-pixel variances, which assume independent
+    // passes.
+    scene.sampler = PixelSampler::Independent;
     let settings = RenderSettings { spp, time: None, seed: 3, max_depth: 16 };
     let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
     (scene, acc)
@@ -103,6 +106,7 @@ fn diffuse_sphere_in_a_white_furnace_has_its_albedo() {
     let choice = ModelChoice::default();
     let mut scene = builtin::scene("furnace", &choice, None).unwrap();
     (scene.width, scene.height) = (48, 48);
+    scene.sampler = PixelSampler::Independent; // per-pixel variances of independent passes
     for m in &mut scene.materials {
         *m = multibounce_render::Material::diffuse(Vec3::splat(0.5));
     }
