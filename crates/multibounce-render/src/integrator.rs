@@ -17,7 +17,7 @@
 
 use crate::geometry::{Frame, Ray};
 use crate::light::{area_pdf, emitted, environment_pdf};
-use crate::sampler::PathSamples;
+use crate::sampler::{PathSamples, VertexSamples};
 use crate::scene::Scene;
 use glam::{DVec3, Vec3};
 use multibounce::sampling::{Stream, splitmix, stream};
@@ -282,20 +282,20 @@ impl Vertex<'_> {
 }
 
 /// Next-event estimation at a vertex (pbrt-v4's `SampleLd`): one light chosen uniformly,
-/// sampled with the values of `smp`, the BSDF evaluated with `bsdf_rng`, and the two
+/// sampled with the vertex's values `smp`, the BSDF evaluated with `bsdf_rng`, and the two
 /// strategies combined by the balance heuristic. Returns the contribution without the
 /// path throughput.
 fn sample_ld(
     scene: &Scene,
     v: &Vertex,
-    smp: &mut PathSamples,
+    smp: &VertexSamples,
     bsdf_rng: &mut Stream,
     clocks: &mut Clocks,
     work: &mut Work,
 ) -> Rgb {
     let n = scene.lights.len();
-    let li = ((smp.get1d() * n as f32) as usize).min(n - 1);
-    let u = smp.get2d();
+    let li = ((smp.light * n as f32) as usize).min(n - 1);
+    let u = smp.light_u;
     let origin = v.origin(v.frame.n);
     let Some(ls) = scene.lights[li].sample_li(scene, origin, &v.frame, u) else {
         return Rgb::ZERO;
@@ -374,6 +374,7 @@ fn trace(
         if depth == max_depth {
             break;
         }
+        let vs = smp.vertex();
         let mut slot = crate::scene::BsdfSlot::default();
         let bsdf = scene.material_of(hit.prim).bsdf_at(|| scene.uv(&hit), &mut slot);
         let flags = bsdf.flags();
@@ -389,10 +390,9 @@ fn trace(
         let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, &v, smp, &mut bsdf_rng, &mut clocks, work);
+            radiance += beta * sample_ld(scene, &v, &vs, &mut bsdf_rng, &mut clocks, work);
         }
-        let uc = smp.get1d();
-        let u = SampleValues { uc, u: smp.get2d() };
+        let u = SampleValues { uc: vs.lobe, u: vs.bsdf_u };
         let Some(bs) = clocks.bsdf(work, || bsdf.sample(view, u, &mut bsdf_rng)) else {
             break;
         };
@@ -406,7 +406,7 @@ fn trace(
         ray = Ray { o: v.origin(dir), d: dir };
         if depth >= ROULETTE_DEPTH {
             let q = beta.max_element().min(ROULETTE_MAX);
-            if !(smp.get1d() < q) {
+            if !(vs.roulette < q) {
                 break;
             }
             beta /= q;

@@ -10,8 +10,11 @@
 //! single decisions take the scrambled van der Corput sequence. The passes of a pixel are
 //! then stratified in every such pair: for `2^m` passes, each of the `2^m` elementary
 //! boxes of any shape holds exactly one point (a (0, m, 2)-net), whatever the hash.
-//! A value costs about 80 instructions (three bit reversals, three Laine-Karras hashes, a
-//! 64-bit mix; callgrind), about 9 % of a depth-1 render's time.
+//! A request costs about 80 instructions one by one (three bit reversals, three
+//! Laine-Karras hashes, a 64-bit mix; callgrind); a path vertex makes its five requests
+//! together ([`PathSamples::vertex`]), in SSE lanes where the build has SSE4.1. On the
+//! default scene (`heitz2016`, one thread) that took Sobol' renders from 0.87x to 0.94x the
+//! samples per second of independent values.
 //! pbrt-v4's `zsobol` draws the same kind of points and, in addition, orders the pixels
 //! along a Morton curve to spread the error as blue noise; that ordering is not
 //! reproduced, so `zsobol`, `sobol`, `paddedsobol`, `halton`, `pmj02bn` and `stratified`
@@ -60,6 +63,17 @@ impl std::fmt::Display for PixelSampler {
     }
 }
 
+/// The values one path vertex draws, all at once: next-event estimation's light choice
+/// and light position, the BSDF's lobe choice and direction, and the roulette.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexSamples {
+    pub light: f32,
+    pub light_u: [f32; 2],
+    pub lobe: f32,
+    pub bsdf_u: [f32; 2],
+    pub roulette: f32,
+}
+
 /// The sample values of one path (one pass of one pixel).
 pub struct PathSamples<'a> {
     rng: &'a mut Stream,
@@ -86,6 +100,37 @@ impl<'a> PathSamples<'a> {
         splitmix(seed.wrapping_add(self.dimension.wrapping_mul(0xd1b5_4a32_d192_ed03)))
     }
 
+    /// The next vertex's values: the five requests `get1d`, `get2d`, `get1d`, `get2d`,
+    /// `get1d`, with the same values. Every vertex takes all five whether or not it uses
+    /// them (a specular vertex samples no light, the roulette starts at depth 3), so the
+    /// values of each depth keep their dimensions across the passes of a pixel. Sobol'
+    /// points are made four lanes at a time where the build has SSE4.1 (x86-64-v2, this
+    /// workspace's default), a quarter of the integer operations of five requests one by
+    /// one.
+    #[inline]
+    pub fn vertex(&mut self) -> VertexSamples {
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse4.1"))]
+        if let Some((reversed_index, seed)) = self.sobol {
+            let hashes: [u64; 5] = std::array::from_fn(|_| self.next_hash(seed));
+            // SAFETY: the build enables SSE4.1 (the `cfg` above), so every CPU it runs on
+            // has it.
+            return unsafe { lanes::sobol_vertex(reversed_index, hashes) };
+        }
+        self.vertex_one_by_one()
+    }
+
+    /// [`Self::vertex`] by five requests in turn.
+    #[inline]
+    fn vertex_one_by_one(&mut self) -> VertexSamples {
+        VertexSamples {
+            light: self.get1d(),
+            light_u: self.get2d(),
+            lobe: self.get1d(),
+            bsdf_u: self.get2d(),
+            roulette: self.get1d(),
+        }
+    }
+
     /// One value in `[0, 1)`.
     #[inline]
     pub fn get1d(&mut self) -> f32 {
@@ -108,8 +153,7 @@ impl<'a> PathSamples<'a> {
             None => [uniform(self.rng), uniform(self.rng)],
             Some((reversed_index, seed)) => {
                 let h = self.next_hash(seed);
-                // A third seed from the first two (an odd multiple, so it differs from both).
-                let h2 = (h as u32 ^ (h >> 32) as u32).wrapping_mul(0x9e37_79b9) ^ 0x85eb_ca6b;
+                let h2 = third_seed(h);
                 let i = laine_karras(reversed_index, h as u32).reverse_bits();
                 [
                     to_unit(laine_karras(i, (h >> 32) as u32).reverse_bits()),
@@ -117,6 +161,95 @@ impl<'a> PathSamples<'a> {
                     to_unit(laine_karras(sobol_dim1_reversed(i), h2).reverse_bits()),
                 ]
             }
+        }
+    }
+}
+
+/// A third scramble seed of a 2D request from the two halves of its hash (an odd
+/// multiple, so it differs from both).
+#[inline(always)]
+fn third_seed(h: u64) -> u32 {
+    (h as u32 ^ (h >> 32) as u32).wrapping_mul(0x9e37_79b9) ^ 0x85eb_ca6b
+}
+
+/// The Sobol' values of a vertex in SSE lanes: the same hashes, scrambles and bit
+/// reversals as the requests one by one, on four 32-bit lanes at a time (`pmulld` for the
+/// hash's multiplies, `pshufb` byte and nibble tables for the reversals).
+#[cfg(all(target_arch = "x86_64", target_feature = "sse4.1"))]
+mod lanes {
+    use super::{VertexSamples, sobol_dim1_reversed, third_seed};
+    use std::arch::x86_64::{
+        __m128i, _mm_add_epi32, _mm_and_si128, _mm_cvtepi32_ps, _mm_mul_ps, _mm_mullo_epi32, _mm_or_si128,
+        _mm_set1_epi8, _mm_set1_epi32, _mm_set1_ps, _mm_setr_epi8, _mm_setr_epi32, _mm_shuffle_epi8, _mm_slli_epi16,
+        _mm_srli_epi16, _mm_srli_epi32, _mm_xor_si128,
+    };
+
+    /// [`super::laine_karras`] in each lane.
+    #[inline]
+    #[target_feature(enable = "sse4.1")]
+    fn laine_karras(x: __m128i, seed: __m128i) -> __m128i {
+        let mut x = _mm_add_epi32(x, seed);
+        for m in [0x6c50_b47c_u32, 0xb82f_1e52, 0xc7af_e638, 0x8d22_f6e6] {
+            x = _mm_xor_si128(x, _mm_mullo_epi32(x, _mm_set1_epi32(m as i32)));
+        }
+        x
+    }
+
+    /// `u32::reverse_bits` in each lane: the bytes reversed, then each byte's nibbles
+    /// swapped and reversed by a table.
+    #[inline]
+    #[target_feature(enable = "sse4.1")]
+    fn reverse_bits(x: __m128i) -> __m128i {
+        let x = _mm_shuffle_epi8(x, _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12));
+        let table = _mm_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
+        let low = _mm_set1_epi8(0x0f);
+        let (lo, hi) = (_mm_and_si128(x, low), _mm_and_si128(_mm_srli_epi16(x, 4), low));
+        // Table values are below 16, so the 16-bit shift moves nothing across bytes.
+        _mm_or_si128(_mm_slli_epi16(_mm_shuffle_epi8(table, lo), 4), _mm_shuffle_epi8(table, hi))
+    }
+
+    /// The lanes of `x`.
+    #[inline]
+    #[target_feature(enable = "sse4.1")]
+    fn split(x: __m128i) -> [u32; 4] {
+        // SAFETY: `__m128i` and `[u32; 4]` are 16 plain bytes.
+        unsafe { std::mem::transmute(x) }
+    }
+
+    /// Each lane's fixed-point fraction as `f32` ([`super::to_unit`]).
+    #[inline]
+    #[target_feature(enable = "sse4.1")]
+    fn to_unit(x: __m128i) -> [f32; 4] {
+        let v = _mm_mul_ps(_mm_cvtepi32_ps(_mm_srli_epi32(x, 8)), _mm_set1_ps(1.0 / 16_777_216.0));
+        // SAFETY: `__m128` and `[f32; 4]` are 16 plain bytes.
+        unsafe { std::mem::transmute(v) }
+    }
+
+    /// The vertex's five requests (1D, 2D, 1D, 2D, 1D) from their dimension hashes.
+    #[inline]
+    #[target_feature(enable = "sse4.1")]
+    pub(super) fn sobol_vertex(reversed_index: u32, h: [u64; 5]) -> VertexSamples {
+        let lo = |k: usize| h[k] as u32 as i32;
+        let hi = |k: usize| (h[k] >> 32) as u32 as i32;
+        let index = _mm_set1_epi32(reversed_index as i32);
+        // The shuffled index of each request.
+        let a = split(reverse_bits(laine_karras(index, _mm_setr_epi32(lo(0), lo(1), lo(2), lo(3)))));
+        let i4 = split(reverse_bits(laine_karras(index, _mm_set1_epi32(lo(4)))))[0];
+        // Each request's first value, then the second values of the 2D requests.
+        let first = to_unit(reverse_bits(laine_karras(
+            _mm_setr_epi32(a[0] as i32, a[1] as i32, a[2] as i32, a[3] as i32),
+            _mm_setr_epi32(hi(0), hi(1), hi(2), hi(3)),
+        )));
+        let rest = to_unit(reverse_bits(laine_karras(
+            _mm_setr_epi32(i4 as i32, sobol_dim1_reversed(a[1]) as i32, sobol_dim1_reversed(a[3]) as i32, 0),
+            _mm_setr_epi32(hi(4), third_seed(h[1]) as i32, third_seed(h[3]) as i32, 0),
+        )));
+        VertexSamples {
+            light: first[0],
+            light_u: [first[1], rest[1]],
+            lobe: first[2],
+            bsdf_u: [first[3], rest[2]],
+            roulette: rest[0],
         }
     }
 }
@@ -261,6 +394,25 @@ mod tests {
         }
         assert_ne!(values(1, 0), values(2, 0));
         assert_ne!(values(1, 0), values(1, 1));
+    }
+
+    /// A vertex's values made together (four lanes at a time on x86-64-v2) are the five
+    /// requests made one by one, for both samplers, many pixels, passes and depths.
+    #[test]
+    fn a_vertex_draws_its_five_requests() {
+        for kind in [PixelSampler::Independent, PixelSampler::Sobol] {
+            for k in 0..3000u32 {
+                let (pass, seed) = (k.wrapping_mul(2_654_435_761) >> (k % 32), splitmix(u64::from(k)));
+                let (mut r1, mut r2) = (stream(u64::from(k), 5), stream(u64::from(k), 5));
+                let mut a = PathSamples::new(kind, &mut r1, pass, seed);
+                let mut b = PathSamples::new(kind, &mut r2, pass, seed);
+                let _ = (a.get2d(), b.get2d());
+                for depth in 0..4 {
+                    assert_eq!(a.vertex(), b.vertex_one_by_one(), "{kind} pass {pass} depth {depth}");
+                }
+                assert_eq!(a.get1d().to_bits(), b.get1d().to_bits());
+            }
+        }
     }
 
     /// The byte tables give the matrix product of the bit loop.
