@@ -9,14 +9,11 @@
 //! (`wide.rs`). Tested against brute force and the tests against f64; benchmarked by
 //! `cargo bench -p multibounce-render`.
 
-use glam::{UVec2, Vec3, Vec3A};
+use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb as ObAabb;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh;
-use obvhs::faststack::{FastStack, HeapStack, StackStack};
-use obvhs::ray::Ray as ObRay;
-use obvhs::{BvhBuildParams, traverse};
+use std::mem::MaybeUninit;
 
+use crate::bvh4::{Bvh4, LEAF_PRIMITIVES, stack_size};
 use crate::wide::Packed4;
 
 /// A ray `o + t d`, `d` normalized.
@@ -203,7 +200,7 @@ pub(crate) const EPS: f32 = 1e-4;
 /// hierarchy keeps a copy in its leaf order, so that the candidates of a leaf lie next to
 /// each other in memory.
 #[derive(Clone, Copy, Debug)]
-struct Packed {
+pub(crate) struct Packed {
     a: Vec3A,
     e1: Vec3A,
     e2: Vec3A,
@@ -226,7 +223,7 @@ impl From<&Primitive> for Packed {
 impl Packed {
     /// See [`Primitive::distance`]: the ray `o + t d` (converted once per query).
     #[inline]
-    fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
+    pub(crate) fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
         if self.e2.x.is_nan() {
             let (center, radius) = (self.a, self.e1.x);
             let oc = o - center;
@@ -258,119 +255,83 @@ impl Packed {
     }
 }
 
-/// Bounding volume hierarchy over primitives (or boxes): obvhs's compressed 8-wide BVH
-/// (Ylitie et al. 2017; PLOC build with reinsertion, SSE tests of four children at a time).
+/// Bounding volume hierarchy over primitives (or boxes): a four-wide tree of uncompressed
+/// nodes (`bvh4.rs`) built from obvhs's binary PLOC tree, its leaves (at most four
+/// primitives) tested four at a time (`wide.rs`).
 ///
-/// Only boxes that can be hit (finite, `min <= max`) enter the tree. The traversal's fixed
-/// stack (obvhs's `StackStack` of 32 groups) silently overwrites its top entry when full,
-/// so the build measures the tree's depth and a tree deeper than 30 levels (never seen in
-/// a real scene; possible for adversarial input) is walked with a stack on the heap sized
-/// to it. At most 8 primitives (one node) are searched by testing each.
+/// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
+/// fixed array for trees of at most [`FIXED_DEPTH`] levels (never exceeded in a real
+/// scene) and is sized to the tree on the heap for deeper ones (possible for adversarial
+/// input). At most [`SMALL`] primitives skip the tree and are all tested four at a time.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    tree: CwBvh,
-    /// The leaf entry (index into the caller's primitives or boxes) of each of the tree's
-    /// primitive slots.
+    tree: Bvh4,
+    /// Primitive hierarchies: every leaf's primitives in groups of four (the leaf keeps
+    /// where); a small set: all of them, no tree.
+    groups: Packed4,
+    /// Box hierarchies: the leaves' entries (a leaf keeps its first and its count).
     entries: Vec<u32>,
-    /// The primitives' test data by slot (empty for a hierarchy over boxes).
-    packed: Vec<Packed>,
-    /// The tree's depth in nodes when it exceeds [`STACK`], else `None`.
-    deep: Option<usize>,
-    /// The primitives in groups of four, for a hierarchy of at most [`SMALL`] (searched by
-    /// testing each).
-    small: Option<Packed4>,
+    /// Walk with a stack on the heap (the tree is deeper than [`FIXED_DEPTH`]).
+    deep: bool,
+    /// At most [`SMALL`] primitives: `groups` searched whole, no tree.
+    small: bool,
 }
 
-/// Deepest tree walked with a fixed stack of `STACK + 2` groups (each level pushes at most
-/// one).
-const STACK: usize = 30;
+/// Deepest tree walked with a fixed stack.
+const FIXED_DEPTH: usize = 32;
 
 /// Hierarchies of at most this many primitives (one node) are searched by testing each,
 /// four at a time: on `benches/speed/spheres.pbrt` (7 primitives) one at a time was 1.10x
 /// the samples per second of the tree.
 const SMALL: usize = 8;
 
-/// The state obvhs's `traverse!` macro walks with (the fields it names), over a stack `S`.
-struct Walk<S> {
-    stack: S,
-    current_group: UVec2,
-    primitive_group: UVec2,
-    oct_inv4: u32,
-    primitive_id: u32,
-    hitmask: u32,
-}
-
-impl<S> Walk<S> {
-    /// The start at the root (the tree is not empty) for direction `d`: the root group, and
-    /// the direction's octant in the form the compressed nodes' child order reads (each
-    /// byte `4 [d.x >= 0] + 2 [d.y >= 0] + [d.z >= 0]`, as obvhs's `new_traversal` makes it).
-    #[inline]
-    fn new(stack: S, d: Vec3) -> Self {
-        let octant = 4 * u32::from(!(d.x < 0.0)) + 2 * u32::from(!(d.y < 0.0)) + u32::from(!(d.z < 0.0));
-        Self {
-            stack,
-            current_group: UVec2::new(0, 0x8000_0000),
-            primitive_group: UVec2::ZERO,
-            oct_inv4: octant * 0x0101_0101,
-            primitive_id: 0,
-            hitmask: 0,
-        }
-    }
-}
-
 impl Bvh {
     /// Builds the hierarchy.
     #[must_use]
     pub fn build(prims: &[Primitive]) -> Self {
-        let bounds: Vec<Aabb> = prims.iter().map(Primitive::bounds).collect();
-        let mut bvh = Self::build_boxes(&bounds);
-        bvh.packed = bvh.entries.iter().map(|&e| Packed::from(&prims[e as usize])).collect();
-        if bvh.packed.len() <= SMALL {
+        let packed: Vec<Packed> = prims.iter().map(Packed::from).collect();
+        // A leaf's primitives in the caller's order, so that of two hits at the same
+        // distance the primitive listed first is found.
+        let split = |indices: &mut Vec<u32>| {
+            indices.sort_unstable();
             let (mut triangles, mut spheres) = (Vec::new(), Vec::new());
-            // In the caller's order, so that of two hits at the same distance the primitive
-            // listed first is found.
-            let mut listed: Vec<(u32, &Packed)> = bvh.entries.iter().copied().zip(&bvh.packed).collect();
-            listed.sort_unstable_by_key(|&(e, _)| e);
-            for (e, p) in listed {
+            for &e in indices.iter() {
+                let p = &packed[e as usize];
                 if p.e2.x.is_nan() { spheres.push((e, p.a, p.e1.x)) } else { triangles.push((e, [p.a, p.e1, p.e2])) }
             }
-            bvh.small = Some(Packed4::new(&triangles, &spheres));
+            (triangles, spheres)
+        };
+        let usable: Vec<u32> = (0..prims.len() as u32).filter(|&i| usable(&prims[i as usize].bounds())).collect();
+        if usable.len() <= SMALL {
+            let (triangles, spheres) = split(&mut usable.clone());
+            let groups = Packed4::new(&triangles, &spheres);
+            return Self { tree: Bvh4::default(), groups, entries: Vec::new(), deep: false, small: true };
         }
-        bvh
+        let boxes: Vec<ObAabb> = usable.iter().map(|&i| ob_box(&prims[i as usize].bounds())).collect();
+        let mut groups = Packed4::default();
+        let tree = Bvh4::build(&boxes, LEAF_PRIMITIVES, |leaf| {
+            let mut indices: Vec<u32> = leaf.iter().map(|&k| usable[k as usize]).collect();
+            let (triangles, spheres) = split(&mut indices);
+            groups.add(&triangles, &spheres)
+        });
+        let deep = tree.depth() > FIXED_DEPTH;
+        Self { tree, groups, entries: Vec::new(), deep, small: false }
     }
 
     /// A hierarchy over boxes (leaf entries index `bounds`): the instances' top level.
     #[must_use]
     pub fn build_boxes(bounds: &[Aabb]) -> Self {
-        let usable = |b: &Aabb| b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all();
-        let (kept, boxes): (Vec<u32>, Vec<ObAabb>) = bounds
-            .iter()
-            .enumerate()
-            .filter(|(_, b)| usable(b))
-            .map(|(i, b)| (i as u32, ObAabb::new(b.min.into(), b.max.into())))
-            .unzip();
-        if boxes.is_empty() {
-            return Self { tree: CwBvh::default(), entries: Vec::new(), packed: Vec::new(), deep: None, small: None };
-        }
-        let tree = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut std::time::Duration::default());
-        let entries = tree.primitive_indices.iter().map(|&i| kept[i as usize]).collect();
-        let depth = Self::depth_of(&tree);
-        Self { tree, entries, packed: Vec::new(), deep: (depth > STACK).then_some(depth), small: None }
-    }
-
-    /// The number of node levels of `tree` (the root alone: 1).
-    fn depth_of(tree: &CwBvh) -> usize {
-        let mut deepest = 0;
-        let mut todo = vec![(0usize, 1usize)];
-        while let Some((idx, depth)) = todo.pop() {
-            deepest = deepest.max(depth);
-            let node = &tree.nodes[idx];
-            // Inner children are stored contiguously from child_base_idx.
-            for k in 0..node.imask.count_ones() as usize {
-                todo.push((node.child_base_idx as usize + k, depth + 1));
-            }
-        }
-        deepest
+        let kept: Vec<u32> = (0..bounds.len() as u32).filter(|&i| usable(&bounds[i as usize])).collect();
+        let boxes: Vec<ObAabb> = kept.iter().map(|&i| ob_box(&bounds[i as usize])).collect();
+        let mut entries = Vec::with_capacity(kept.len());
+        // One box per leaf: each instance's own tree is costlier than a box test.
+        let tree = Bvh4::build(&boxes, 1, |leaf| {
+            let first = entries.len() as u32;
+            entries.extend(leaf.iter().map(|&k| kept[k as usize]));
+            [first, leaf.len() as u32]
+        });
+        let deep = tree.depth() > FIXED_DEPTH;
+        Self { tree, groups: Packed4::default(), entries, deep, small: false }
     }
 
     /// The nearest hit along `ray` before `t_max` (`prims` as built).
@@ -391,19 +352,18 @@ impl Bvh {
     /// [`Bvh::build`].
     #[must_use]
     pub fn distance(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
-        debug_assert_eq!(self.packed.len(), self.entries.len(), "built by Bvh::build");
         let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
-        if let Some(small) = &self.small {
+        if self.small {
             // A tree of one node: testing every primitive is cheaper than the node test.
-            return small.distance(o, d, t_max, any);
+            return if t_max > 0.0 { self.groups.distance(o, d, t_max, any) } else { None };
         }
-        let (slot, t, bary) = self.walk_slots(ray, t_max, any, |k, t| self.packed[k as usize].distance(o, d, t))?;
-        Some((self.entries[slot as usize], t, bary))
+        self.walk(o, d, t_max, any, |runs, t| self.groups.leaf_distance(runs, o, d, t, any))
     }
 
     /// The traversal with `leaf(entry, t_max)` testing one leaf entry (a primitive, or an
     /// instance for the top level): `Some((t, data))` for a hit nearer than `t_max`. Returns
-    /// the nearest hit's `(entry, t, data)`, or with `any` the first one found.
+    /// the nearest hit's `(entry, t, data)`, or with `any` the first one found; for a
+    /// hierarchy made by [`Bvh::build_boxes`].
     pub fn traverse_with<T>(
         &self,
         ray: &Ray,
@@ -411,55 +371,50 @@ impl Bvh {
         any: bool,
         mut leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
     ) -> Option<(u32, f32, T)> {
-        let (slot, t, data) = self.walk_slots(ray, t_max, any, |k, t| leaf(self.entries[k as usize], t))?;
-        Some((self.entries[slot as usize], t, data))
-    }
-
-    /// The traversal by the tree's primitive slots.
-    #[inline(always)]
-    fn walk_slots<T>(
-        &self,
-        ray: &Ray,
-        t_max: f32,
-        any: bool,
-        leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
-    ) -> Option<(u32, f32, T)> {
-        if self.entries.is_empty() || !(t_max > 0.0) {
-            return None;
-        }
-        let r = ObRay::new(ray.o.into(), ray.d.into(), 0.0, t_max);
-        match self.deep {
-            None => self.walk(r, Walk::new(StackStack::<UVec2, { STACK + 2 }>::default(), ray.d), any, leaf),
-            Some(depth) => self.walk(r, Walk::new(HeapStack::new_with_capacity(depth + 1), ray.d), any, leaf),
-        }
-    }
-
-    /// obvhs's traversal loop (its `traverse!` macro) from `state`.
-    #[inline(always)]
-    fn walk<S: FastStack<UVec2>, T>(
-        &self,
-        mut r: ObRay,
-        mut state: Walk<S>,
-        any: bool,
-        mut leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
-    ) -> Option<(u32, f32, T)> {
-        let mut best = None;
-        let tree = &self.tree;
-        let mut node;
-        'walk: {
-            traverse!(tree, node, state, node.intersect_ray(&r, state.oct_inv4), {
-                let slot = state.primitive_id;
-                if let Some((t, data)) = leaf(slot, r.tmax) {
-                    r.tmax = t;
-                    best = Some((slot, t, data));
+        let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
+        self.walk(o, d, t_max, any, |[first, count], t_max| {
+            let mut best = None;
+            let mut t_max = t_max;
+            for &entry in &self.entries[first as usize..(first + count) as usize] {
+                if let Some((t, data)) = leaf(entry, t_max) {
+                    t_max = t;
+                    best = Some((entry, t, data));
                     if any {
-                        break 'walk;
+                        break;
                     }
                 }
-            });
-        }
-        best
+            }
+            best
+        })
     }
+
+    /// The tree's walk with a fixed stack, or one on the heap for a deep tree.
+    #[inline(always)]
+    fn walk<T>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+        any: bool,
+        leaf: impl FnMut([u32; 2], f32) -> Option<(u32, f32, T)>,
+    ) -> Option<(u32, f32, T)> {
+        if self.deep {
+            let mut stack = vec![MaybeUninit::uninit(); stack_size(self.tree.depth())];
+            return self.tree.walk(&mut stack, o, d, t_max, any, leaf);
+        }
+        let mut stack = [MaybeUninit::uninit(); 3 * FIXED_DEPTH + 1];
+        self.tree.walk(&mut stack, o, d, t_max, any, leaf)
+    }
+}
+
+/// Whether a box can be hit: finite, `min <= max`.
+fn usable(b: &Aabb) -> bool {
+    b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all()
+}
+
+/// The box in obvhs's type.
+fn ob_box(b: &Aabb) -> ObAabb {
+    ObAabb::new(b.min.into(), b.max.into())
 }
 
 /// Brute-force nearest hit (the reference the BVH is tested against).
@@ -513,16 +468,17 @@ mod bvh_tests {
     }
 
     /// The hierarchy finds the primitive brute force finds, nearest and any-hit, at 1 and 8
-    /// primitives (searched without the tree), 9 and 600, walked with the fixed stack and
-    /// with the heap stack of deep trees (forced here: no random scene is that deep). A traversal that dropped stack
-    /// entries (the old hand-written BVH did, when its stack was full) fails this.
+    /// primitives (searched without the tree), 9, 600 and 5000, walked with the fixed stack
+    /// and with the heap stack of deep trees (forced here: no random scene is that deep). A
+    /// traversal that dropped stack entries (the old hand-written BVH did, when its stack
+    /// was full) fails this.
     #[test]
     fn the_hierarchy_finds_what_brute_force_finds() {
-        for (seed, n) in [(3, 600), (4, 9), (5, 1), (6, SMALL)] {
+        for (seed, n) in [(3, 600), (4, 9), (5, 1), (6, SMALL), (9, 5000)] {
             let (prims, rays) = scene(seed, n);
             let fixed = Bvh::build(&prims);
-            assert!(fixed.deep.is_none());
-            let heap = Bvh { deep: Some(Bvh::depth_of(&fixed.tree)), ..fixed.clone() };
+            assert!(!fixed.deep);
+            let heap = Bvh { deep: true, ..fixed.clone() };
             let mut found = 0;
             for bvh in [&fixed, &heap] {
                 for ray in &rays {
@@ -564,7 +520,8 @@ mod bvh_tests {
                 }
             }
             let bvh = Bvh::build(&prims);
-            let small = bvh.small.as_ref().expect("searched without the tree");
+            assert!(bvh.small, "searched without the tree");
+            let small = &bvh.groups;
             let one_at_a_time = |ray: &Ray, t_max: f32| {
                 let mut best = None;
                 let mut t_max = t_max;
@@ -695,35 +652,16 @@ mod bvh_tests {
         );
     }
 
-    /// The traversal's start is the one obvhs makes, in every octant (its format, checked
-    /// against the crate's own `new_traversal` so that an update that changes it fails here).
-    #[test]
-    fn the_start_state_is_obvhs_own() {
-        let (prims, _) = scene(8, 50);
-        let bvh = Bvh::build(&prims);
-        for k in 0..8 {
-            let d = Vec3::new(
-                if k & 1 == 0 { 0.3 } else { -0.3 },
-                if k & 2 == 0 { 0.5 } else { -0.5 },
-                if k & 4 == 0 { 0.8 } else { -0.8 },
-            );
-            let ours = Walk::new((), d);
-            let theirs = bvh.tree.new_traversal(d.into());
-            assert_eq!(
-                (ours.current_group, ours.primitive_group, ours.oct_inv4),
-                (theirs.current_group, theirs.primitive_group, theirs.oct_inv4)
-            );
-        }
-    }
-
-    /// The depth measure counts node levels: a handful of boxes fit in the root.
+    /// The depth measure counts node levels: a handful of boxes fit in the root; a few
+    /// hundred take a few levels, and the fixed stack is enough for them.
     #[test]
     fn depth_counts_levels() {
-        let (prims, _) = scene(6, 4);
-        assert_eq!(Bvh::depth_of(&Bvh::build(&prims).tree), 1);
-        let (prims, _) = scene(7, 600);
-        let d = Bvh::depth_of(&Bvh::build(&prims).tree);
-        assert!((3..=STACK).contains(&d), "depth {d}");
+        let boxes = |n: usize| -> Vec<Aabb> { scene(7, n).0.iter().map(Primitive::bounds).collect() };
+        assert_eq!(Bvh::build_boxes(&boxes(1)).tree.depth(), 1);
+        assert_eq!(Bvh::build_boxes(&boxes(4)).tree.depth(), 1);
+        assert_eq!(Bvh::build_boxes(&[]).tree.depth(), 0);
+        let d = Bvh::build_boxes(&boxes(600)).tree.depth();
+        assert!((4..=FIXED_DEPTH).contains(&d), "depth {d}");
     }
 }
 

@@ -1,6 +1,7 @@
 //! The intersection tests four primitives at a time: triangles and spheres in structure-of-
 //! arrays groups of four (SSE lanes through glam's `Vec4`), for the scenes small enough to
-//! test every primitive against every ray (see `geometry::SMALL`).
+//! test every primitive against every ray (see `geometry::SMALL`) and for the leaves of
+//! the hierarchy (`bvh4.rs`: at most four primitives per leaf).
 //!
 //! Each lane does the same float operations in the same order as the one-primitive tests
 //! in `geometry.rs` (`Packed::distance`), so a ray finds the same hit, bit for bit (tested):
@@ -74,96 +75,129 @@ struct Spheres4 {
     entries: [u32; 4],
 }
 
-/// A small set of primitives as groups of four triangles and of four spheres.
+/// Primitives as groups of four triangles and of four spheres: a small set searched
+/// whole, or the leaves of a hierarchy, each leaf its own run of groups.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Packed4 {
     triangles: Vec<Triangles4>,
     spheres: Vec<Spheres4>,
 }
 
+/// Where a leaf's groups are, in two words (the tree keeps them in its leaf slot): the
+/// first group of each kind in the low 28 bits, the count above. [`Packed4::add`] makes it.
+pub(crate) type Runs = [u32; 2];
+
+/// Bits of a [`Runs`] word that hold the first group.
+const FIRST: u32 = (1 << 28) - 1;
+
 impl Packed4 {
     /// Groups the primitives `(entry, test data)` in their order, triangles and spheres
     /// apart. A triangle is `(a, e1, e2)`; a sphere `(centre, radius)`.
     pub(crate) fn new(triangles: &[(u32, [Vec3A; 3])], spheres: &[(u32, Vec3A, f32)]) -> Self {
-        let triangles = triangles
-            .chunks(4)
-            .map(|group| {
-                let mut q = Triangles4::default();
-                for (k, &(entry, [a, e1, e2])) in group.iter().enumerate() {
-                    q.a.set(k, a);
-                    q.e1.set(k, e1);
-                    q.e2.set(k, e2);
-                    q.n.set(k, e1.cross(e2));
-                    q.entries[k] = entry;
-                }
-                q
-            })
-            .collect();
-        let spheres = spheres
-            .chunks(4)
-            .map(|group| {
-                let mut q = Spheres4 { c: V4::splat(Vec3A::NAN), r2: Vec4::ZERO, eps: Vec4::ZERO, entries: [0; 4] };
-                for (k, &(entry, c, r)) in group.iter().enumerate() {
-                    q.c.set(k, c);
-                    q.r2[k] = r * r;
-                    q.eps[k] = EPS * r.max(1.0);
-                    q.entries[k] = entry;
-                }
-                q
-            })
-            .collect();
-        Self { triangles, spheres }
+        let mut p = Self::default();
+        let _ = p.add(triangles, spheres);
+        p
     }
 
-    /// The nearest hit along `o + t d` before `t_max` (with `any`: the first group's
-    /// nearest), as `(entry, t, barycentrics)`.
+    /// Appends one leaf's primitives as groups (at most seven of each kind, and fewer
+    /// than 2^28 groups in all: a leaf holds at most 28 primitives of a kind) and returns
+    /// where they are.
+    pub(crate) fn add(&mut self, triangles: &[(u32, [Vec3A; 3])], spheres: &[(u32, Vec3A, f32)]) -> Runs {
+        debug_assert!(triangles.len() <= 28 && spheres.len() <= 28, "a leaf of at most 28 of a kind");
+        let runs = [
+            self.triangles.len() as u32 | (triangles.len().div_ceil(4) as u32) << 28,
+            self.spheres.len() as u32 | (spheres.len().div_ceil(4) as u32) << 28,
+        ];
+        self.triangles.extend(triangles.chunks(4).map(|group| {
+            let mut q = Triangles4::default();
+            for (k, &(entry, [a, e1, e2])) in group.iter().enumerate() {
+                q.a.set(k, a);
+                q.e1.set(k, e1);
+                q.e2.set(k, e2);
+                q.n.set(k, e1.cross(e2));
+                q.entries[k] = entry;
+            }
+            q
+        }));
+        self.spheres.extend(spheres.chunks(4).map(|group| {
+            let mut q = Spheres4 { c: V4::splat(Vec3A::NAN), r2: Vec4::ZERO, eps: Vec4::ZERO, entries: [0; 4] };
+            for (k, &(entry, c, r)) in group.iter().enumerate() {
+                q.c.set(k, c);
+                q.r2[k] = r * r;
+                q.eps[k] = EPS * r.max(1.0);
+                q.entries[k] = entry;
+            }
+            q
+        }));
+        runs
+    }
+
+    /// The nearest hit among every group along `o + t d` before `t_max` (with `any`: the
+    /// first group's nearest), as `(entry, t, barycentrics)`.
     #[inline]
     pub(crate) fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32, any: bool) -> Option<Found> {
-        let (ow, dw) = (V4::splat(o), V4::splat(d));
-        let mut best: Option<Found> = None;
-        let mut t_max = t_max;
-        for q in &self.triangles {
-            // Cramer's rule, as `Packed::distance`.
-            let c = q.a.sub(&ow);
-            let r = dw.cross(&c);
-            let dn = dw.dot(&q.n);
-            let inv = Vec4::ONE / dn;
-            let u = -r.dot(&q.e2) * inv;
-            let v = r.dot(&q.e1) * inv;
-            let t = c.dot(&q.n) * inv;
-            let hit = dn.abs().cmpge(Vec4::splat(1e-12))
-                & u.cmpge(Vec4::ZERO)
-                & v.cmpge(Vec4::ZERO)
-                & (u + v).cmple(Vec4::ONE)
-                & t.cmpgt(Vec4::splat(EPS))
-                & t.cmplt(Vec4::splat(t_max));
-            if let Some(k) = nearest(hit, t) {
-                t_max = t[k];
-                best = Some((q.entries[k], t_max, Vec2::new(u[k], v[k])));
-                if any {
-                    return best;
-                }
-            }
-        }
-        for q in &self.spheres {
-            let oc = ow.sub(&q.c);
-            let b = oc.dot(&dw);
-            let c = oc.dot(&oc) - q.r2;
-            let disc = b * b - c;
-            let s = disc.max(Vec4::ZERO).sqrt();
-            let (near, far) = (-b - s, -b + s);
-            let t = Vec4::select(near.cmpgt(q.eps), near, far);
-            let hit = disc.cmpge(Vec4::ZERO) & t.cmpgt(q.eps) & t.cmplt(Vec4::splat(t_max));
-            if let Some(k) = nearest(hit, t) {
-                t_max = t[k];
-                best = Some((q.entries[k], t_max, Vec2::ZERO));
-                if any {
-                    return best;
-                }
-            }
-        }
-        best
+        search(&self.triangles, &self.spheres, o, d, t_max, any)
     }
+
+    /// [`Packed4::distance`] among the groups of one leaf.
+    #[inline(always)]
+    pub(crate) fn leaf_distance(&self, runs: Runs, o: Vec3A, d: Vec3A, t_max: f32, any: bool) -> Option<Found> {
+        let run = |w: u32| {
+            let first = (w & FIRST) as usize;
+            first..first + (w >> 28) as usize
+        };
+        search(&self.triangles[run(runs[0])], &self.spheres[run(runs[1])], o, d, t_max, any)
+    }
+}
+
+/// The nearest hit in `triangles`, then `spheres` (a sphere at the same `t` as a triangle
+/// loses: triangles are listed first).
+#[inline(always)]
+fn search(triangles: &[Triangles4], spheres: &[Spheres4], o: Vec3A, d: Vec3A, t_max: f32, any: bool) -> Option<Found> {
+    let (ow, dw) = (V4::splat(o), V4::splat(d));
+    let mut best: Option<Found> = None;
+    let mut t_max = t_max;
+    for q in triangles {
+        // Cramer's rule, as `Packed::distance`.
+        let c = q.a.sub(&ow);
+        let r = dw.cross(&c);
+        let dn = dw.dot(&q.n);
+        let inv = Vec4::ONE / dn;
+        let u = -r.dot(&q.e2) * inv;
+        let v = r.dot(&q.e1) * inv;
+        let t = c.dot(&q.n) * inv;
+        let hit = dn.abs().cmpge(Vec4::splat(1e-12))
+            & u.cmpge(Vec4::ZERO)
+            & v.cmpge(Vec4::ZERO)
+            & (u + v).cmple(Vec4::ONE)
+            & t.cmpgt(Vec4::splat(EPS))
+            & t.cmplt(Vec4::splat(t_max));
+        if let Some(k) = nearest(hit, t) {
+            t_max = t[k];
+            best = Some((q.entries[k], t_max, Vec2::new(u[k], v[k])));
+            if any {
+                return best;
+            }
+        }
+    }
+    for q in spheres {
+        let oc = ow.sub(&q.c);
+        let b = oc.dot(&dw);
+        let c = oc.dot(&oc) - q.r2;
+        let disc = b * b - c;
+        let s = disc.max(Vec4::ZERO).sqrt();
+        let (near, far) = (-b - s, -b + s);
+        let t = Vec4::select(near.cmpgt(q.eps), near, far);
+        let hit = disc.cmpge(Vec4::ZERO) & t.cmpgt(q.eps) & t.cmplt(Vec4::splat(t_max));
+        if let Some(k) = nearest(hit, t) {
+            t_max = t[k];
+            best = Some((q.entries[k], t_max, Vec2::ZERO));
+            if any {
+                return best;
+            }
+        }
+    }
+    best
 }
 
 /// The first lane of the smallest `t` among the lanes in `hit`.
