@@ -321,7 +321,7 @@ fn traversal_section(quick: bool) -> String {
     let (levels, side) = if quick { (4, 64) } else { (8, 1024) };
     let s = multibounce_render::traversal::Setup::new(levels, side);
     let mut md = format!(
-        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (obvhs's compressed 8-wide BVH) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
+        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (a four-wide tree of uncompressed SSE nodes, widened from obvhs's binary PLOC tree) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
         s.triangles.len(),
         s.build_seconds
     );
@@ -329,7 +329,7 @@ fn traversal_section(quick: bool) -> String {
         let label = if label == "primary" { "primary (coherent)" } else { "secondary (incoherent)" };
         let _ = writeln!(md, "| {label} | {count} | {hits} | {mrays:.2} |");
     }
-    md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 6.03 M primary and 3.88 M secondary rays per second on the development machine (2026-12-13, stop 22), against 2.28 and 1.58 here in the same session: this BVH is 2.6x and 2.5x slower per ray (the hand-written binary BVH it replaced: 3.0x and 3.8x). Goal (issue 16): within 1.5x.\n");
+    md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 6.02 M primary and 3.88 M secondary rays per second on the development machine (2026-12-14, stop 24), against 3.79 and 2.30 here back to back in the same session: this BVH is 1.59x and 1.69x slower per ray (obvhs's compressed 8-wide BVH it replaced: 2.6x and 2.5x; the hand-written binary BVH before that: 3.0x and 3.8x). Goal (issue 16): within 1.5x.\n");
     md
 }
 

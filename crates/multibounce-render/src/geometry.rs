@@ -1,13 +1,14 @@
 //! Rays, spheres, triangles and a bounding volume hierarchy over both.
 //!
-//! The hierarchy is obvhs's compressed 8-wide BVH over the primitives' boxes (the crate is
-//! glam-based and only needs boxes, so spheres and triangles mix); the intersection tests
-//! are ours, on a copy of each primitive's test data in the tree's leaf order. It replaced
-//! a hand-written binary SAH BVH in issue 16: on the traversal benchmark (1.3 M triangles,
-//! one thread) 1.14x the primary and 1.56x the secondary rays per second, and a 2.2x faster
-//! build. Sets of at most 8 primitives skip the tree and are tested four at a time
-//! (`wide.rs`). Tested against brute force and the tests against f64; benchmarked by
-//! `cargo bench -p multibounce-render`.
+//! The hierarchy is a four-wide tree of uncompressed SSE nodes (`bvh4.rs`) widened from
+//! obvhs's binary PLOC tree over the primitives' boxes (the crate only needs boxes, so
+//! spheres and triangles mix); the intersection tests are ours, four primitives at a time
+//! on a copy of each leaf's test data (`wide.rs`). On the traversal benchmark (1.3 M
+//! triangles, one thread) it is 1.65x the primary and 1.44x the secondary rays per second
+//! of obvhs's compressed 8-wide BVH that it replaced in stop 24 (itself 1.14x and 1.56x the
+//! hand-written binary SAH BVH before it). Sets of at most 8 primitives skip the tree and
+//! are tested four at a time. Tested against brute force and the tests against f64;
+//! benchmarked by `cargo bench -p multibounce-render`.
 
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb as ObAabb;
