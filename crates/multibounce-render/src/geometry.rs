@@ -261,9 +261,9 @@ impl Packed {
 /// primitives) tested four at a time (`wide.rs`).
 ///
 /// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
-/// fixed array for trees of at most [`FIXED_DEPTH`] levels (never exceeded in a real
-/// scene) and is sized to the tree on the heap for deeper ones (possible for adversarial
-/// input). At most [`SMALL`] primitives skip the tree and are all tested four at a time.
+/// fixed array for trees of at most 32 levels (never exceeded in a real scene) and is
+/// sized to the tree on the heap for deeper ones (possible for adversarial input). At
+/// most 8 primitives skip the tree and are all tested four at a time.
 #[derive(Clone, Debug)]
 pub struct Bvh {
     tree: Bvh4,
@@ -272,9 +272,9 @@ pub struct Bvh {
     groups: Packed4,
     /// Box hierarchies: the leaves' entries (a leaf keeps its first and its count).
     entries: Vec<u32>,
-    /// Walk with a stack on the heap (the tree is deeper than [`FIXED_DEPTH`]).
+    /// Walk with a stack on the heap (the tree is deeper than `FIXED_DEPTH`).
     deep: bool,
-    /// At most [`SMALL`] primitives: `groups` searched whole, no tree.
+    /// At most `SMALL` primitives: `groups` searched whole, no tree.
     small: bool,
 }
 
