@@ -259,3 +259,75 @@ impl Bvh4 {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multibounce::sampling::{stream, uniform};
+
+    /// Random boxes, some tiny, some large, some repeated.
+    fn boxes(seed: u64, n: usize) -> Vec<ObAabb> {
+        let mut rng = stream(seed, 0);
+        let mut u = || uniform(&mut rng);
+        (0..n)
+            .map(|k| {
+                let c = Vec3A::new(10.0 * u() - 5.0, 10.0 * u() - 5.0, 10.0 * u() - 5.0);
+                let h = Vec3A::new(u(), u(), u()) * if k % 7 == 0 { 2.0 } else { 0.05 };
+                if k % 11 == 0 { ObAabb::new(Vec3A::ONE, Vec3A::ONE * 1.5) } else { ObAabb::new(c - h, c + h) }
+            })
+            .collect()
+    }
+
+    /// Every box lands in exactly one leaf, within the boxes of every node above it; leaves
+    /// hold at most `per_leaf` boxes; the measured depth is the deepest leaf's level; no
+    /// node is empty. (Every eleventh box is the same one: a few hundred copies make the
+    /// binary tree a chain, over 50 levels deep.)
+    #[test]
+    fn the_widened_tree_holds_every_box_once_inside_its_ancestors() {
+        for (seed, n, per_leaf) in [(1, 1, 4), (2, 5, 1), (3, 300, 4), (4, 3000, 4), (5, 3000, 1)] {
+            let input = boxes(seed, n);
+            let mut leaves = Vec::new();
+            let tree = Bvh4::build(&input, per_leaf, |ix| {
+                leaves.push(ix.to_vec());
+                [leaves.len() as u32 - 1, ix.len() as u32]
+            });
+            let mut seen = vec![0u32; n];
+            let mut deepest = 0;
+            // (node, its box as min/max, level)
+            let mut todo = vec![(0usize, Vec3A::NEG_INFINITY, Vec3A::INFINITY, 1usize)];
+            let inside = |lo: Vec3A, hi: Vec3A, b: &ObAabb| b.min.cmpge(lo).all() && b.max.cmple(hi).all();
+            while let Some((at, lo, hi, level)) = todo.pop() {
+                let node = &tree.nodes[at];
+                let used = (0..4).filter(|&l| node.child[l] != EMPTY).count();
+                assert!(used >= 1, "seed {seed}: an empty node");
+                for lane in 0..4 {
+                    let c = node.child[lane];
+                    if c == EMPTY {
+                        continue;
+                    }
+                    let p = &node.planes;
+                    let (clo, chi) = (
+                        Vec3A::new(p[0][lane], p[2][lane], p[4][lane]),
+                        Vec3A::new(p[1][lane], p[3][lane], p[5][lane]),
+                    );
+                    assert!(clo.cmpge(lo).all() && chi.cmple(hi).all(), "seed {seed}: a child outside its parent");
+                    if c & LEAF != 0 {
+                        deepest = deepest.max(level);
+                        let ix = &leaves[(c & !LEAF) as usize];
+                        assert_eq!(node.payload[lane] as usize, ix.len());
+                        assert!(!ix.is_empty() && ix.len() <= per_leaf as usize, "seed {seed}: a leaf of {}", ix.len());
+                        for &i in ix {
+                            assert!(inside(clo, chi, &input[i as usize]), "seed {seed}: box {i} outside its leaf");
+                            seen[i as usize] += 1;
+                        }
+                    } else {
+                        todo.push((c as usize, clo, chi, level + 1));
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&k| k == 1), "seed {seed}: a box missing or repeated");
+            assert_eq!(tree.depth(), deepest, "seed {seed}");
+            assert!(n < 3000 || tree.depth() > 50, "seed {seed}: copies of one box make a deep tree");
+        }
+    }
+}

@@ -261,9 +261,9 @@ impl Packed {
 /// primitives) tested four at a time (`wide.rs`).
 ///
 /// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
-/// fixed array for trees of at most 32 levels (never exceeded in a real scene) and is
-/// sized to the tree on the heap for deeper ones (possible for adversarial input). At
-/// most 8 primitives skip the tree and are all tested four at a time.
+/// fixed array for trees of at most 128 levels and is sized to the tree on the heap for
+/// deeper ones (hundreds of copies of one primitive make such a chain). At most 8
+/// primitives skip the tree and are all tested four at a time.
 #[derive(Clone, Debug)]
 pub struct Bvh {
     tree: Bvh4,
@@ -278,8 +278,10 @@ pub struct Bvh {
     small: bool,
 }
 
-/// Deepest tree walked with a fixed stack.
-const FIXED_DEPTH: usize = 32;
+/// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing: 3 KB).
+/// Real scenes stay far below it; copies of one primitive make a chain about a third as
+/// many levels deep as there are copies.
+const FIXED_DEPTH: usize = 128;
 
 /// Hierarchies of at most this many primitives (one node) are searched by testing each,
 /// four at a time: on `benches/speed/spheres.pbrt` (7 primitives) one at a time was 1.10x
@@ -495,6 +497,26 @@ mod bvh_tests {
             }
             assert!(found > 1000, "{found} hits of {n} primitives");
         }
+    }
+
+    /// A thousand copies of one sphere among other primitives (a scene file can repeat a
+    /// shape) make a tree deeper than the fixed stack: it is walked with the heap stack and
+    /// finds the nearest distance brute force finds (which copy is found may differ).
+    #[test]
+    fn copies_of_one_primitive_make_a_deep_tree_that_still_finds_every_hit() {
+        let (mut prims, rays) = scene(10, 600);
+        let copy = Primitive::Sphere { center: Vec3::new(0.5, 0.0, 0.5), radius: 0.7 };
+        prims.extend(std::iter::repeat_n(copy, 1000));
+        let bvh = Bvh::build(&prims);
+        assert!(bvh.deep, "depth {}", bvh.tree.depth());
+        let mut found = 0;
+        for ray in &rays {
+            let (a, b) = (bvh.intersect(&prims, ray, f32::INFINITY), intersect_all(&prims, ray, f32::INFINITY));
+            assert_eq!(a.map(|h| h.t.to_bits()), b.map(|h| h.t.to_bits()));
+            assert_eq!(bvh.occluded(ray, f32::INFINITY), b.is_some());
+            found += usize::from(a.is_some());
+        }
+        assert!(found > 500, "{found} hits");
     }
 
     /// The four-wide search of small sets finds what testing each primitive alone finds,
