@@ -16,8 +16,8 @@ use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
 pub const BUILTIN_SCENES: [&str; 5] = ["spheres", "furnace", "paper", "mis", "glass"];
 
 /// The sample values of the built-in scenes: Sobol' points, the counterpart of pbrt-v4's
-/// default `zsobol`. At equal time they lower the MSE of the default scene to about 0.65x
-/// that of independent values (`docs/RESULTS.md`, "Pixel samplers"); the BSDFs' own walks
+/// default `zsobol`. At equal time they lower the MSE of the default scene to 0.60x that
+/// of independent values (`docs/RESULTS.md`, "Pixel samplers"); the BSDFs' own walks
 /// keep their independent streams.
 pub const PIXEL_SAMPLER: PixelSampler = PixelSampler::Sobol;
 

@@ -7,10 +7,11 @@
 //! of all four children is a dozen SSE operations, and each leaf keeps two words its owner
 //! chose at build time (for primitives: where its groups of four are, `wide.rs`).
 //!
-//! It replaced obvhs's compressed 8-wide tree (CWBVH) for the traversal in issue 16: on the
-//! traversal benchmark (1.3 M triangles, one thread) the compressed nodes' dequantisation
-//! and their per-child branches cost more than twice the nodes visited here; leaves
-//! tested four triangles at a time did the rest (see `benches/speed/README.md`).
+//! It replaced the traversal of obvhs's compressed 8-wide tree (CWBVH) in issue 16: on the
+//! traversal benchmark (1.3 M triangles, one thread) 2.30 -> 3.79 M primary and 1.60 ->
+//! 2.30 M secondary rays per second, of which the widened tree with one-primitive leaf
+//! tests gave 2.87 / 1.80 and the leaves tested four at a time most of the rest (the
+//! steps are in `benches/speed/README.md`).
 
 use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb as ObAabb;

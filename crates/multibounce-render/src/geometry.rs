@@ -201,7 +201,7 @@ pub(crate) const EPS: f32 = 1e-4;
 /// hierarchy keeps a copy in its leaf order, so that the candidates of a leaf lie next to
 /// each other in memory.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Packed {
+struct Packed {
     a: Vec3A,
     e1: Vec3A,
     e2: Vec3A,
@@ -224,7 +224,7 @@ impl From<&Primitive> for Packed {
 impl Packed {
     /// See [`Primitive::distance`]: the ray `o + t d` (converted once per query).
     #[inline]
-    pub(crate) fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
+    fn distance(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<(f32, glam::Vec2)> {
         if self.e2.x.is_nan() {
             let (center, radius) = (self.a, self.e1.x);
             let oc = o - center;
@@ -292,21 +292,19 @@ impl Bvh {
     /// Builds the hierarchy.
     #[must_use]
     pub fn build(prims: &[Primitive]) -> Self {
-        let packed: Vec<Packed> = prims.iter().map(Packed::from).collect();
-        // A leaf's primitives in the caller's order, so that of two hits at the same
-        // distance the primitive listed first is found.
-        let split = |indices: &mut Vec<u32>| {
-            indices.sort_unstable();
+        // Primitives `indices` (in the caller's order, so that of two hits at the same
+        // distance the primitive listed first is found) as the groups' test data.
+        let split = |indices: &[u32]| {
             let (mut triangles, mut spheres) = (Vec::new(), Vec::new());
-            for &e in indices.iter() {
-                let p = &packed[e as usize];
+            for &e in indices {
+                let p = Packed::from(&prims[e as usize]);
                 if p.e2.x.is_nan() { spheres.push((e, p.a, p.e1.x)) } else { triangles.push((e, [p.a, p.e1, p.e2])) }
             }
             (triangles, spheres)
         };
         let usable: Vec<u32> = (0..prims.len() as u32).filter(|&i| usable(&prims[i as usize].bounds())).collect();
         if usable.len() <= SMALL {
-            let (triangles, spheres) = split(&mut usable.clone());
+            let (triangles, spheres) = split(&usable);
             let groups = Packed4::new(&triangles, &spheres);
             return Self { tree: Bvh4::default(), groups, entries: Vec::new(), deep: false, small: true };
         }
@@ -314,7 +312,8 @@ impl Bvh {
         let mut groups = Packed4::default();
         let tree = Bvh4::build(&boxes, LEAF_PRIMITIVES, |leaf| {
             let mut indices: Vec<u32> = leaf.iter().map(|&k| usable[k as usize]).collect();
-            let (triangles, spheres) = split(&mut indices);
+            indices.sort_unstable();
+            let (triangles, spheres) = split(&indices);
             groups.add(&triangles, &spheres)
         });
         let deep = tree.depth() > FIXED_DEPTH;
@@ -358,7 +357,7 @@ impl Bvh {
         let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
         if self.small {
             // A tree of one node: testing every primitive is cheaper than the node test.
-            return if t_max > 0.0 { self.groups.distance(o, d, t_max, any) } else { None };
+            return self.groups.distance(o, d, t_max, any);
         }
         self.walk(o, d, t_max, any, |runs, t| self.groups.leaf_distance(runs, o, d, t, any))
     }

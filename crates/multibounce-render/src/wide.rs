@@ -104,6 +104,7 @@ impl Packed4 {
     /// where they are.
     pub(crate) fn add(&mut self, triangles: &[(u32, [Vec3A; 3])], spheres: &[(u32, Vec3A, f32)]) -> Runs {
         debug_assert!(triangles.len() <= 28 && spheres.len() <= 28, "a leaf of at most 28 of a kind");
+        debug_assert!(self.triangles.len().max(self.spheres.len()) <= FIRST as usize, "fewer than 2^28 groups");
         let runs = [
             self.triangles.len() as u32 | (triangles.len().div_ceil(4) as u32) << 28,
             self.spheres.len() as u32 | (spheres.len().div_ceil(4) as u32) << 28,

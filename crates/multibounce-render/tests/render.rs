@@ -49,7 +49,10 @@ fn furnace_interior(text: &str, seed: u64) -> (f64, f64) {
         "{:?}",
         loaded.warnings
     );
-    let scene = loaded.scene;
+    let mut scene = loaded.scene;
+    // pbrt-v4's default sampler is Sobol'; the standard error below comes from per-pixel
+    // variances, which assume independent passes.
+    scene.sampler = PixelSampler::Independent;
     let pixels = interior(&scene);
     assert!(pixels.len() > 100);
     let settings = RenderSettings { spp: 64, time: None, seed, max_depth: 100 };

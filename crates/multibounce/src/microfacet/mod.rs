@@ -126,13 +126,26 @@ impl Microfacet {
     #[must_use]
     #[inline]
     pub fn lambda_unsigned(&self, w: Vec3) -> f32 {
-        let (ax, ay) = (self.alpha_x, self.alpha_y);
-        // Projected roughness squared times tan^2(theta): (ax^2 x^2 + ay^2 y^2) / z^2.
-        let r2 = (ax * w.x) * (ax * w.x) + (ay * w.y) * (ay * w.y);
+        let r2 = self.projected_r2(w);
         match self.distribution {
             Distribution::Ggx => ggx::lambda(r2, w.z.abs()),
             Distribution::Beckmann => beckmann::lambda(r2, w.z * w.z),
         }
+    }
+
+    /// `ax^2 x^2 + ay^2 y^2`: the projected roughness squared times `tan^2(theta) z^2`.
+    #[inline(always)]
+    fn projected_r2(&self, w: Vec3) -> f32 {
+        let (ax, ay) = (self.alpha_x, self.alpha_y);
+        (ax * w.x) * (ax * w.x) + (ay * w.y) * (ay * w.y)
+    }
+
+    /// `|(ax w.x, ay w.y, w.z)|`, the length of the stretched direction: GGX's
+    /// `1 + 2 Lambda(w)` times `|w.z|` (the closed forms of `single`).
+    #[must_use]
+    #[inline(always)]
+    pub fn stretched_length(&self, w: Vec3) -> f32 {
+        (self.projected_r2(w) + w.z * w.z).sqrt()
     }
 
     /// Signed Smith Lambda of the travel direction `w` (MODEL.md section 2): `>= 0` for

@@ -58,7 +58,7 @@ impl Single {
         let h = wi + wo;
         let d = mf.d_half(h, h.length_squared());
         match mf.distribution() {
-            Distribution::Ggx => ggx_vndf_density(d, wi.z, stretched_length(mf, wi)),
+            Distribution::Ggx => ggx_vndf_density(d, wi.z, mf.stretched_length(wi)),
             Distribution::Beckmann => vndf_density(d, mf.g1(wi), wi.z),
         }
     }
@@ -88,18 +88,11 @@ impl Single {
         let mf = &self.microfacet;
         let h = wi + wo;
         let d = mf.d_half(h, h.length_squared());
-        let (si, so) = (stretched_length(mf, wi), stretched_length(mf, wo));
+        let (si, so) = (mf.stretched_length(wi), mf.stretched_length(wo));
         let v = if self.correlated { d / (2.0 * (si * wo.z + so * wi.z)) } else { d / ((wi.z + si) * (wo.z + so)) };
         // (wi.m)^2 = (wi.h)^2 / h.h = (wi.h) / 2 for unit wi, wo.
         (self.fresnel.eval_cos2(0.5 * wi.dot(h)) * v, ggx_vndf_density(d, wi.z, si))
     }
-}
-
-/// `|(ax w.x, ay w.y, w.z)|`: GGX's `1 + 2 Lambda(w)` times `w.z`.
-#[inline(always)]
-fn stretched_length(mf: &Microfacet, w: Vec3) -> f32 {
-    let (ax, ay) = mf.alpha();
-    ((ax * w.x) * (ax * w.x) + (ay * w.y) * (ay * w.y) + w.z * w.z).sqrt()
 }
 
 /// GGX's VNDF pdf `D G1(wi) / (4 cos_i) = D / (2 (cos_i + s_i))` (0 where not finite).
@@ -169,7 +162,7 @@ impl Single {
         // D(m) G1(wi) / (4 cos_i) at the sampled normal (the half vector of wi, wo).
         let (gain, pdf) = if mf.distribution() == Distribution::Ggx {
             // G / G1(wi) in the stretched lengths (see `value_pdf_ggx`).
-            let (si, so) = (stretched_length(mf, wi), stretched_length(mf, wo));
+            let (si, so) = (mf.stretched_length(wi), mf.stretched_length(wo));
             let gain =
                 if self.correlated { wo.z * (wi.z + si) / (si * wo.z + so * wi.z) } else { 2.0 * wo.z / (wo.z + so) };
             (gain, ggx_vndf_density(mf.d(m), wi.z, si))
