@@ -1,10 +1,10 @@
 //! Rays, spheres, triangles and a bounding volume hierarchy over both.
 //!
-//! The hierarchy is a four-wide tree of uncompressed SSE nodes (`bvh4.rs`) widened from
+//! The hierarchy is an eight-wide tree of uncompressed SSE nodes (`bvh8.rs`) widened from
 //! obvhs's binary PLOC tree over the primitives' boxes (the crate only needs boxes, so
 //! spheres and triangles mix); the intersection tests are ours, four primitives at a time
 //! on a copy of each leaf's test data (`wide.rs`). On the traversal benchmark (1.3 M
-//! triangles, one thread) it is 1.65x the primary and 1.44x the secondary rays per second
+//! triangles, one thread) it is 1.8x the primary and 1.7x the secondary rays per second
 //! of obvhs's compressed 8-wide BVH that it replaced in stop 24 (itself 1.14x and 1.56x the
 //! hand-written binary SAH BVH before it). Sets of at most 8 primitives skip the tree and
 //! are tested four at a time. Tested against brute force and the tests against f64;
@@ -14,7 +14,7 @@ use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb as ObAabb;
 use std::mem::MaybeUninit;
 
-use crate::bvh4::{Bvh4, LEAF_PRIMITIVES, stack_size};
+use crate::bvh8::{Bvh8, LEAF_PRIMITIVES, stack_size};
 use crate::wide::Packed4;
 
 /// A ray `o + t d`, `d` normalized.
@@ -256,8 +256,8 @@ impl Packed {
     }
 }
 
-/// Bounding volume hierarchy over primitives (or boxes): a four-wide tree of uncompressed
-/// nodes (`bvh4.rs`) built from obvhs's binary PLOC tree, its leaves (at most four
+/// Bounding volume hierarchy over primitives (or boxes): an eight-wide tree of uncompressed
+/// nodes (`bvh8.rs`) built from obvhs's binary PLOC tree, its leaves (at most four
 /// primitives) tested four at a time (`wide.rs`).
 ///
 /// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
@@ -266,7 +266,7 @@ impl Packed {
 /// primitives skip the tree and are all tested four at a time.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    tree: Bvh4,
+    tree: Bvh8,
     /// Primitive hierarchies: every leaf's primitives in groups of four (the leaf keeps
     /// where); a small set: all of them, no tree.
     groups: Packed4,
@@ -278,9 +278,9 @@ pub struct Bvh {
     small: bool,
 }
 
-/// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing: 3 KB).
-/// Real scenes stay far below it; copies of one primitive make a chain about a third as
-/// many levels deep as there are copies.
+/// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing: 7 KB).
+/// Real scenes stay far below it; copies of one primitive make a chain about a seventh as
+/// many levels deep as there are copies (1000 copies: 145 levels).
 const FIXED_DEPTH: usize = 128;
 
 /// Hierarchies of at most this many primitives (one node) are searched by testing each,
@@ -306,11 +306,11 @@ impl Bvh {
         if usable.len() <= SMALL {
             let (triangles, spheres) = split(&usable);
             let groups = Packed4::new(&triangles, &spheres);
-            return Self { tree: Bvh4::default(), groups, entries: Vec::new(), deep: false, small: true };
+            return Self { tree: Bvh8::default(), groups, entries: Vec::new(), deep: false, small: true };
         }
         let boxes: Vec<ObAabb> = usable.iter().map(|&i| ob_box(&prims[i as usize].bounds())).collect();
         let mut groups = Packed4::default();
-        let tree = Bvh4::build(&boxes, LEAF_PRIMITIVES, |leaf| {
+        let tree = Bvh8::build(&boxes, LEAF_PRIMITIVES, |leaf| {
             let mut indices: Vec<u32> = leaf.iter().map(|&k| usable[k as usize]).collect();
             indices.sort_unstable();
             let (triangles, spheres) = split(&indices);
@@ -327,7 +327,7 @@ impl Bvh {
         let boxes: Vec<ObAabb> = kept.iter().map(|&i| ob_box(&bounds[i as usize])).collect();
         let mut entries = Vec::with_capacity(kept.len());
         // One box per leaf: each instance's own tree is costlier than a box test.
-        let tree = Bvh4::build(&boxes, 1, |leaf| {
+        let tree = Bvh8::build(&boxes, 1, |leaf| {
             let first = entries.len() as u32;
             entries.extend(leaf.iter().map(|&k| kept[k as usize]));
             [first, leaf.len() as u32]
@@ -404,7 +404,7 @@ impl Bvh {
             let mut stack = vec![MaybeUninit::uninit(); stack_size(self.tree.depth())];
             return self.tree.walk(&mut stack, o, d, t_max, any, leaf);
         }
-        let mut stack = [MaybeUninit::uninit(); 3 * FIXED_DEPTH + 1];
+        let mut stack = [MaybeUninit::uninit(); crate::bvh8::stack_size(FIXED_DEPTH)];
         self.tree.walk(&mut stack, o, d, t_max, any, leaf)
     }
 }

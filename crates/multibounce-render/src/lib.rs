@@ -6,7 +6,7 @@
 //! pbrt-v4 subset, and EXR / PNG / PFM output.
 
 pub mod builtin;
-mod bvh4;
+mod bvh8;
 pub mod envmap;
 pub mod filter;
 pub mod geometry;

@@ -1,7 +1,7 @@
 //! The intersection tests four primitives at a time: triangles and spheres in structure-of-
 //! arrays groups of four (SSE lanes through glam's `Vec4`), for the scenes small enough to
 //! test every primitive against every ray (see `geometry::SMALL`) and for the leaves of
-//! the hierarchy (`bvh4.rs`: at most four primitives per leaf).
+//! the hierarchy (`bvh8.rs`: at most four primitives per leaf).
 //!
 //! Each lane does the same float operations in the same order as the one-primitive tests
 //! in `geometry.rs` (`Packed::distance`), so a ray finds the same hit, bit for bit (tested):

@@ -1,17 +1,19 @@
-//! A four-wide BVH with uncompressed nodes, walked with SSE.
+//! An eight-wide BVH with uncompressed nodes, walked with SSE.
 //!
 //! The tree is obvhs's binary one (PLOC with reinsertion, leaves collapsed by the SAH to
-//! at most [`LEAF_PRIMITIVES`] primitives), each node widened to four children by opening
-//! the child of largest surface area until four are reached or only leaves are left. A
-//! node keeps its four boxes as six `Vec4` planes (structure of arrays), so the slab test
-//! of all four children is a dozen SSE operations, and each leaf keeps two words its owner
-//! chose at build time (for primitives: where its groups of four are, `wide.rs`).
+//! at most [`LEAF_PRIMITIVES`] primitives), each node widened to eight children by
+//! opening the child of largest surface area until eight are reached or only leaves are
+//! left. A node keeps its eight boxes as six planes of two `Vec4` each (structure of
+//! arrays), so the slab test of all eight children is two dozen SSE operations, and each
+//! leaf keeps two words its owner chose at build time (for primitives: where its groups
+//! of four are, `wide.rs`).
 //!
 //! It replaced the traversal of obvhs's compressed 8-wide tree (CWBVH) in issue 16: on the
 //! traversal benchmark (1.3 M triangles, one thread) 2.30 -> 3.79 M primary and 1.60 ->
-//! 2.30 M secondary rays per second, of which the widened tree with one-primitive leaf
-//! tests gave 2.87 / 1.80 and the leaves tested four at a time most of the rest (the
-//! steps are in `benches/speed/README.md`).
+//! 2.30 M secondary rays per second with four children per node (stop 24), and 4.1 / 2.75
+//! with eight (stop 25: a third fewer node levels, and the walk is bound by waiting for
+//! nodes, not by the slab tests; the steps are in `benches/speed/README.md`). The width
+//! is [`H`] groups of four lanes; `H = 1` (four wide) measured 3.69 / 2.34 in the same run.
 
 use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb as ObAabb;
@@ -27,47 +29,53 @@ const LEAF: u32 = 1 << 31;
 /// The most primitives a leaf holds: one group of four for the tests.
 pub(crate) const LEAF_PRIMITIVES: u32 = 4;
 
+/// Groups of four child lanes in a node (a node has `4 H` children; any `H >= 1` works).
+const H: usize = 2;
+
+/// Children per node.
+const W: usize = 4 * H;
+
 /// Stack entries a walk needs for a tree of `depth` node levels (each level below the
-/// root pushes at most three).
+/// root pushes at most `W - 1`).
 #[must_use]
-pub(crate) fn stack_size(depth: usize) -> usize {
-    3 * depth + 1
+pub(crate) const fn stack_size(depth: usize) -> usize {
+    (W - 1) * depth + 1
 }
 
-/// Four children: their boxes as planes (lane k: child k) and what each holds.
+/// `W` children: their boxes as planes (`planes[plane * H + h]` lane k: child `4 h + k`)
+/// and what each holds.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
-struct Node4 {
+#[repr(C, align(64))]
+struct Node8 {
     /// min x, max x, min y, max y, min z, max z.
-    planes: [Vec4; 6],
+    planes: [Vec4; 6 * H],
     /// An inner child's node index, `LEAF | payload[0]` for a leaf, or [`EMPTY`].
-    child: [u32; 4],
+    child: [u32; W],
     /// A leaf's second payload word.
-    payload: [u32; 4],
+    payload: [u32; W],
 }
 
-const BLANK: Node4 = Node4 {
-    planes: [
-        Vec4::INFINITY,
-        Vec4::NEG_INFINITY,
-        Vec4::INFINITY,
-        Vec4::NEG_INFINITY,
-        Vec4::INFINITY,
-        Vec4::NEG_INFINITY,
-    ],
-    child: [EMPTY; 4],
-    payload: [0; 4],
+const BLANK: Node8 = {
+    let mut planes = [Vec4::INFINITY; 6 * H];
+    let mut i = 0;
+    while i < 6 * H {
+        if (i / H) % 2 == 1 {
+            planes[i] = Vec4::NEG_INFINITY;
+        }
+        i += 1;
+    }
+    Node8 { planes, child: [EMPTY; W], payload: [0; W] }
 };
 
 /// The tree; `nodes[0]` is the root (none for no boxes).
 #[derive(Clone, Debug, Default)]
-pub(crate) struct Bvh4 {
-    nodes: Vec<Node4>,
+pub(crate) struct Bvh8 {
+    nodes: Vec<Node8>,
     /// Node levels (the root alone: 1).
     depth: usize,
 }
 
-impl Bvh4 {
+impl Bvh8 {
     /// The tree over `boxes` (each finite with `min <= max`), with leaves of at most
     /// `per_leaf` (1 to [`LEAF_PRIMITIVES`]) boxes; `leaf(indices)` is called once per
     /// leaf with its boxes' indices and returns the two words the leaf keeps (the first
@@ -92,9 +100,10 @@ impl Bvh4 {
         while let Some((at, n2, level)) = todo.pop() {
             tree.depth = tree.depth.max(level);
             let first = b2.nodes[n2].first_index as usize;
-            let mut kids = [first, first + 1, 0, 0];
+            let mut kids = [0usize; W];
+            (kids[0], kids[1]) = (first, first + 1);
             let mut n = 2;
-            while n < 4 {
+            while n < W {
                 let open = (0..n)
                     .filter(|&i| b2.nodes[kids[i]].prim_count == 0)
                     .max_by(|&i, &j| b2.nodes[kids[i]].aabb.half_area().total_cmp(&b2.nodes[kids[j]].aabb.half_area()));
@@ -121,18 +130,19 @@ impl Bvh4 {
 
     /// `node` with lane `lane` holding binary node `k` (an inner one at node index `inner`).
     fn lane(
-        mut node: Node4,
+        mut node: Node8,
         lane: usize,
         b2: &Bvh2,
         k: usize,
         inner: u32,
         leaf: &mut impl FnMut(&[u32]) -> [u32; 2],
-    ) -> Node4 {
+    ) -> Node8 {
         let n = &b2.nodes[k];
         let (lo, hi) = (n.aabb.min, n.aabb.max);
-        for (axis, (l, h)) in [(lo.x, hi.x), (lo.y, hi.y), (lo.z, hi.z)].into_iter().enumerate() {
-            node.planes[2 * axis][lane] = l;
-            node.planes[2 * axis + 1][lane] = h;
+        let (h, l4) = (lane / 4, lane % 4);
+        for (axis, (l, hh)) in [(lo.x, hi.x), (lo.y, hi.y), (lo.z, hi.z)].into_iter().enumerate() {
+            node.planes[2 * axis * H + h][l4] = l;
+            node.planes[(2 * axis + 1) * H + h][l4] = hh;
         }
         if n.prim_count > 0 {
             let first = n.first_index as usize;
@@ -143,6 +153,17 @@ impl Bvh4 {
             node.child[lane] = inner;
         }
         node
+    }
+
+    /// A lane's box as (min, max).
+    #[cfg(test)]
+    fn lane_box(node: &Node8, lane: usize) -> (Vec3A, Vec3A) {
+        let p = &node.planes;
+        let (h, l) = (lane / 4, lane % 4);
+        (
+            Vec3A::new(p[h][l], p[2 * H + h][l], p[4 * H + h][l]),
+            Vec3A::new(p[H + h][l], p[3 * H + h][l], p[5 * H + h][l]),
+        )
     }
 
     /// Node levels (the root alone: 1; 0 when empty).
@@ -180,7 +201,12 @@ impl Bvh4 {
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
         let (ox, oy, oz) = (Vec4::splat(oi.x), Vec4::splat(oi.y), Vec4::splat(oi.z));
         // The near plane of each axis: the box's min for a positive direction, else its max.
-        let (nx, ny, nz) = (usize::from(inv.x < 0.0), 2 + usize::from(inv.y < 0.0), 4 + usize::from(inv.z < 0.0));
+        // Plane `2 axis` is the min, `2 axis + 1` the max; group `h` of a plane is at
+        // `plane * H + h`.
+        let near_plane = |axis: usize, negative: bool| (2 * axis + usize::from(negative)) * H;
+        let far_plane = |axis: usize, negative: bool| (2 * axis + usize::from(!negative)) * H;
+        let (nx, ny, nz) = (near_plane(0, inv.x < 0.0), near_plane(1, inv.y < 0.0), near_plane(2, inv.z < 0.0));
+        let (fx, fy, fz) = (far_plane(0, inv.x < 0.0), far_plane(1, inv.y < 0.0), far_plane(2, inv.z < 0.0));
         // The far distances are widened by a few ulps so that rounding never culls a box
         // the ray grazes.
         let widen = 1.0 + 4.0 * f32::EPSILON;
@@ -188,12 +214,19 @@ impl Bvh4 {
         loop {
             let node = &self.nodes[current as usize];
             let p = &node.planes;
-            let t0 = (p[nx] * ix - ox).max(p[ny] * iy - oy).max((p[nz] * iz - oz).max(Vec4::ZERO));
-            let t1 = (p[nx ^ 1] * ix - ox).min(p[ny ^ 1] * iy - oy).min((p[nz ^ 1] * iz - oz).min(Vec4::splat(t_max)));
-            let hit = t0.cmple(t1 * widen);
-            // Leaf lanes have the top bit of `child` set (so do empty ones, never hit).
-            let leaves = Vec4::from_array(node.child.map(f32::from_bits)).is_negative_bitmask();
-            let mut mask = hit.bitmask() & leaves;
+            let mut t0 = [Vec4::ZERO; H];
+            let (mut hits, mut leaves) = (0u32, 0u32);
+            for h in 0..H {
+                let a = (p[nx + h] * ix - ox).max(p[ny + h] * iy - oy).max((p[nz + h] * iz - oz).max(Vec4::ZERO));
+                let b =
+                    (p[fx + h] * ix - ox).min(p[fy + h] * iy - oy).min((p[fz + h] * iz - oz).min(Vec4::splat(t_max)));
+                hits |= a.cmple(b * widen).bitmask() << (4 * h);
+                // Leaf lanes have the top bit of `child` set (so do empty ones, never hit).
+                let c = Vec4::from_array(std::array::from_fn(|k| f32::from_bits(node.child[4 * h + k])));
+                leaves |= c.is_negative_bitmask() << (4 * h);
+                t0[h] = a;
+            }
+            let mut mask = hits & leaves;
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -207,8 +240,19 @@ impl Bvh4 {
             }
             // The inner children still before the nearest hit, nearest walked next and the
             // others pushed farthest first.
-            let mut mask = (hit & t0.cmple(Vec4::splat(t_max))).bitmask() & !leaves;
+            let mut before = 0u32;
+            for (h, t) in t0.iter().enumerate() {
+                before |= t.cmple(Vec4::splat(t_max)).bitmask() << (4 * h);
+            }
+            let mut mask = hits & before & !leaves;
             if mask != 0 {
+                // Entry distances read from one array (lanes read out of the `Vec4`s as
+                // needed: 3.75 / 2.39 M rays/s on the traversal benchmark, not 4.1 / 2.75).
+                let mut ts = [0.0f32; W];
+                for (h, t) in t0.iter().enumerate() {
+                    ts[4 * h..4 * h + 4].copy_from_slice(&t.to_array());
+                }
+                let entry = |lane: usize| ts[lane];
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
@@ -218,17 +262,21 @@ impl Bvh4 {
                 let second = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
-                    let (near, far) = if t0[first] <= t0[second] { (first, second) } else { (second, first) };
-                    stack[top].write((node.child[far], t0[far]));
+                    let (near, far) = if entry(first) <= entry(second) { (first, second) } else { (second, first) };
+                    stack[top].write((node.child[far], entry(far)));
                     top += 1;
                     current = node.child[near];
                     continue;
                 }
-                // Three or four: sorted by insertion, farthest first.
-                let mut inner = [(node.child[first], t0[first]), (0, 0.0), (0, 0.0), (0, 0.0)];
+                // Three or more: sorted by insertion, farthest first.
+                let mut inner = [(0u32, 0.0f32); W];
+                inner[0] = (node.child[first], entry(first));
                 let mut n = 1;
-                for lane in [second].into_iter().chain((0..4).filter(|&l| mask >> l & 1 == 1)) {
-                    let t = t0[lane];
+                let mut rest = mask | 1 << second;
+                while rest != 0 {
+                    let lane = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    let t = entry(lane);
                     let mut k = n;
                     while k > 0 && inner[k - 1].1 < t {
                         inner[k] = inner[k - 1];
@@ -282,13 +330,13 @@ mod tests {
     /// Every box lands in exactly one leaf, within the boxes of every node above it; leaves
     /// hold at most `per_leaf` boxes; the measured depth is the deepest leaf's level; no
     /// node is empty. (Every eleventh box is the same one: a few hundred copies make the
-    /// binary tree a chain, over 50 levels deep.)
+    /// binary tree a chain, over 30 eight-wide levels deep.)
     #[test]
     fn the_widened_tree_holds_every_box_once_inside_its_ancestors() {
         for (seed, n, per_leaf) in [(1, 1, 4), (2, 5, 1), (3, 300, 4), (4, 3000, 4), (5, 3000, 1)] {
             let input = boxes(seed, n);
             let mut leaves = Vec::new();
-            let tree = Bvh4::build(&input, per_leaf, |ix| {
+            let tree = Bvh8::build(&input, per_leaf, |ix| {
                 leaves.push(ix.to_vec());
                 [leaves.len() as u32 - 1, ix.len() as u32]
             });
@@ -299,18 +347,14 @@ mod tests {
             let inside = |lo: Vec3A, hi: Vec3A, b: &ObAabb| b.min.cmpge(lo).all() && b.max.cmple(hi).all();
             while let Some((at, lo, hi, level)) = todo.pop() {
                 let node = &tree.nodes[at];
-                let used = (0..4).filter(|&l| node.child[l] != EMPTY).count();
+                let used = (0..W).filter(|&l| node.child[l] != EMPTY).count();
                 assert!(used >= 1, "seed {seed}: an empty node");
-                for lane in 0..4 {
+                for lane in 0..W {
                     let c = node.child[lane];
                     if c == EMPTY {
                         continue;
                     }
-                    let p = &node.planes;
-                    let (clo, chi) = (
-                        Vec3A::new(p[0][lane], p[2][lane], p[4][lane]),
-                        Vec3A::new(p[1][lane], p[3][lane], p[5][lane]),
-                    );
+                    let (clo, chi) = Bvh8::lane_box(node, lane);
                     assert!(clo.cmpge(lo).all() && chi.cmple(hi).all(), "seed {seed}: a child outside its parent");
                     if c & LEAF != 0 {
                         deepest = deepest.max(level);
@@ -328,7 +372,7 @@ mod tests {
             }
             assert!(seen.iter().all(|&k| k == 1), "seed {seed}: a box missing or repeated");
             assert_eq!(tree.depth(), deepest, "seed {seed}");
-            assert!(n < 3000 || tree.depth() > 50, "seed {seed}: copies of one box make a deep tree");
+            assert!(n < 3000 || tree.depth() > 30, "seed {seed}: copies of one box make a deep tree");
         }
     }
 }
