@@ -321,7 +321,7 @@ fn traversal_section(quick: bool) -> String {
     let (levels, side) = if quick { (4, 64) } else { (8, 1024) };
     let s = multibounce_render::traversal::Setup::new(levels, side);
     let mut md = format!(
-        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (a four-wide tree of uncompressed SSE nodes, widened from obvhs's binary PLOC tree) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
+        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (an eight-wide tree of uncompressed SSE nodes, widened from obvhs's binary PLOC tree) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
         s.triangles.len(),
         s.build_seconds
     );
