@@ -296,7 +296,8 @@ pub trait Bsdf: Send + Sync {
             return None;
         }
         let s = self.sample_local(wi, u, mode, rng)?;
-        let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && self.accepts(wi, s.wo);
+        let wo_ok = if self.flags().contains(BsdfFlags::TRANSMISSION) { usable(s.wo) } else { upward(s.wo) };
+        let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && wo_ok;
         fine.then_some(s)
     }
 }
@@ -306,11 +307,12 @@ pub trait Bsdf: Send + Sync {
 pub const MIN_COS: f32 = 1e-6;
 
 /// Whether a direction is usable at all: finite, unit length (within 1e-3) and not within
-/// [`MIN_COS`] of the horizon.
+/// [`MIN_COS`] of the horizon. (The length test alone rejects every NaN or infinite
+/// component, whose squared length is NaN or infinite: no separate finiteness test.)
 #[must_use]
 #[inline]
 pub fn usable(w: Vec3) -> bool {
-    w.is_finite() && w.z.abs() > MIN_COS && (w.length_squared() - 1.0).abs() < 2e-3
+    w.z.abs() > MIN_COS && (w.length_squared() - 1.0).abs() < 2e-3
 }
 
 /// Whether a reflection argument is usable: [`usable`] and above the horizon. Every
@@ -408,5 +410,26 @@ pub(crate) fn reflect_normal(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Opti
 pub(crate) fn add_order(orders: &mut [Rgb], k: u32, c: Rgb) {
     if let Some(slot) = orders.get_mut(k as usize - 1) {
         *slot += c;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A NaN or infinite component anywhere, a huge finite one, a non-unit length or a
+    /// grazing `z` makes a direction unusable; unit directions off the horizon are usable.
+    #[test]
+    fn usable_rejects_every_non_finite_or_non_unit_direction() {
+        let unit = Vec3::new(0.6, 0.0, 0.8);
+        assert!(usable(unit) && usable(-unit) && upward(unit) && !upward(-unit));
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, 1e20] {
+            for k in 0..3 {
+                let mut w = unit.to_array();
+                w[k] = bad;
+                assert!(!usable(Vec3::from_array(w)), "{w:?}");
+            }
+        }
+        assert!(!usable(unit * 1.01) && !usable(Vec3::X) && !usable(Vec3::ZERO));
     }
 }
