@@ -225,10 +225,11 @@ fn clock_overhead() -> u64 {
     (0..64).map(|_| Instant::now().elapsed().as_nanos() as u64).min().unwrap_or(0)
 }
 
-/// The timing of one path's calls: one BSDF call in 64 and one ray query in 64 are timed
-/// (scaled by 64, less `clock`, the clock's own cost); the counters start at the pixel's
+/// The timing of one path's calls: one BSDF call in 256 and one ray query in 256 are timed
+/// (scaled by 256, less `clock`, the clock's own cost); the counters start at the pixel's
 /// index, so that across pixels the timed calls fall on every kind of call. Two clock reads
-/// per timed call cost 1.4 % of a render when one call in 16 was timed.
+/// per timed call cost 1.4 % of a render when one call in 16 was timed, and one in 64 still
+/// 0.8 % (`benches/speed/spheres.pbrt`).
 struct Clocks {
     bsdf: u32,
     rays: u32,
@@ -251,10 +252,10 @@ impl Clocks {
     #[inline]
     fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
         *counter += 1;
-        if counter.is_multiple_of(64) {
+        if counter.is_multiple_of(256) {
             let t = Instant::now();
             let r = f();
-            *nanos += 64 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
+            *nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
             r
         } else {
             f()
