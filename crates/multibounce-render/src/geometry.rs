@@ -278,10 +278,12 @@ pub struct Bvh {
     small: bool,
 }
 
-/// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing: 7 KB).
-/// Real scenes stay far below it; copies of one primitive make a chain about a seventh as
-/// many levels deep as there are copies (1000 copies: 145 levels).
-const FIXED_DEPTH: usize = 128;
+/// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing as long
+/// as the frame stays below a page: 2.7 KB; 128 levels, 7 KB, made every query probe the
+/// stack page, 2 % of `benches/speed/spheres.pbrt`). Real scenes stay far below it (the
+/// traversal benchmark's 1.3 M triangles: 8 levels); copies of one primitive make a chain
+/// about a seventh as many levels deep as there are copies (1000 copies: 145 levels).
+const FIXED_DEPTH: usize = 48;
 
 /// Hierarchies of at most this many primitives (one node) are searched by testing each,
 /// four at a time: on `benches/speed/spheres.pbrt` (7 primitives) one at a time was 1.10x
