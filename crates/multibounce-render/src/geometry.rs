@@ -261,7 +261,7 @@ impl Packed {
 /// primitives) tested four at a time (`wide.rs`).
 ///
 /// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
-/// fixed array for trees of at most 128 levels and is sized to the tree on the heap for
+/// fixed array for trees of at most 48 levels and is sized to the tree on the heap for
 /// deeper ones (hundreds of copies of one primitive make such a chain). At most 8
 /// primitives skip the tree and are all tested four at a time.
 #[derive(Clone, Debug)]
@@ -406,7 +406,7 @@ impl Bvh {
             let mut stack = vec![MaybeUninit::uninit(); stack_size(self.tree.depth())];
             return self.tree.walk(&mut stack, o, d, t_max, any, leaf);
         }
-        let mut stack = [MaybeUninit::uninit(); crate::bvh8::stack_size(FIXED_DEPTH)];
+        let mut stack = [MaybeUninit::uninit(); stack_size(FIXED_DEPTH)];
         self.tree.walk(&mut stack, o, d, t_max, any, leaf)
     }
 }
