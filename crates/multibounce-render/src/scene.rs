@@ -43,10 +43,10 @@ impl Camera {
     /// The primary ray through film position `(x, y)` in pixels (y down).
     #[must_use]
     pub fn ray(&self, width: u32, height: u32, x: f32, y: f32) -> Ray {
-        let scale = self.tan_half;
-        let short = width.min(height) as f32;
-        let sx = (2.0 * x - width as f32) / short * scale;
-        let sy = (height as f32 - 2.0 * y) / short * scale;
+        // One division, off the ray's dependency chain (it needs only the image size).
+        let k = self.tan_half / width.min(height) as f32;
+        let sx = (2.0 * x - width as f32) * k;
+        let sy = (height as f32 - 2.0 * y) * k;
         // The image of the camera's origin: the matrix's translation.
         let o = self.world_from_camera.w_axis.truncate();
         let d = self.world_from_camera.transform_vector3(Vec3::new(sx, sy, 1.0)).normalize();
