@@ -333,6 +333,61 @@ fn traversal_section(quick: bool) -> String {
     md
 }
 
+/// The Mitsuba 3 anchor of issue 16's speed goal, measured on the development machine
+/// (Mitsuba is not run here).
+const MITSUBA_ANCHOR: &str = "Mitsuba 3.9.1's `llvm_ad_rgb` variant (one Dr.Jit thread, `benches/speed/mitsuba_spheres.py`, the same scene) measured 2.53-2.61 M camera samples per CPU second on the development machine (2026-12-14, stop 25), against 2.62-2.63 M for `single` here back to back in the same session (1.02x in the means, every run here above every Mitsuba run; the stop-24 binary: 2.36-2.40 M, 0.91x; `cui2023` 1.73 M, at stop 24 1.59-1.62 M).";
+
+/// Camera samples per second of one thread on the issue-16 scene (`benches/speed/
+/// spheres.pbrt`, when the report runs from the repository root) and two built-in scenes,
+/// `single` and `cui2023`, the cases interleaved over the rounds.
+fn render_speed_section(quick: bool) -> Result<String, String> {
+    #[derive(clap::Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        a: crate::render::RenderArgs,
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| e.to_string())?;
+    let file = "benches/speed/spheres.pbrt";
+    let mut cases: Vec<(String, String, multibounce_render::Scene)> = Vec::new();
+    for kind in [multibounce::ModelKind::Single, multibounce::ModelKind::Cui2023] {
+        if Path::new(file).is_file() {
+            let w = <Wrap as clap::Parser>::try_parse_from(["render", "--scene", file]).map_err(|e| e.to_string())?;
+            let mut scene = crate::render::load_scene(&w.a, Some(kind), true)?;
+            if quick {
+                (scene.width, scene.height, scene.spp) = (64, 48, 1);
+            }
+            let label =
+                format!("`{file}` ({}x{}, {} spp, depth {})", scene.width, scene.height, scene.spp, scene.max_depth);
+            cases.push((label, kind.to_string(), scene));
+        }
+        for name in ["spheres", "paper"] {
+            let c = ModelChoice { model: kind, ..ModelChoice::default() };
+            let mut scene = builtin::scene(name, &c, None)?;
+            (scene.width, scene.height, scene.spp) = if quick { (32, 24, 1) } else { (200, 150, 16) };
+            let label = format!("`{name}` (built in, {}x{}, {} spp)", scene.width, scene.height, scene.spp);
+            cases.push((label, kind.to_string(), scene));
+        }
+    }
+    let rounds = if quick { 1 } else { 3 };
+    let mut rates = vec![Vec::new(); cases.len()];
+    for _ in 0..rounds {
+        for (k, (_, _, scene)) in cases.iter().enumerate() {
+            let settings = RenderSettings { spp: scene.spp, time: None, seed: 1, max_depth: scene.max_depth };
+            let (_, stats) = pool.install(|| render(scene, &settings, &|_| {}, &AtomicBool::new(false)));
+            rates[k].push(stats.samples_per_second / stats.threads.max(1) as f64 / 1e6);
+        }
+    }
+    let mut md = format!(
+        "\n## Renderer speed (one thread)\n\nCamera samples per second of `multibounce render --threads 1`, rounds: {rounds}, the cases interleaved (range over the rounds).\n\n| scene | model | M samples/s |\n|---|---|---|\n"
+    );
+    for ((label, model, _), r) in cases.iter().zip(&rates) {
+        let (lo, hi) = r.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        let _ = writeln!(md, "| {label} | {model} | {lo:.2}-{hi:.2} |");
+    }
+    let _ = writeln!(md, "\nThe anchor (not run here): {MITSUBA_ANCHOR} Goal (issue 16): at least 1x.");
+    Ok(md)
+}
+
 /// One row of the position-free dielectric panel: roughness, case, walk and
 /// position-free measures (same direction pair, interleaved).
 type DielectricRow = (f32, &'static str, efficiency::Measure, efficiency::Measure);
@@ -688,9 +743,11 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
     }
     md.push_str("\nGoal: `single` eval at most 40 ns, `cui2023` eval at most 2.5x `single`'s, a Beckmann eval within 1.5x of the same GGX eval.\n");
 
-    // 7. Traversal.
+    // 7. Traversal and renderer speed.
     eprintln!("report: traversal");
     md.push_str(&traversal_section(a.quick));
+    eprintln!("report: renderer speed");
+    md.push_str(&render_speed_section(a.quick)?);
     let _ = writeln!(md, "\nThis page took {:.0} s to generate.", started.elapsed().as_secs_f64());
     let path = a.out.join("RESULTS.md");
     crate::atomic_write(&path, md.as_bytes())?;
