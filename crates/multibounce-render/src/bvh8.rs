@@ -10,10 +10,11 @@
 //!
 //! It replaced the traversal of obvhs's compressed 8-wide tree (CWBVH) in issue 16: on the
 //! traversal benchmark (1.3 M triangles, one thread) 2.30 -> 3.79 M primary and 1.60 ->
-//! 2.30 M secondary rays per second with four children per node (stop 24), and 4.1 / 2.75
-//! with eight (stop 25: a third fewer node levels, and the walk is bound by waiting for
-//! nodes, not by the slab tests; the steps are in `benches/speed/README.md`). The width
-//! is [`H`] groups of four lanes; `H = 1` (four wide) measured 3.69 / 2.34 in the same run.
+//! 2.30 M secondary rays per second with four children per node (stop 24), and 4.11 / 2.75
+//! with eight (stop 25; 4.15 / 2.76 in the fat-LTO release build: a third fewer node
+//! levels, and the walk waits on node loads more than on the slab tests; the steps are in
+//! `benches/speed/README.md`). The width is [`H`] groups of four lanes; `H = 1` (four
+//! wide) measured 3.69 / 2.34 in the same run as 4.11 / 2.75.
 
 use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb as ObAabb;
