@@ -237,7 +237,8 @@ pub trait Bsdf: Send + Sync {
 
     /// Whether `(wi, wo)` is a pair this BSDF is defined for (see the trait's docs).
     fn accepts(&self, wi: Vec3, wo: Vec3) -> bool {
-        if self.flags().contains(BsdfFlags::TRANSMISSION) { usable(wi) && usable(wo) } else { upward(wi) && upward(wo) }
+        let transmits = self.flags().contains(BsdfFlags::TRANSMISSION);
+        allowed(transmits, wi) && allowed(transmits, wo)
     }
 
     /// `f(wi, wo)` for radiance transport.
@@ -291,13 +292,12 @@ pub trait Bsdf: Send + Sync {
     /// Samples `wo` for either transport mode.
     fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         debug_assert!(u.is_valid(), "sample values must lie in [0, 1): {u:?}");
-        let ok = if self.flags().contains(BsdfFlags::TRANSMISSION) { usable(wi) } else { upward(wi) };
-        if !ok || !u.is_valid() {
+        let transmits = self.flags().contains(BsdfFlags::TRANSMISSION);
+        if !allowed(transmits, wi) || !u.is_valid() {
             return None;
         }
         let s = self.sample_local(wi, u, mode, rng)?;
-        let wo_ok = if self.flags().contains(BsdfFlags::TRANSMISSION) { usable(s.wo) } else { upward(s.wo) };
-        let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && wo_ok;
+        let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && allowed(transmits, s.wo);
         fine.then_some(s)
     }
 }
@@ -322,6 +322,13 @@ pub fn usable(w: Vec3) -> bool {
 #[inline]
 pub fn upward(w: Vec3) -> bool {
     w.z > MIN_COS && usable(w)
+}
+
+/// Whether `w` is a usable argument of a BSDF that transmits ([`usable`]) or only
+/// reflects ([`upward`]).
+#[inline]
+fn allowed(transmits: bool, w: Vec3) -> bool {
+    if transmits { usable(w) } else { upward(w) }
 }
 
 /// What the provided methods return for a value: `f` where it is finite and `>= 0`, else 0.

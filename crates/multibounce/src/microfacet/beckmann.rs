@@ -60,7 +60,8 @@ fn erfcx(x: f64) -> f64 {
     let k = (((y + 1.0) * 4.0) as usize).min(7);
     let t = 8.0 * (y - (-0.875 + 0.25 * k as f64));
     let c = &ERFCX[k];
-    let (t2, t4) = (t * t, t * t * t * t);
+    let t2 = t * t;
+    let t4 = t2 * t2;
     let p = (c[0] + c[1] * t)
         + t2 * (c[2] + c[3] * t)
         + t4 * ((c[4] + c[5] * t) + t2 * (c[6] + c[7] * t))
