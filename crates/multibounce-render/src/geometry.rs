@@ -280,7 +280,7 @@ pub struct Bvh {
 
 /// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing as long
 /// as the frame stays below a page: 2.7 KB; 128 levels, 7 KB, made every query probe the
-/// stack page, 2 % of `benches/speed/spheres.pbrt`). Real scenes stay far below it (the
+/// stack page: 1.1 % of `benches/speed/spheres.pbrt`). Real scenes stay far below it (the
 /// traversal benchmark's 1.3 M triangles: 8 levels); copies of one primitive make a chain
 /// about a seventh as many levels deep as there are copies (1000 copies: 145 levels).
 const FIXED_DEPTH: usize = 48;
