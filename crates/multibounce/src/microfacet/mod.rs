@@ -216,26 +216,6 @@ impl Microfacet {
     }
 }
 
-/// Stretches a view by the roughness (the alpha = 1 configuration), in f64.
-#[inline]
-fn stretch(w: Vec3, ax: f32, ay: f32) -> [f64; 3] {
-    let v = [(ax * w.x) as f64, (ay * w.y) as f64, w.z as f64];
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / n, v[1] / n, v[2] / n]
-}
-
-/// Maps a normal of the stretched (alpha = 1) configuration back: `normalize(ax hx, ay hy, hz)`.
-#[inline]
-fn unstretch_normal(h: [f64; 3], ax: f32, ay: f32) -> Vec3 {
-    let m = [h[0] * ax as f64, h[1] * ay as f64, h[2].max(0.0)];
-    let n = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-    if !(n > 0.0) || !n.is_finite() {
-        return Vec3::Z;
-    }
-    let m = Vec3::new((m[0] / n) as f32, (m[1] / n) as f32, (m[2] / n) as f32);
-    if m.z > 0.0 { m } else { Vec3::new(m.x, m.y, f32::MIN_POSITIVE).normalize() }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
