@@ -184,6 +184,7 @@ impl SlopeCdf {
 /// `1e-6 (1 + |x|)`, about ten f32 ulps (the point after it is as good as f32 resolves),
 /// or once the bracket is that narrow (where f32 cannot resolve the CDF's slope, such as
 /// the top of the support, where the density vanishes).
+const STEP: f32 = 1e-5;
 fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool) -> f32 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
@@ -195,9 +196,10 @@ fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), 
             lo = x;
         }
         let den = 2.0 * g1 * g1 - g * g2;
-        let step = if den > 0.0 && den.is_finite() { 2.0 * g * g1 / den } else { g / g1 };
+        let newton = g / g1;
+        let step = if den > 0.0 && den.is_finite() { 2.0 * g * g1 / den } else { newton };
         let tol = 1e-6 * (1.0 + x.abs());
-        if step.abs() <= tol {
+        if step.abs().max(newton.abs()) <= STEP * (1.0 + x.abs()) {
             return (x - step).clamp(lo, hi);
         }
         let next = x - step;
@@ -232,20 +234,24 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     let x = if !(u1 > 0.0) {
         lo
     } else {
-        // Starting guess: the Gaussian quantile (exact at normal incidence); where the
-        // linear factor dominates (grazing views from above), that of -x exp(-x^2) on x < 0;
+        // Starting guess: the Gaussian quantile shifted by -tan(t) / 2 (the density is
+        // exp(-x^2) (1 - x tan t) ~ exp(-(x + tan(t) / 2)^2) for small tan t; exact at normal
+        // incidence); where the linear factor dominates (grazing views from above), the
+        // quantile of -x exp(-x^2) on x < 0;
         // for views from below, where the slopes of the tail below cot t have density
         // about s exp(-2 |cot t| s - s^2) in s = cot t - x, that of s exp(-s^2) or, for
         // |cot t| >= 1, of the Gamma density s exp(-2 |cot t| s), whose upper quantile z / (2
         // |cot t|) solves (1 + z) exp(-z) = u, z ~ L + ln(1 + L), L = -ln u. Halley's steps
         // correct each.
+        let l = -u1.ln();
         let x0 = if cos_t >= sin_t {
             gaussian_quantile(u1) - 0.5 * sin_t / cos_t
+        } else if cot_t <= -1.0 {
+            cot_t + (l + l.ln_1p()) / (2.0 * cot_t)
         } else {
-            let l = -u1.ln();
-            if cot_t <= -1.0 { cot_t + (l + l.ln_1p()) / (2.0 * cot_t) } else { hi.min(0.0) - l.sqrt() }
+            hi.min(0.0) - l.sqrt()
         };
-        let target = if log_space { u1.ln() + cdf.ln_c(hi) } else { u1 * cdf.upper(hi, (-hi * hi).exp()) };
+        let target = if log_space { -l + cdf.ln_c(hi) } else { u1 * cdf.upper(hi, (-hi * hi).exp()) };
         if !target.is_finite() {
             return Vec3::Z; // nothing visible in f32: sigma(w), hence the walk's weight, is zero
         }
