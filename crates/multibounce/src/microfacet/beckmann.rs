@@ -243,8 +243,9 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
         // |cot t| >= 1, of the Gamma density s exp(-2 |cot t| s), whose upper quantile z / (2
         // |cot t|) solves (1 + z) exp(-z) = u, z ~ L + ln(1 + L), L = -ln u. Halley's steps
         // correct each.
-        let l = -u1.ln();
-        let x0 = if cos_t >= sin_t {
+        let from_gaussian = cos_t >= sin_t;
+        let l = if from_gaussian && !log_space { 0.0 } else { -u1.ln() };
+        let x0 = if from_gaussian {
             gaussian_quantile(u1) - 0.5 * sin_t / cos_t
         } else if cot_t <= -1.0 {
             cot_t + (l + l.ln_1p()) / (2.0 * cot_t)
