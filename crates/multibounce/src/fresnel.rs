@@ -165,19 +165,25 @@ fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
     conductor_parts(c, c * c, (1.0 - c) * (1.0 + c), eta, k)
 }
 
-/// [`conductor`] from `c`, `c2 = c^2` and `s2 = 1 - c^2`.
+/// [`conductor`] from `c`, `c2 = c^2` and `s2 = 1 - c^2`. Written for a short dependency
+/// chain from `c2` (every vertex term waits on it): `re = (eta^2 - k^2 - 1) + c^2` (the
+/// bracket does not depend on the angle), and the square roots of `(t -+ re) / 2` taken as
+/// `sqrt(t -+ re) / sqrt 2` with the `1 / sqrt 2` folded into the factors beside them.
 #[inline]
 fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
     let (eta, k) = (Vec3A::from(eta), Vec3A::from(k));
-    let re = eta * eta - k * k - Vec3A::splat(s2);
+    let re = (eta * eta - k * k - Vec3A::ONE) + Vec3A::splat(c2);
     let im = 2.0 * eta * k;
     let t = sqrt3(re * re + im * im);
-    let a_plus = sqrt3((0.5 * (t + re)).max(Vec3A::ZERO));
-    let b_minus = sqrt3((0.5 * (t - re)).max(Vec3A::ZERO));
-    // 2 a c as a fraction n / q: 2 c a_plus / 1 where re >= 0, c im / b_minus where re < 0
-    // (a = im / (2 b) there; b > 0 whenever re < 0), so that no division waits for a.
+    // sqrt 2 a = sqrt(t + re) and sqrt 2 b = sqrt(t - re) (t >= |re| up to rounding).
+    let a_plus = sqrt3((t + re).max(Vec3A::ZERO));
+    let b_minus = sqrt3((t - re).max(Vec3A::ZERO));
+    // 2 a c as a fraction n / q: sqrt 2 c a_plus / 1 where re >= 0, sqrt 2 c im / b_minus
+    // where re < 0 (a = im / (2 b) there; b > 0 whenever re < 0), so that no division
+    // waits for a.
     let plus = re.cmpge(Vec3A::ZERO);
-    let n = Vec3A::select(plus, 2.0 * c * a_plus, c * im);
+    let sqrt2_c = std::f32::consts::SQRT_2 * c;
+    let n = Vec3A::select(plus, sqrt2_c * a_plus, sqrt2_c * im);
     let q = Vec3A::select(plus, Vec3A::ONE, b_minus);
     // rs = A / B with A, B = P -+ 2 a c, P = t + c^2; rp = rs C / E with C, E = R -+ 2 a c s^2,
     // R = t c^2 + s^4; so (rs + rp) / 2 = A R / (B E), and with every factor times q:
@@ -186,7 +192,23 @@ fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
     let rq = rr * q;
     let r = (pq - n) * rq / ((pq + n) * (rq + n * s2));
     // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
-    Rgb::from(Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE))
+    Rgb::from(clamp_unit_nan_one(r))
+}
+
+/// `clamp(r, 0, 1)` lane-wise with NaN lanes set to 1: on x86-64 two instructions, since
+/// `minps(r, 1)` returns its second operand where `r` is NaN.
+#[inline]
+fn clamp_unit_nan_one(r: Vec3A) -> Vec3A {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_max_ps, _mm_min_ps};
+        // SAFETY: SSE is part of the x86-64 baseline, so the instructions always exist.
+        Vec3A::from(unsafe { _mm_max_ps(_mm_min_ps(r.into(), Vec3A::ONE.into()), Vec3A::ZERO.into()) })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        Vec3A::select(r.is_nan_mask(), Vec3A::ONE, r).clamp(Vec3A::ZERO, Vec3A::ONE)
+    }
 }
 
 /// Lane-wise square root: one SSE instruction on x86-64 (glam's `Vec3A::sqrt` takes three
