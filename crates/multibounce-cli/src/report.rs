@@ -424,7 +424,9 @@ fn dielectric_efficiency(alphas: &[f32], n: u64, seed: u64) -> Result<Vec<Dielec
 }
 
 /// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
-/// direction pairs, in one run, for `distribution`.
+/// direction pairs, in one run, for `distribution`: the fastest of [`COST_ROUNDS`] rounds,
+/// the models interleaved in each (the machine's speed drifts by up to 1.5x between
+/// minutes; the fastest round is the one least disturbed).
 fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
     let mf = Microfacet::isotropic(distribution, 0.5).map_err(|e| e.to_string())?;
     let params = Params::new(mf, Fresnel::preset("Au").map_err(|e| e.to_string())?);
@@ -435,31 +437,36 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
             (d(), d())
         })
         .collect();
-    let mut out = Vec::new();
     let list: Vec<Variant> = variants::DETERMINISTIC[..1]
         .iter()
         .chain(&variants::STOCHASTIC)
         .chain(&variants::DETERMINISTIC[1..])
         .copied()
         .collect();
-    for v in list {
-        let m: Box<dyn Bsdf> = v.build(params)?;
-        let mut rng = stream(seed, 4);
-        let t = Instant::now();
-        for i in 0..timed as usize {
-            let (a, b) = pairs[i % pairs.len()];
-            black_box(m.eval(black_box(a), black_box(b), &mut rng));
+    let models: Vec<Box<dyn Bsdf>> = list.iter().map(|v| v.build(params)).collect::<Result<_, _>>()?;
+    let mut best = vec![(f64::INFINITY, f64::INFINITY); list.len()];
+    for _ in 0..COST_ROUNDS {
+        for (m, best) in models.iter().zip(&mut best) {
+            let mut rng = stream(seed, 4);
+            let t = Instant::now();
+            for i in 0..timed as usize {
+                let (a, b) = pairs[i % pairs.len()];
+                black_box(m.eval(black_box(a), black_box(b), &mut rng));
+            }
+            let eval = t.elapsed().as_secs_f64() / timed as f64;
+            let t = Instant::now();
+            for i in 0..timed as usize {
+                black_box(m.sample_stream(black_box(pairs[i % pairs.len()].0), &mut rng));
+            }
+            let sample = t.elapsed().as_secs_f64() / timed as f64;
+            *best = (best.0.min(eval), best.1.min(sample));
         }
-        let eval = t.elapsed().as_secs_f64() / timed as f64;
-        let t = Instant::now();
-        for i in 0..timed as usize {
-            black_box(m.sample_stream(black_box(pairs[i % pairs.len()].0), &mut rng));
-        }
-        let sample = t.elapsed().as_secs_f64() / timed as f64;
-        out.push((v.label.to_string(), eval, sample));
     }
-    Ok(out)
+    Ok(list.iter().zip(best).map(|(v, (e, s))| (v.label.to_string(), e, s)).collect())
 }
+
+/// Rounds of the cost table; each model's fastest is reported.
+const COST_ROUNDS: usize = 3;
 
 /// The render variants: the baseline first.
 fn render_variants() -> Result<Vec<RenderVariant>, String> {
@@ -722,7 +729,7 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
     let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
     let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;
     let single = ggx.first().map_or(1.0, |s| s.1);
-    md.push_str("## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval. `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n");
+    md.push_str("## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of three rounds, the models interleaved in each (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n");
     for ((label, e, s), (_, be, bs)) in ggx.iter().zip(&beckmann) {
         if ![e, s, be, bs].iter().all(|x| x.is_finite()) {
             return Err(format!("{label}: cost is not finite"));
