@@ -24,7 +24,7 @@ pub(super) fn d_half(h: Vec3, hh: f32, ax: f32, ay: f32) -> f32 {
     e / (std::f32::consts::PI * ax * ay * mz2 * mz2)
 }
 
-/// Unsigned Lambda with `a = z / sqrt(r2)`: `exp(-a^2) / (a sqrt pi) - erfc(a)) / 2`,
+/// Unsigned Lambda with `a = z / sqrt(r2)`: `(exp(-a^2) / (a sqrt pi) - erfc(a)) / 2`,
 /// computed as `exp(-a^2) g(a) / a` with `g(a) = (1 / sqrt pi - a erfcx(a)) / 2` fitted
 /// directly ([`tails`]), so that nothing cancels for large `a` (where the two terms of the
 /// textbook formula agree to `1 - 1 / (2 a^2)`), in f32: one exponential, one square root,
@@ -238,17 +238,23 @@ impl SlopeCdf {
     }
 }
 
+/// The stopping step of [`invert_slope_cdf`], relative to `1 + |x|`: the error after a
+/// Halley step of this size is of the order of its cube. Newton's step `g / g'` must be as
+/// small: next to the density's zero (the top of the support) Halley's step is small far
+/// from the root, because `g g''` dominates its denominator.
+const STEP: f32 = 1e-5;
+
 /// Inverts the slope CDF on `[lo, hi]`: `C(x) = target` (`ln C(x) = ln_target` with
 /// `log_space`) by Halley steps from `x0`, kept inside a shrinking bracket (a step that
 /// would leave it bisects instead). The logarithm makes the Gaussian-like tails (views from
 /// below the horizon, whose visible slopes all lie in the CDF's far tail, and small
 /// targets) nearly quadratic, where a step on `C` itself crawls; elsewhere the steps are on
 /// `C - target`, which needs no logarithm. Halley's step `2 g g' / (2 g'^2 - g g'')`
-/// converges cubically: about three evaluations are typical. Stops once a step is below
-/// `1e-6 (1 + |x|)`, about ten f32 ulps (the point after it is as good as f32 resolves),
-/// or once the bracket is that narrow (where f32 cannot resolve the CDF's slope, such as
-/// the top of the support, where the density vanishes).
-const STEP: f32 = 1e-5;
+/// converges cubically: about three evaluations are typical. Stops once Halley's and
+/// Newton's steps are both below [`STEP`] `(1 + |x|)`, or once the bracket is narrower than
+/// `1e-6 (1 + |x|)`, about ten f32 ulps (where f32 cannot resolve the CDF's slope, such
+/// as the top of the support, where the density vanishes). The result solves the equation
+/// to about 1e-6 in CDF space (tested), far below what any estimate here resolves.
 fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool) -> f32 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
@@ -287,7 +293,7 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     let (cos_p, sin_p) = if rho > 0.0 { (v.x / rho, v.y / rho) } else { (1.0, 0.0) };
     let cot_t = if rho > 0.0 { v.z / rho } else { f32::INFINITY.copysign(v.z) };
     if !(cot_t > -1e15) || !n.is_finite() {
-        return Vec3::Z; // straight down (nothing is visible) or a non-finite view
+        return Vec3::Z; // straight down (nothing is visible; also where cot^2 t would overflow) or a non-finite view
     }
     let cdf = SlopeCdf { cos_t, sin_t, cot_t };
 
