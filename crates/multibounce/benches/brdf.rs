@@ -1,5 +1,7 @@
-//! Cost of eval and sample of every model at alpha 0.1, 0.5 and 1.0 (GGX, gold, K = 10).
-//! Compare ratios within one run: `cargo bench -p multibounce`.
+//! Cost of eval and sample of every model at alpha 0.1, 0.5 and 1.0 (GGX, gold, K = 10),
+//! and of the microsurface primitives the walks repeat (visible-normal sampling for views
+//! from above and below, Lambda) for GGX and Beckmann at alpha 0.5. Compare ratios within
+//! one run: `cargo bench -p multibounce`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
@@ -53,9 +55,39 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// Visible-normal sampling (views from above: the first reflection; from below: every later
+/// vertex of a walk) and Lambda, GGX against Beckmann.
+fn microfacet(c: &mut Criterion) {
+    let dirs = directions();
+    let mut group = c.benchmark_group("microfacet_alpha_0.5");
+    for distribution in [Distribution::Ggx, Distribution::Beckmann] {
+        let mf = Microfacet::isotropic(distribution, 0.5).unwrap();
+        let name = distribution.name();
+        let mut rng = stream(2, 0);
+        let mut i = 0usize;
+        for (view, sign) in [("above", 1.0f32), ("below", -1.0)] {
+            group.bench_function(format!("sample_visible_{view}/{name}"), |b| {
+                b.iter(|| {
+                    let (w, _) = dirs[i % dirs.len()];
+                    i += 1;
+                    black_box(mf.sample_visible(black_box(w * sign), uniform(&mut rng), uniform(&mut rng)))
+                })
+            });
+        }
+        group.bench_function(format!("lambda/{name}"), |b| {
+            b.iter(|| {
+                let (w, _) = dirs[i % dirs.len()];
+                i += 1;
+                black_box(mf.lambda(black_box(w)))
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = bench
+    targets = bench, microfacet
 }
 criterion_main!(benches);
