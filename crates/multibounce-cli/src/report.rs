@@ -729,7 +729,10 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
     let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
     let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;
     let single = ggx.first().map_or(1.0, |s| s.1);
-    md.push_str("## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of three rounds, the models interleaved in each (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n");
+    let _ = write!(
+        md,
+        "## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of {COST_ROUNDS} rounds, the models interleaved in each (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n"
+    );
     for ((label, e, s), (_, be, bs)) in ggx.iter().zip(&beckmann) {
         if ![e, s, be, bs].iter().all(|x| x.is_finite()) {
             return Err(format!("{label}: cost is not finite"));

@@ -242,7 +242,6 @@ pub trait Bsdf: Send + Sync {
     }
 
     /// `f(wi, wo)` for radiance transport.
-    #[inline(always)]
     fn eval(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> Rgb {
         self.eval_with(wi, wo, TransportMode::Radiance, rng, &mut [])
     }
@@ -253,7 +252,6 @@ pub trait Bsdf: Send + Sync {
     }
 
     /// `f(wi, wo)` (or its adjoint for importance transport), split into `orders`.
-    #[inline(always)]
     fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         if !self.accepts(wi, wo) {
             return Rgb::ZERO;

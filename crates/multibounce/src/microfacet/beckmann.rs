@@ -287,8 +287,8 @@ fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), 
 pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec3 {
     // The stretched view; its azimuth and cot t from the unnormalised vector.
     let v = Vec3::new(ax * w.x, ay * w.y, w.z);
-    let rho = (v.x * v.x + v.y * v.y).sqrt();
-    let n = (rho * rho + v.z * v.z).sqrt();
+    let r2 = v.x * v.x + v.y * v.y;
+    let (rho, n) = (r2.sqrt(), (r2 + v.z * v.z).sqrt());
     let (cos_t, sin_t) = (v.z / n, rho / n);
     let (cos_p, sin_p) = if rho > 0.0 { (v.x / rho, v.y / rho) } else { (1.0, 0.0) };
     let cot_t = if rho > 0.0 { v.z / rho } else { f32::INFINITY.copysign(v.z) };
@@ -296,37 +296,8 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
         return Vec3::Z; // straight down (nothing is visible; also where cot^2 t would overflow) or a non-finite view
     }
     let cdf = SlopeCdf { cos_t, sin_t, cot_t };
-
-    // Slope x along the view's azimuth: density exp(-x^2) (cos t - x sin t) on x < cot t.
-    let hi = cot_t.min(10.0);
-    let lo = hi.min(0.0) - 10.0;
-    let log_space = cos_t <= 0.0 || u1 < 0.05;
-    let x = if !(u1 > 0.0) {
-        lo
-    } else {
-        // Starting guess: the Gaussian quantile shifted by -tan(t) / 2 (the density is
-        // exp(-x^2) (1 - x tan t) ~ exp(-(x + tan(t) / 2)^2) for small tan t; exact at normal
-        // incidence); where the linear factor dominates (grazing views from above), the
-        // quantile of -x exp(-x^2) on x < 0;
-        // for views from below, where the slopes of the tail below cot t have density
-        // about s exp(-2 |cot t| s - s^2) in s = cot t - x, that of s exp(-s^2) or, for
-        // |cot t| >= 1, of the Gamma density s exp(-2 |cot t| s), whose upper quantile z / (2
-        // |cot t|) solves (1 + z) exp(-z) = u, z ~ L + ln(1 + L), L = -ln u. Halley's steps
-        // correct each.
-        let from_gaussian = cos_t >= sin_t;
-        let l = if from_gaussian && !log_space { 0.0 } else { -u1.ln() };
-        let x0 = if from_gaussian {
-            gaussian_quantile(u1) - 0.5 * sin_t / cos_t
-        } else if cot_t <= -1.0 {
-            cot_t + (l + l.ln_1p()) / (2.0 * cot_t)
-        } else {
-            hi.min(0.0) - l.sqrt()
-        };
-        let target = if log_space { -l + cdf.ln_c(hi) } else { u1 * cdf.upper(hi, (-hi * hi).exp()) };
-        if !target.is_finite() {
-            return Vec3::Z; // nothing visible in f32: sigma(w), hence the walk's weight, is zero
-        }
-        invert_slope_cdf(&cdf, target, x0, (lo, hi), log_space)
+    let Some(x) = slope_along(&cdf, u1) else {
+        return Vec3::Z; // nothing visible in f32: sigma(w), hence the walk's weight, is zero
     };
     // Slope y across the azimuth: a Gaussian with density exp(-y^2) / sqrt(pi).
     let y = gaussian_quantile(u2);
@@ -341,11 +312,43 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     m * n2.sqrt().recip()
 }
 
+/// The slope along the view's azimuth for the uniform `u1`: density `exp(-x^2) (cos t -
+/// x sin t)` on `x < cot t`, by [`invert_slope_cdf`] from a starting guess; `None` where
+/// nothing is visible in f32.
+fn slope_along(cdf: &SlopeCdf, u1: f32) -> Option<f32> {
+    let SlopeCdf { cos_t, sin_t, cot_t } = *cdf;
+    let hi = cot_t.min(10.0);
+    let lo = hi.min(0.0) - 10.0;
+    if !(u1 > 0.0) {
+        return Some(lo);
+    }
+    let log_space = cos_t <= 0.0 || u1 < 0.05;
+    // Starting guess: the Gaussian quantile shifted by -tan(t) / 2 (the density is
+    // exp(-x^2) (1 - x tan t) ~ exp(-(x + tan(t) / 2)^2) for small tan t; exact at normal
+    // incidence); where the linear factor dominates (grazing views from above), the
+    // quantile of -x exp(-x^2) on x < 0; for views from below, where the slopes of the tail
+    // below cot t have density about s exp(-2 |cot t| s - s^2) in s = cot t - x, that of
+    // s exp(-s^2) or, for |cot t| >= 1, of the Gamma density s exp(-2 |cot t| s), whose
+    // upper quantile z / (2 |cot t|) solves (1 + z) exp(-z) = u, z ~ L + ln(1 + L),
+    // L = -ln u. Halley's steps correct each.
+    let from_gaussian = cos_t >= sin_t;
+    let l = if from_gaussian && !log_space { 0.0 } else { -u1.ln() };
+    let x0 = if from_gaussian {
+        gaussian_quantile(u1) - 0.5 * sin_t / cos_t
+    } else if cot_t <= -1.0 {
+        cot_t + (l + l.ln_1p()) / (2.0 * cot_t)
+    } else {
+        hi.min(0.0) - l.sqrt()
+    };
+    let target = if log_space { -l + cdf.ln_c(hi) } else { u1 * cdf.upper(hi, (-hi * hi).exp()) };
+    target.is_finite().then(|| invert_slope_cdf(cdf, target, x0, (lo, hi), log_space))
+}
+
 /// The quantile of the density `exp(-y^2) / sqrt(pi)` (CDF `erfc(-y) / 2`) at `u`, that is
 /// `erfinv(2 u - 1)`: Giles' single-precision approximation ("Approximating the erfinv
 /// function", GPU Computing Gems Jade Edition, 2011), with `(1 - x)(1 + x) = 4 u (1 - u)`
-/// (exact in f32 where `2 u - 1` is not): within 1e-6 relative over every f32 `u` (tested
-/// against `erf`); `u = 0` gives the quantile of the smallest positive f32 sample, about -3.9.
+/// (exact in f32 where `2 u - 1` is not): within 1.5e-6 relative over every f32 `u` (tested
+/// against `erf`); `u = 0` gives the quantile of the smallest positive f32 sample, about -3.7.
 #[inline]
 #[allow(clippy::excessive_precision)] // Giles' coefficients as published
 fn gaussian_quantile(u: f32) -> f32 {
@@ -427,8 +430,8 @@ mod tests {
     }
 
     /// Lambda against the textbook formula `(exp(-a^2) / (a sqrt pi) - erfc(a)) / 2` in f64
-    /// (where it does not cancel below 1e-9, a <= 12; the series form of `g` beyond) at the
-    /// f32 inputs: within 1.5e-6 relative (about 16 f32 roundings and the fit), plus the
+    /// (its cancellation costs it `2 a^2` ulps of f64, below 1e-13 for a < 10.2, beyond which
+    /// Lambda is below the smallest f32 and returned as 0) at the f32 inputs, a up to 10: within 1.5e-6 relative (about 16 f32 roundings and the fit), plus the
     /// rounding of `a^2 = z2 / r2` times its condition `a^2` where `r2 != 1`.
     #[test]
     fn lambda_is_the_textbook_formula() {
@@ -439,11 +442,7 @@ mod tests {
                 let z2 = (a * a * f64::from(r2)) as f32;
                 let q = f64::from(z2) / f64::from(r2);
                 let a = q.sqrt();
-                let want = if a <= 12.0 {
-                    ((-q).exp() * INV_SQRT_PI_F64 / a - libm::erfc(a)) * 0.5
-                } else {
-                    (-q).exp() * tails_f64(a).1 / a
-                };
+                let want = ((-q).exp() * INV_SQRT_PI_F64 / a - libm::erfc(a)) * 0.5;
                 let got = f64::from(lambda(r2, z2));
                 let condition = if r2 == 1.0 { 0.0 } else { q * ULP };
                 let tol = (1.5e-6 + condition) * want + 1e-38;
@@ -479,8 +478,8 @@ mod tests {
         (c, (-x * x).exp() * (cos_t - x * sin_t) * INV_SQRT_PI_F64)
     }
 
-    /// The sampled slope solves `C(x) = u C(cot t)` in f64, over views in both hemispheres
-    /// and u over (0, 1): the residual in CDF space (what biases a sampler) is within
+    /// The sampled slope ([`slope_along`]: its starting guesses, target and inversion)
+    /// solves `C(x) = u C(cot t)` in f64, over views in both hemispheres and u over (0, 1): the residual in CDF space (what biases a sampler) is within
     /// `4e-6 + 4 ulp x^2` of the target, relative (the f32 evaluation of C; in the tails
     /// `ln C = -x^2 + ln(B / 2)` rounds where it is formed, `x^2` and the sum, for `x` and
     /// for the top of the support), plus what rounding `x` itself to f32 moves C by,
@@ -502,9 +501,7 @@ mod tests {
             }
             for j in 0..200 {
                 let u = ((j as f64 + 0.5) / 200.0).powi(3) as f32;
-                let log_space = cos_t <= 0.0 || u < 0.05;
-                let target = if log_space { u.ln() + cdf.ln_c(hi) } else { u * cdf.upper(hi, (-hi * hi).exp()) };
-                let x = invert_slope_cdf(&cdf, target, gaussian_quantile(u), (lo, hi), log_space);
+                let x = slope_along(&cdf, u).expect("visible");
                 assert!(x >= lo && x <= hi, "t {t} u {u}: {x} outside [{lo}, {hi}]");
                 let x64 = f64::from(x);
                 let want = f64::from(u) * area;

@@ -118,7 +118,6 @@ impl Bsdf for Single {
         BsdfFlags::REFLECTION | BsdfFlags::GLOSSY | BsdfFlags::RECIPROCAL
     }
 
-    #[inline]
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, _: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let f = self.value_pdf(wi, wo).0;
         add_order(orders, 1, f);
