@@ -4,7 +4,11 @@
 //! against a high-sample reference.
 //!
 //! The variants of one configuration are timed interleaved, a chunk of evaluations each in
-//! turn, so that drift of the shared machine affects them alike. Every variance comes with
+//! turn, so that drift of the shared machine affects them alike, and the time per
+//! evaluation is the median over the chunks (robust to another process taking the core).
+//! They draw the same random stream (common random numbers), so that two estimators that
+//! walk the same paths, `cui2023` and `bitterli2022` with one estimator, are compared by
+//! what they compute rather than by their samples ([`same_paths_table`]). Every variance comes with
 //! its relative standard error from the fourth moment; a configuration counts in the
 //! summaries only where it is *trusted*: every variance known to 25 % and at least one
 //! estimator not deterministic to 1e-3 (variance / mean^2 >= 1e-6). Near-deterministic
@@ -87,7 +91,7 @@ fn panel(quick: bool) -> Vec<Config> {
 }
 
 /// Mean, variance of one eval (channel mean), the variance's relative standard error, and
-/// seconds per eval.
+/// seconds per eval (the median over the timed chunks, see [`median`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Measure {
     pub mean: f64,
@@ -98,13 +102,14 @@ pub struct Measure {
 }
 
 /// Running sums of one variant: power sums of the value (shifted by the first value, so
-/// that near-constant estimators keep their digits) and the time spent.
-#[derive(Clone, Copy, Default)]
+/// that near-constant estimators keep their digits) and the time per evaluation of each
+/// timed chunk.
+#[derive(Clone, Default)]
 struct Sums {
     n: u64,
     shift: f64,
     s: [f64; 4],
-    seconds: f64,
+    chunk_seconds: Vec<f64>,
 }
 
 impl Sums {
@@ -133,12 +138,27 @@ impl Sums {
         } else {
             f64::INFINITY
         };
-        Measure { mean: self.shift + m1, variance, variance_rse, seconds: self.seconds / n }
+        Measure { mean: self.shift + m1, variance, variance_rse, seconds: median(&self.chunk_seconds) }
     }
 }
 
 /// Evaluations per timed chunk: long enough for the clock, short enough to interleave.
 const CHUNK: u64 = 1000;
+
+/// The median of `values` (0 for none). The time per evaluation is the median over the
+/// chunks: a chunk sums a thousand evaluations, so its time is close to normal and its
+/// median is its mean, except that another process taking the core adds one-sided
+/// outliers (one configuration measured 1.36x slower than its twin estimator that way),
+/// which the median ignores and the mean does not.
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
 
 /// Measures `models` at one direction pair, `n` evaluations each, interleaved by chunks.
 pub fn measure_interleaved(models: &[Box<dyn Bsdf>], wi: Vec3, wo: Vec3, n: u64, seeds: &[u64]) -> Vec<Measure> {
@@ -152,7 +172,7 @@ pub fn measure_interleaved(models: &[Box<dyn Bsdf>], wi: Vec3, wo: Vec3, n: u64,
             for _ in 0..chunk {
                 acc.add(multibounce::spectrum::mean(m.eval(wi, wo, rng)) as f64);
             }
-            acc.seconds += t.elapsed().as_secs_f64();
+            acc.chunk_seconds.push(t.elapsed().as_secs_f64() / chunk as f64);
         }
         done += chunk;
     }
@@ -186,7 +206,10 @@ pub fn run_panel(args: &EfficiencyArgs) -> Result<Vec<Row>, String> {
             let reference =
                 measure_interleaved(&[VARIANTS[0].build(params)?], wi, wo, 16 * n, &[args.seed ^ 0xfeed ^ i as u64])[0];
             let models = VARIANTS.iter().map(|v| v.build(params)).collect::<Result<Vec<_>, String>>()?;
-            let seeds: Vec<u64> = (0..models.len()).map(|v| args.seed + i as u64 + 1000 * v as u64).collect();
+            // Common random numbers: every variant of a configuration draws the same stream,
+            // so that estimators walking the same paths (`cui2023` and `bitterli2022` with
+            // one estimator) differ by what they compute, not by their samples.
+            let seeds = vec![args.seed + i as u64; models.len()];
             let variants = measure_interleaved(&models, wi, wo, n, &seeds);
             bar.inc(1);
             let trusted = args.quick || well_measured(&variants);
@@ -273,6 +296,40 @@ pub fn group_table(rows: &[Row]) -> String {
             let _ = write!(s, " {:.2}x |", geometric_mean(ok.iter().filter_map(|r| relative_efficiency(r, v))));
         }
         s.push('\n');
+    }
+    s
+}
+
+/// The pairs of variants that walk the same paths with the same weights and differ only in
+/// their path term: `cui2023`'s exact segment term against `bitterli2022`'s f32
+/// hyperexponential.
+pub const SAME_PATHS: [(&str, &str); 2] = [("cui2023 mis", "bitterli2022 mis"), ("cui2023 pt", "bitterli2022 pt")];
+
+/// Markdown table: for each pair of [`SAME_PATHS`] and each group, the geometric means over
+/// the trusted configurations of the variance ratio, the time ratio and the efficiency
+/// ratio of the first to the second. With common random numbers the two variances differ
+/// only by the arithmetic, so the efficiency ratio is in effect the inverse time ratio.
+pub fn same_paths_table(rows: &[Row]) -> String {
+    let index = |label: &str| VARIANTS.iter().position(|v| v.label == label);
+    let mut s =
+        String::from("| group | pair | variance ratio | time ratio | efficiency ratio |\n|---|---|---|---|---|\n");
+    for (name, pick) in groups() {
+        let ok: Vec<&Row> = rows.iter().filter(|r| pick(&r.config) && trusted(r)).collect();
+        if ok.is_empty() {
+            continue;
+        }
+        for (a, b) in SAME_PATHS {
+            let (Some(ia), Some(ib)) = (index(a), index(b)) else { continue };
+            let ratio = |f: &dyn Fn(&Measure) -> f64| {
+                geometric_mean(
+                    ok.iter().map(|r| f(&r.variants[ia]) / f(&r.variants[ib])).filter(|x| x.is_finite() && *x > 0.0),
+                )
+            };
+            let (var, time) = (ratio(&|m| m.variance), ratio(&|m| m.seconds));
+            if var.is_finite() && time.is_finite() {
+                let _ = writeln!(s, "| {name} | {a} / {b} | {var:.4} | {time:.4} | {:.4}x |", 1.0 / (var * time));
+            }
+        }
     }
     s
 }
@@ -409,6 +466,8 @@ pub fn run(args: EfficiencyArgs) -> Result<(), String> {
     print!("{}", summary_table(&rows, n));
     println!();
     print!("{}", group_table(&rows));
+    println!();
+    print!("{}", same_paths_table(&rows));
     println!(
         "\n{} configurations, {n} evals each (reference: heitz2016, {} evals); wrote {}",
         rows.len(),

@@ -380,6 +380,14 @@ pub(crate) fn scatter(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, rng: &mut Str
     reflect(mf, fresnel, d, u1, u2)
 }
 
+/// [`scatter`] without the Fresnel term: `d'` and the collision cosine `|d.m|`, for walks
+/// that evaluate the Fresnel factor only once they know the path goes on.
+#[inline]
+pub(crate) fn scatter_cos(mf: &Microfacet, d: Vec3, rng: &mut Stream) -> Option<(Vec3, f32)> {
+    let (u1, u2) = (uniform(rng), uniform(rng));
+    reflect_cos(mf, d, u1, u2)
+}
+
 /// One VNDF reflection of the travel direction `d` for the uniforms `(u1, u2)`.
 /// Returns `d'` and the Fresnel factor `F(|d.m|)`; the position-free weight
 /// `v(d, d') / p(d' | d)` is that factor times `|Lambda(d)|` (the D and cosines cancel).

@@ -24,7 +24,7 @@
 //! default, or (`Sampler::Paper`) the VNDF walk with G1 exits weighted by `p_exit`.
 
 use crate::bsdf::{
-    Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, upward, vertex,
+    Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, scatter_cos, upward, vertex,
 };
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_pdf;
@@ -157,14 +157,15 @@ impl Bitterli2022 {
             if !exit_roulette(rng, &mut throughput, lambda) {
                 break;
             }
-            let Some((next, fr)) = scatter(mf, fresnel, d, rng) else {
+            let Some((next, c)) = scatter_cos(mf, d, rng) else {
                 break;
             };
-            throughput *= fr;
-            d = next;
-            if d.z >= wo.z {
+            // As `cui2023`'s walk: no Fresnel factor for a path that cannot connect.
+            if next.z >= wo.z {
                 break;
             }
+            throughput *= fresnel.eval(c);
+            d = next;
             lambda = mf.lambda(d);
             depth.push(lambda);
         }

@@ -16,7 +16,7 @@
 //! `exp(-Lambda(wo) tau)` from that depth. Unbiased; the independent cross-check of the
 //! position-free estimators, which never use depths.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, vertex};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter_cos, vertex};
 use crate::models::cui2023::h_pdf;
 use crate::models::position_free::random_walk_sample;
 use crate::sampling::{Stream, exponential};
@@ -82,19 +82,20 @@ impl Bsdf for Heitz2016 {
             if k == self.params.max_bounces() {
                 break;
             }
-            let Some((next, fr)) = scatter(mf, fresnel, d, rng) else {
+            let Some((next, c)) = scatter_cos(mf, d, rng) else {
                 break;
             };
-            throughput *= fr;
-            d = next;
-            if d.z >= wo.z {
+            if next.z >= wo.z {
                 break; // no later collision can reflect into wo
             }
-            lambda = mf.lambda(d);
-            match flight(rng, tau, d, lambda) {
+            lambda = mf.lambda(next);
+            match flight(rng, tau, next, lambda) {
                 Some(t) => tau = t,
                 None => break,
             }
+            // The Fresnel factor only for a path that goes on to another collision.
+            throughput *= fresnel.eval(c);
+            d = next;
         }
         f * inv_cos_o
     }

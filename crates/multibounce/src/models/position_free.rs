@@ -10,7 +10,7 @@
 //! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
 //! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
-use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, upward, vertex, vertex_with_d};
+use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, scatter_cos, upward, vertex, vertex_with_d};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -200,16 +200,17 @@ pub fn eval_pt<T: PathTerm>(
         if !paper && !exit_roulette(rng, &mut throughput, lambda) {
             break;
         }
-        let Some((next, fr)) = scatter(mf, fresnel, d, rng) else {
+        let Some((next, c)) = scatter_cos(mf, d, rng) else {
             break;
         };
-        // v / p = F |Lambda(d)| (MODEL.md section 4).
-        throughput *= fr * lambda.abs();
-        d = next;
-        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo.
-        if d.z >= wo.z {
+        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo (checked
+        // before the Fresnel factor, which such a path never uses).
+        if next.z >= wo.z {
             break;
         }
+        // v / p = F |Lambda(d)| (MODEL.md section 4).
+        throughput *= fresnel.eval(c) * lambda.abs();
+        d = next;
     }
     f
 }
@@ -297,14 +298,15 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
         let Some((next, m, c)) = reflect_normal(mf, d, u1, u2) else {
             break;
         };
+        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo or r
+        // (checked before the Fresnel factor and the density, which such a path never uses).
+        if next.z >= wo.z {
+            break;
+        }
         p_fwd = q * forward_density(mf.d(m), d, lambda);
         // v / p = F |Lambda(d)| (MODEL.md section 4), over the roulette's q.
         throughput *= fresnel.eval(c) * gain;
         d = next;
-        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo or r.
-        if d.z >= wo.z {
-            break;
-        }
         lambda = mf.lambda(d);
     }
     f
@@ -417,14 +419,14 @@ impl<const CAP: usize> SubPath<CAP> {
         p.throughput[0] = Rgb::ONE;
         let mut d = start;
         while p.len <= steps.min(CAP - 1) {
-            let Some((next, fr)) = scatter(mf, fresnel, d, rng) else {
+            let Some((next, c)) = scatter_cos(mf, d, rng) else {
                 break;
             };
             if next.z >= z_stop {
                 break;
             }
             let i = p.len;
-            p.throughput[i] = p.throughput[i - 1] * fr * signed(p.lambdas[i - 1], d.z).abs();
+            p.throughput[i] = p.throughput[i - 1] * fresnel.eval(c) * signed(p.lambdas[i - 1], d.z).abs();
             p.dirs[i] = next;
             p.lambdas[i] = mf.lambda_unsigned(next);
             p.len += 1;
