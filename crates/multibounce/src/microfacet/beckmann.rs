@@ -238,11 +238,15 @@ impl SlopeCdf {
     }
 }
 
-/// The stopping step of [`invert_slope_cdf`], relative to `1 + |x|`: the error after a
-/// Halley step of this size is of the order of its cube. Newton's step `g / g'` must be as
-/// small: next to the density's zero (the top of the support) Halley's step is small far
-/// from the root, because `g g''` dominates its denominator.
-const STEP: f32 = 1e-5;
+/// The stopping step of [`invert_slope_cdf`], relative to `1 + |x|` times the support's
+/// width (1 from above the horizon, `1 / (1 + 2 |cot t|)` from below, where the slopes crowd
+/// under the top of the support): the error after a Halley step of this size is of the
+/// order of its cube in units of the width. Newton's step `g / g'` must be as small: next to
+/// the density's zero (the top of the support) Halley's step is small far from the root,
+/// because `g g''` dominates its denominator. At 1e-3 the accuracy test's worst residual is
+/// the f32 rounding's (0.76 of its tolerance, as at 1e-5); 3e-3 fails it (1.5), so the
+/// stopping error at 1e-3 is about 27x below the tolerance.
+const STEP: f32 = 1e-3;
 
 /// Inverts the slope CDF on `[lo, hi]`: `C(x) = target` (`ln C(x) = ln_target` with
 /// `log_space`) by Halley steps from `x0`, kept inside a shrinking bracket (a step that
@@ -250,12 +254,13 @@ const STEP: f32 = 1e-5;
 /// below the horizon, whose visible slopes all lie in the CDF's far tail, and small
 /// targets) nearly quadratic, where a step on `C` itself crawls; elsewhere the steps are on
 /// `C - target`, which needs no logarithm. Halley's step `2 g g' / (2 g'^2 - g g'')`
-/// converges cubically: about three evaluations are typical. Stops once Halley's and
-/// Newton's steps are both below [`STEP`] `(1 + |x|)`, or once the bracket is narrower than
+/// converges cubically: about two evaluations are typical (2.1 in the walk's views). Stops
+/// once Halley's and Newton's steps are both below [`STEP`] `width (1 + |x|)`, or once the
+/// bracket is narrower than
 /// `1e-6 (1 + |x|)`, about ten f32 ulps (where f32 cannot resolve the CDF's slope, such
 /// as the top of the support, where the density vanishes). The result solves the equation
 /// to about 1e-6 in CDF space (tested), far below what any estimate here resolves.
-fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool) -> f32 {
+fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool, width: f32) -> f32 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
     for _ in 0..60 {
@@ -269,7 +274,7 @@ fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), 
         let newton = g / g1;
         let step = if den > 0.0 && den.is_finite() { 2.0 * g * g1 / den } else { newton };
         let tol = 1e-6 * (1.0 + x.abs());
-        if step.abs().max(newton.abs()) <= STEP * (1.0 + x.abs()) {
+        if step.abs().max(newton.abs()) <= STEP * width * (1.0 + x.abs()) {
             return (x - step).clamp(lo, hi);
         }
         let next = x - step;
@@ -341,7 +346,10 @@ fn slope_along(cdf: &SlopeCdf, u1: f32) -> Option<f32> {
         hi.min(0.0) - l.sqrt()
     };
     let target = if log_space { -l + cdf.ln_c(hi) } else { u1 * cdf.upper(hi, (-hi * hi).exp()) };
-    target.is_finite().then(|| invert_slope_cdf(cdf, target, x0, (lo, hi), log_space))
+    // The support's width relative to 1 + |x|: below the horizon the slopes crowd into
+    // about 1 / (2 |cot t|) under the top of the support.
+    let width = 1.0 / (1.0 + 2.0 * (-cot_t).max(0.0));
+    target.is_finite().then(|| invert_slope_cdf(cdf, target, x0, (lo, hi), log_space, width))
 }
 
 /// The quantile of the density `exp(-y^2) / sqrt(pi)` (CDF `erfc(-y) / 2`) at `u`, that is
