@@ -424,12 +424,13 @@ fn dielectric_efficiency(alphas: &[f32], n: u64, seed: u64) -> Result<Vec<Dielec
 }
 
 /// Seconds per eval and per sample of every model (gold, alpha 0.5, K = 10) over fixed
-/// direction pairs, in one run, for `distribution`: the fastest of [`COST_ROUNDS`] rounds,
-/// the models interleaved in each (the machine's speed drifts by up to 1.5x between
-/// minutes; the fastest round is the one least disturbed).
-fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(String, f64, f64)>, String> {
-    let mf = Microfacet::isotropic(distribution, 0.5).map_err(|e| e.to_string())?;
-    let params = Params::new(mf, Fresnel::preset("Au").map_err(|e| e.to_string())?);
+/// direction pairs, in one run, with GGX and with Beckmann: `[GGX eval, GGX sample,
+/// Beckmann eval, Beckmann sample]`, each the fastest of [`COST_ROUNDS`] rounds. In a round
+/// the models take turns, and each model's four timings are taken back to back, so that the
+/// Beckmann / GGX ratio compares timings seconds apart (the machine's speed drifts by up to
+/// 1.5x between minutes; the fastest round is the one least disturbed). Beckmann takes a
+/// quarter of the calls.
+fn costs(timed: u64, seed: u64) -> Result<Vec<(String, [f64; 4])>, String> {
     let mut rng = stream(seed, 3);
     let pairs: Vec<(Vec3, Vec3)> = (0..1024)
         .map(|_| {
@@ -443,30 +444,39 @@ fn costs(distribution: Distribution, timed: u64, seed: u64) -> Result<Vec<(Strin
         .chain(&variants::DETERMINISTIC[1..])
         .copied()
         .collect();
-    let models: Vec<Box<dyn Bsdf>> = list.iter().map(|v| v.build(params)).collect::<Result<_, _>>()?;
-    let mut best = vec![(f64::INFINITY, f64::INFINITY); list.len()];
+    let build = |distribution: Distribution| -> Result<Vec<Box<dyn Bsdf>>, String> {
+        let mf = Microfacet::isotropic(distribution, 0.5).map_err(|e| e.to_string())?;
+        let params = Params::new(mf, Fresnel::preset("Au").map_err(|e| e.to_string())?);
+        list.iter().map(|v| v.build(params)).collect()
+    };
+    let (ggx, beckmann) = (build(Distribution::Ggx)?, build(Distribution::Beckmann)?);
+    let mut best = vec![[f64::INFINITY; 4]; list.len()];
     for _ in 0..COST_ROUNDS {
-        for (m, best) in models.iter().zip(&mut best) {
-            let mut rng = stream(seed, 4);
-            let t = Instant::now();
-            for i in 0..timed as usize {
-                let (a, b) = pairs[i % pairs.len()];
-                black_box(m.eval(black_box(a), black_box(b), &mut rng));
+        for ((g, b), best) in ggx.iter().zip(&beckmann).zip(&mut best) {
+            for (slot, (m, calls)) in [(g, timed), (b, (timed / 4).max(1))].into_iter().enumerate() {
+                // Each model's stream starts afresh every round: the same work per round.
+                let mut rng = stream(seed, 4);
+                let t = Instant::now();
+                for i in 0..calls as usize {
+                    let (a, b) = pairs[i % pairs.len()];
+                    black_box(m.eval(black_box(a), black_box(b), &mut rng));
+                }
+                let eval = t.elapsed().as_secs_f64() / calls as f64;
+                let t = Instant::now();
+                for i in 0..calls as usize {
+                    black_box(m.sample_stream(black_box(pairs[i % pairs.len()].0), &mut rng));
+                }
+                let sample = t.elapsed().as_secs_f64() / calls as f64;
+                best[2 * slot] = best[2 * slot].min(eval);
+                best[2 * slot + 1] = best[2 * slot + 1].min(sample);
             }
-            let eval = t.elapsed().as_secs_f64() / timed as f64;
-            let t = Instant::now();
-            for i in 0..timed as usize {
-                black_box(m.sample_stream(black_box(pairs[i % pairs.len()].0), &mut rng));
-            }
-            let sample = t.elapsed().as_secs_f64() / timed as f64;
-            *best = (best.0.min(eval), best.1.min(sample));
         }
     }
-    Ok(list.iter().zip(best).map(|(v, (e, s))| (v.label.to_string(), e, s)).collect())
+    Ok(list.iter().zip(best).map(|(v, b)| (v.label.to_string(), b)).collect())
 }
 
 /// Rounds of the cost table; each model's fastest is reported.
-const COST_ROUNDS: usize = 3;
+const COST_ROUNDS: usize = 5;
 
 /// The render variants: the baseline first.
 fn render_variants() -> Result<Vec<RenderVariant>, String> {
@@ -728,14 +738,13 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
 
     // 6. Costs.
     eprintln!("report: costs");
-    let ggx = costs(Distribution::Ggx, z.timed, a.seed)?;
-    let beckmann = costs(Distribution::Beckmann, z.timed / 4, a.seed)?;
-    let single = ggx.first().map_or(1.0, |s| s.1);
+    let table = costs(z.timed, a.seed)?;
+    let single = table.first().map_or(1.0, |s| s.1[0]);
     let _ = write!(
         md,
-        "## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of {COST_ROUNDS} rounds, the models interleaved in each (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n"
+        "## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of {COST_ROUNDS} rounds, the models interleaved in each and each model's GGX and Beckmann timings back to back (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n"
     );
-    for ((label, e, s), (_, be, bs)) in ggx.iter().zip(&beckmann) {
+    for (label, [e, s, be, bs]) in &table {
         if ![e, s, be, bs].iter().all(|x| x.is_finite()) {
             return Err(format!("{label}: cost is not finite"));
         }
