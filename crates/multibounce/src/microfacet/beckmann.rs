@@ -256,10 +256,10 @@ const STEP: f32 = 1e-3;
 /// `C - target`, which needs no logarithm. Halley's step `2 g g' / (2 g'^2 - g g'')`
 /// converges cubically: about two evaluations are typical (2.1 in the walk's views). Stops
 /// once Halley's and Newton's steps are both below [`STEP`] `width (1 + |x|)`, or once the
-/// bracket is narrower than
-/// `1e-6 (1 + |x|)`, about ten f32 ulps (where f32 cannot resolve the CDF's slope, such
-/// as the top of the support, where the density vanishes). The result solves the equation
-/// to about 1e-6 in CDF space (tested), far below what any estimate here resolves.
+/// bracket is narrower than `1e-6 (1 + |x|)`, about ten f32 ulps (where f32 cannot resolve
+/// the CDF's slope, such as the top of the support, where the density vanishes). The result
+/// solves the equation to about 1e-6 in CDF space (tested), far below what any estimate here
+/// resolves.
 fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool, width: f32) -> f32 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
