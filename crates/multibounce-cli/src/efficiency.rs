@@ -482,3 +482,43 @@ pub fn run(args: EfficiencyArgs) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multibounce::models::{Estimator, ModelKind, Options, build};
+
+    #[test]
+    fn median_of_odd_even_and_no_values() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&[5.0, 1.0, 1e9]), 5.0, "one outlier does not move it");
+        assert_eq!(median(&[]), 0.0);
+    }
+
+    /// The premise of [`same_paths_table`]: with one stream, `cui2023` and `bitterli2022`
+    /// with the same estimator walk the same paths, so their means and variances agree to
+    /// the f32 arithmetic of their path terms (1e-4 here), where independent streams differ
+    /// by the estimate's own noise (percents at 20000 evaluations): a model that drew one
+    /// more or one fewer number from the stream fails this.
+    #[test]
+    fn cui2023_and_bitterli2022_walk_the_same_paths_on_one_stream() {
+        let mf = Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap();
+        let params = Params::new(mf, Fresnel::preset("Au").unwrap());
+        let (wi, wo) = (multibounce::direction_deg(60.0, 0.0), multibounce::direction_deg(45.0, 90.0));
+        for estimator in [Estimator::Mis, Estimator::Pt] {
+            let options = Options { estimator: Some(estimator), ..Options::default() };
+            let models = [
+                build(ModelKind::Cui2023, params, options).unwrap(),
+                build(ModelKind::Bitterli2022, params, options).unwrap(),
+            ];
+            let same = measure_interleaved(&models, wi, wo, 20_000, &[5, 5]);
+            let apart = measure_interleaved(&models, wi, wo, 20_000, &[5, 6]);
+            let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+            assert!(rel(same[0].mean, same[1].mean) < 1e-4, "{estimator:?}: {same:?}");
+            assert!(rel(same[0].variance, same[1].variance) < 1e-4, "{estimator:?}: {same:?}");
+            // The control: on two streams the variances differ by far more.
+            assert!(rel(apart[0].variance, apart[1].variance) > 1e-3, "{estimator:?}: {apart:?}");
+        }
+    }
+}
