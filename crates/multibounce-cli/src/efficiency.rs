@@ -8,8 +8,8 @@
 //! evaluation is the median over the chunks (robust to another process taking the core).
 //! They draw the same random stream (common random numbers), so that two estimators that
 //! walk the same paths, `cui2023` and `bitterli2022` with one estimator, are compared by
-//! what they compute rather than by their samples ([`same_paths_table`]). Every variance comes with
-//! its relative standard error from the fourth moment; a configuration counts in the
+//! what they compute rather than by their samples ([`same_paths_table`]). Every variance
+//! comes with its relative standard error from the fourth moment; a configuration counts in the
 //! summaries only where it is *trusted*: every variance known to 25 % and at least one
 //! estimator not deterministic to 1e-3 (variance / mean^2 >= 1e-6). Near-deterministic
 //! configurations (low-roughness Beckmann) have rare-event variances that no affordable
@@ -498,9 +498,11 @@ mod tests {
 
     /// The premise of [`same_paths_table`]: with one stream, `cui2023` and `bitterli2022`
     /// with the same estimator walk the same paths, so their means and variances agree to
-    /// the f32 arithmetic of their path terms (1e-4 here), where independent streams differ
-    /// by the estimate's own noise (percents at 20000 evaluations): a model that drew one
-    /// more or one fewer number from the stream fails this.
+    /// the f32 arithmetic of their path terms (a few 1e-7 per evaluation; 1e-4 asked,
+    /// 8e-6 measured), where on independent streams the variances differ by their own
+    /// estimation noise: a model that drew one more or one fewer number from the stream
+    /// fails this. The control asks the two-stream difference to exceed a tenth of the
+    /// variances' combined relative standard error (measured: 6-7 % apart, at 3-4 %).
     #[test]
     fn cui2023_and_bitterli2022_walk_the_same_paths_on_one_stream() {
         let mf = Microfacet::isotropic(Distribution::Ggx, 0.5).unwrap();
@@ -517,8 +519,10 @@ mod tests {
             let rel = |a: f64, b: f64| (a / b - 1.0).abs();
             assert!(rel(same[0].mean, same[1].mean) < 1e-4, "{estimator:?}: {same:?}");
             assert!(rel(same[0].variance, same[1].variance) < 1e-4, "{estimator:?}: {same:?}");
-            // The control: on two streams the variances differ by far more.
-            assert!(rel(apart[0].variance, apart[1].variance) > 1e-3, "{estimator:?}: {apart:?}");
+            // The control: on two streams the variances differ by their estimation noise.
+            let noise = apart[0].variance_rse.hypot(apart[1].variance_rse);
+            assert!(rel(apart[0].variance, apart[1].variance) > 0.1 * noise, "{estimator:?}: {apart:?}");
+            assert!(0.1 * noise > 1e-3, "{estimator:?}: the control cannot tell the streams apart: {apart:?}");
         }
     }
 }

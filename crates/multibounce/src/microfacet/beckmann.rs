@@ -263,6 +263,7 @@ const STEP: f32 = 1e-3;
 fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), log_space: bool, width: f32) -> f32 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
+    let stop = STEP * width;
     for _ in 0..60 {
         let (g, g1, g2) = if log_space { cdf.log(x, target) } else { cdf.linear(x, target) };
         if g > 0.0 {
@@ -273,13 +274,13 @@ fn invert_slope_cdf(cdf: &SlopeCdf, target: f32, x0: f32, (lo, hi): (f32, f32), 
         let den = 2.0 * g1 * g1 - g * g2;
         let newton = g / g1;
         let step = if den > 0.0 && den.is_finite() { 2.0 * g * g1 / den } else { newton };
-        let tol = 1e-6 * (1.0 + x.abs());
-        if step.abs().max(newton.abs()) <= STEP * width * (1.0 + x.abs()) {
+        let scale = 1.0 + x.abs();
+        if step.abs().max(newton.abs()) <= stop * scale {
             return (x - step).clamp(lo, hi);
         }
         let next = x - step;
         x = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-        if hi - lo <= tol {
+        if hi - lo <= 1e-6 * scale {
             return 0.5 * (lo + hi);
         }
     }
@@ -298,7 +299,9 @@ pub(super) fn sample_visible(w: Vec3, ax: f32, ay: f32, u1: f32, u2: f32) -> Vec
     let (cos_p, sin_p) = if rho > 0.0 { (v.x / rho, v.y / rho) } else { (1.0, 0.0) };
     let cot_t = if rho > 0.0 { v.z / rho } else { f32::INFINITY.copysign(v.z) };
     if !(cot_t > -1e15) || !n.is_finite() {
-        return Vec3::Z; // straight down (nothing is visible; also where cot^2 t would overflow) or a non-finite view
+        // Straight down (nothing is visible; also where cot^2 t would overflow) or a
+        // non-finite view.
+        return Vec3::Z;
     }
     let cdf = SlopeCdf { cos_t, sin_t, cot_t };
     let Some(x) = slope_along(&cdf, u1) else {
@@ -439,8 +442,9 @@ mod tests {
 
     /// Lambda against the textbook formula `(exp(-a^2) / (a sqrt pi) - erfc(a)) / 2` in f64
     /// (its cancellation costs it `2 a^2` ulps of f64, below 1e-13 for a < 10.2, beyond which
-    /// Lambda is below the smallest f32 and returned as 0) at the f32 inputs, a up to 10: within 1.5e-6 relative (about 16 f32 roundings and the fit), plus the
-    /// rounding of `a^2 = z2 / r2` times its condition `a^2` where `r2 != 1`.
+    /// Lambda is below the smallest f32 and returned as 0) at the f32 inputs, a up to 10:
+    /// within 1.5e-6 relative (about 16 f32 roundings and the fit), plus the rounding of
+    /// `a^2 = z2 / r2` times its condition `a^2` where `r2 != 1`.
     #[test]
     fn lambda_is_the_textbook_formula() {
         let mut checked = 0;
@@ -487,8 +491,9 @@ mod tests {
     }
 
     /// The sampled slope ([`slope_along`]: its starting guesses, target and inversion)
-    /// solves `C(x) = u C(cot t)` in f64, over views in both hemispheres and u over (0, 1): the residual in CDF space (what biases a sampler) is within
-    /// `4e-6 + 4 ulp x^2` of the target, relative (the f32 evaluation of C; in the tails
+    /// solves `C(x) = u C(cot t)` in f64, over views in both hemispheres and u over (0, 1):
+    /// the residual in CDF space (what biases a sampler) is within `4e-6 + 4 ulp x^2` of the
+    /// target, relative (the f32 evaluation of C; in the tails
     /// `ln C = -x^2 + ln(B / 2)` rounds where it is formed, `x^2` and the sum, for `x` and
     /// for the top of the support), plus what rounding `x` itself to f32 moves C by,
     /// `p(x) 2 ulp (1 + |x|)`.
