@@ -168,8 +168,9 @@ impl Bsdf {
     }
 
     /// Samples per row from the sample values `u` (`uc, u0, u1` in `[0, 1)`): `wo`,
-    /// `weight` (RGB), `pdf`, `pdf_is_density`, `bounces`, and `valid` (False: no sample;
-    /// the other entries are zero).
+    /// `weight` (RGB), `pdf`, `pdf_is_density`, `bounces`, `eta` (the relative index
+    /// across the sample: 1 for a reflection), and `valid` (False: no sample; the other
+    /// entries are zero).
     #[pyo3(signature = (wi, u, seed, mode_name, seeds=None))]
     #[allow(clippy::type_complexity)]
     fn sample<'py>(
@@ -186,6 +187,7 @@ impl Bsdf {
         Bound<'py, PyArray1<f32>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<u32>>,
+        Bound<'py, PyArray1<f32>>,
         Bound<'py, PyArray1<bool>>,
     )> {
         let m = mode(mode_name)?;
@@ -211,6 +213,7 @@ impl Bsdf {
         let pdf = Array1::from(rows.iter().map(|s| s.map_or(0.0, |s| s.pdf)).collect::<Vec<_>>());
         let dens = Array1::from(rows.iter().map(|s| s.is_some_and(|s| s.pdf_is_density)).collect::<Vec<_>>());
         let bounces = Array1::from(rows.iter().map(|s| s.map_or(0, |s| s.bounces)).collect::<Vec<_>>());
+        let eta = Array1::from(rows.iter().map(|s| s.map_or(0.0, |s| s.eta)).collect::<Vec<_>>());
         let valid = Array1::from(rows.iter().map(Option::is_some).collect::<Vec<_>>());
         Ok((
             wo.into_pyarray(py),
@@ -218,6 +221,7 @@ impl Bsdf {
             pdf.into_pyarray(py),
             dens.into_pyarray(py),
             bounces.into_pyarray(py),
+            eta.into_pyarray(py),
             valid.into_pyarray(py),
         ))
     }
@@ -280,7 +284,15 @@ fn render<'py>(
         let mut loaded = multibounce_render::pbrt::load(std::path::Path::new(scene)).map_err(value_error)?.scene;
         if let Some(k) = kind {
             loaded
-                .override_conductors(&|c| multibounce_render::Conductor::new(k, c.params, c.options.for_model(k)))
+                .override_conductors(false, &|c| {
+                    // Glass takes the model the registry says scenes render it with.
+                    let k = if matches!(c.params.fresnel, multibounce::Fresnel::Dielectric { .. }) {
+                        k.for_glass(c.model)
+                    } else {
+                        k
+                    };
+                    multibounce_render::Conductor::new(k, c.params, c.options.for_model(k))
+                })
                 .map_err(value_error)?;
         }
         loaded
@@ -314,8 +326,15 @@ fn models() -> Vec<&'static str> {
     ModelKind::ALL.iter().map(|m| m.name()).collect()
 }
 
+/// Names of the models that take a dielectric Fresnel (the registry's), the default first.
+#[pyfunction]
+fn dielectric_models() -> Vec<&'static str> {
+    ModelKind::ALL.iter().filter(|m| m.info().dielectric()).map(|m| m.name()).collect()
+}
+
 #[pymodule]
 fn _multibounce(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(dielectric_models, m)?)?;
     m.add_class::<Bsdf>()?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(models, m)?)?;

@@ -97,7 +97,7 @@ def test_dtypes_and_layouts_give_the_same_values():
         (dict(fresnel="unobtainium"), "unobtainium"),
         (dict(distribution="phong"), "phong"),
         (dict(max_bounces=0), "max_bounces"),
-        (dict(model="wang2022", fresnel=("dielectric", 1.5)), "single, heitz2016, cui2023 and tabulated"),
+        (dict(model="wang2022", fresnel=("dielectric", 1.5)), "cui2023, heitz2016, single and tabulated"),
         (dict(model="single", estimator="bdpt"), "estimator"),
     ],
 )
@@ -167,3 +167,24 @@ def test_per_row_seeds_equal_one_row_calls():
         assert np.array_equal(s["wo"][i], one["wo"][0]) and np.array_equal(s["weight"][i], one["weight"][0])
     with pytest.raises(ValueError, match="per-row seeds"):
         bsdf.eval(wi, wo, seed=seeds[:3])
+
+
+def test_models_take_exactly_the_registrys_fresnel_kinds():
+    """The package accepts exactly the registry's (model, Fresnel kind) pairs and refuses the
+    rest with the library's message, the one the command line and the C API give."""
+    with_dielectric = mb.dielectric_models()
+    assert "single" in with_dielectric and "heitz2016" in with_dielectric
+    *rest, last = with_dielectric
+    for model in mb.models():
+        mb.Bsdf(model=model, fresnel="Au")
+        if model in with_dielectric:
+            b = mb.Bsdf(model=model, fresnel=("dielectric", 1.5))
+            s = b.sample(mb.direction(150.0, 0.0), seed=1)
+            assert np.all(s["eta"][s["valid"]] > 0)
+        else:
+            message = (f"{model} is a conductor model and takes no dielectric Fresnel (the models with a "
+                       f"dielectric version: {', '.join(rest)} and {last})")
+            with pytest.raises(ValueError) as e:
+                mb.Bsdf(model=model, fresnel=("dielectric", 1.5))
+            assert message in str(e.value)
+

@@ -53,6 +53,10 @@ typedef struct MbSample {
   int32_t transmission;
   // Microfacet bounces of the sampled path.
   uint32_t bounces;
+  // The index of refraction on `wo`'s side relative to `wi`'s (pbrt-v4's
+  // `BSDFSample::eta`): 1 for a reflection. Radiance transport divides a refraction's
+  // weight by `eta^2`; a path tracer's Russian roulette should multiply it back.
+  float eta;
 } MbSample;
 
 #ifdef __cplusplus
@@ -60,10 +64,11 @@ extern "C" {
 #endif // __cplusplus
 
 // Creates a BSDF: `model` one of cui2023, heitz2016, bitterli2022, wang2022, single,
-// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`, `alpha_y` in
-// [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni,
-// schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, dielectric:ETA for single and
-// heitz2016); `max_bounces` in 1..=256 (10 is the default elsewhere).
+// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`,
+// `alpha_y` in [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al,
+// Cr, Fe, Ti, Ni, schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, and
+// dielectric:ETA for the models with a dielectric version: single, heitz2016, cui2023 and
+// tabulated); `max_bounces` in 1..=256 (10 is the default elsewhere).
 //
 // On success writes the handle to `*out` and returns `MB_OK`; otherwise returns an error
 // code, leaves `*out` null and writes a message into `err` (`err_len` bytes; may be null).

@@ -60,6 +60,10 @@ pub struct MbSample {
     pub transmission: i32,
     /// Microfacet bounces of the sampled path.
     pub bounces: u32,
+    /// The index of refraction on `wo`'s side relative to `wi`'s (pbrt-v4's
+    /// `BSDFSample::eta`): 1 for a reflection. Radiance transport divides a refraction's
+    /// weight by `eta^2`; a path tracer's Russian roulette should multiply it back.
+    pub eta: f32,
 }
 
 /// An immutable BSDF.
@@ -115,10 +119,11 @@ fn make(
 }
 
 /// Creates a BSDF: `model` one of cui2023, heitz2016, bitterli2022, wang2022, single,
-/// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`, `alpha_y` in
-/// [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al, Cr, Fe, Ti, Ni,
-/// schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, dielectric:ETA for single and
-/// heitz2016); `max_bounces` in 1..=256 (10 is the default elsewhere).
+/// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`,
+/// `alpha_y` in [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al,
+/// Cr, Fe, Ti, Ni, schlick:R,G,B, conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B, and
+/// dielectric:ETA for the models with a dielectric version: single, heitz2016, cui2023 and
+/// tabulated); `max_bounces` in 1..=256 (10 is the default elsewhere).
 ///
 /// On success writes the handle to `*out` and returns `MB_OK`; otherwise returns an error
 /// code, leaves `*out` null and writes a message into `err` (`err_len` bytes; may be null).
@@ -251,6 +256,7 @@ pub unsafe extern "C" fn mb_bsdf_sample(
                 pdf_is_density: i32::from(s.pdf_is_density),
                 transmission: i32::from(s.lobe.contains(BsdfFlags::TRANSMISSION)),
                 bounces: s.bounces,
+                eta: s.eta,
             };
             // SAFETY: not null, writable by contract.
             unsafe { *out = sample };
@@ -325,9 +331,20 @@ mod tests {
     fn bad_input_gives_codes_and_messages() {
         assert!(new("cook", "one", 0.5).unwrap_err().contains("cook"));
         assert!(new("single", "one", 0.0).unwrap_err().contains("alpha"));
-        assert!(
-            new("wang2022", "dielectric:1.5", 0.5).unwrap_err().contains("single, heitz2016, cui2023 and tabulated")
-        );
+        // Exactly the registry's (model, Fresnel kind) pairs, refused with its message.
+        for kind in ModelKind::ALL {
+            unsafe { mb_bsdf_free(new(kind.name(), "Au", 0.5).unwrap()) };
+            match new(kind.name(), "dielectric:1.5", 0.5) {
+                Ok(b) => {
+                    assert!(kind.info().dielectric(), "{kind}");
+                    unsafe { mb_bsdf_free(b) };
+                }
+                Err(e) => {
+                    assert!(!kind.info().dielectric(), "{kind}: {e}");
+                    assert_eq!(e, multibounce::ParamError::NoDielectric { model: kind.name() }.to_string());
+                }
+            }
+        }
         let b = new("single", "dielectric:1.5", 0.5).unwrap();
         let nan = MbVec3 { x: f32::NAN, y: 0.0, z: 1.0 };
         let mut s = MbSample::default();

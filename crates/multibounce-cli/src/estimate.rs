@@ -39,6 +39,39 @@ pub fn run(brdf: &dyn Bsdf, job: Job, samples: u64, orders: usize, seed: u64, pr
     total.estimate()
 }
 
+/// The directional albedo of `brdf` for light arriving from `wi`, with its reflected and
+/// transmitted parts: `[total, reflection, transmission]` (for a reflection-only model the
+/// transmission is zero).
+pub fn albedo_split(
+    brdf: &dyn Bsdf,
+    wi: Vec3,
+    samples: u64,
+    orders: usize,
+    seed: u64,
+    progress: &ProgressBar,
+) -> [Estimate; 3] {
+    let chunks = samples.div_ceil(CHUNK);
+    let parts: Vec<[Accumulator; 3]> = (0..chunks)
+        .into_par_iter()
+        .map(|i| {
+            let n = CHUNK.min(samples - i * CHUNK);
+            let mut rng = stream(seed, i);
+            let mut acc = [Accumulator::new(orders), Accumulator::new(orders), Accumulator::new(orders)];
+            let [a, b, c] = &mut acc;
+            multibounce::testing::statistics::albedo_split_into(brdf, wi, n, &mut rng, [a, b, c]);
+            progress.inc(n);
+            acc
+        })
+        .collect();
+    let mut total = [Accumulator::new(orders), Accumulator::new(orders), Accumulator::new(orders)];
+    for p in &parts {
+        for (t, q) in total.iter_mut().zip(p) {
+            t.merge(q);
+        }
+    }
+    total.map(|t| t.estimate())
+}
+
 /// A progress bar on stderr.
 ///
 /// When stderr is not a terminal (redirected, piped, CI) the bar is hidden and one line

@@ -20,7 +20,9 @@ mod variants;
 
 use clap::{Parser, Subcommand};
 use estimate::Job;
-use multibounce_cli::material::{Direction, MaterialArgs, parse_count, parse_direction, parse_theta};
+use multibounce_cli::material::{
+    Direction, MaterialArgs, check_side, parse_count, parse_direction, parse_theta_sphere,
+};
 use serde_json::json;
 use std::process::ExitCode;
 
@@ -68,8 +70,9 @@ enum Command {
 struct AlbedoArgs {
     #[command(flatten)]
     material: MaterialArgs,
-    /// Incidence angle theta_i in degrees, in [0, 90).
-    #[arg(long, short, default_value = "45", value_parser = parse_theta)]
+    /// Incidence angle theta_i in degrees, in [0, 180] but not 90: past 90 the light
+    /// arrives from inside a dielectric (--fresnel dielectric:ETA).
+    #[arg(long, short, default_value = "45", value_parser = parse_theta_sphere)]
     theta: f32,
     /// Incidence azimuth in degrees.
     #[arg(long, default_value_t = 0.0, value_parser = multibounce_cli::material::parse_phi)]
@@ -89,10 +92,12 @@ struct AlbedoArgs {
 struct EvalArgs {
     #[command(flatten)]
     material: MaterialArgs,
-    /// Incident direction THETA,PHI in degrees.
+    /// Incident direction THETA,PHI in degrees, theta in [0, 180] but not 90 (past 90:
+    /// inside a dielectric).
     #[arg(long, value_parser = parse_direction)]
     wi: Direction,
-    /// Outgoing direction THETA,PHI in degrees.
+    /// Outgoing direction THETA,PHI in degrees, as --wi (on the other side of a
+    /// dielectric: its transmission).
     #[arg(long, value_parser = parse_direction)]
     wo: Direction,
     /// Number of independent evaluations per model.
@@ -148,13 +153,14 @@ pub use multibounce_render::image_io::atomic_write;
 
 fn albedo(a: AlbedoArgs) -> Result<(), String> {
     let models = a.material.models()?;
+    check_side(&models, "--theta", a.theta)?;
     let wi = multibounce::direction_deg(a.theta, a.phi);
     let orders = a.material.max_order as usize;
     let bar = estimate::progress(a.samples * models.len() as u64, "albedo");
-    let results: Vec<_> =
-        models.iter().map(|m| estimate::run(m.as_ref(), Job::Albedo { wi }, a.samples, orders, a.seed, &bar)).collect();
+    let results: Vec<[multibounce::testing::Estimate; 3]> =
+        models.iter().map(|m| estimate::albedo_split(m.as_ref(), wi, a.samples, orders, a.seed, &bar)).collect();
     bar.finish_and_clear();
-    for (m, e) in models.iter().zip(&results) {
+    for (m, [e, r, t]) in models.iter().zip(&results) {
         if a.json {
             let v = json!({
                 "model": m.name(),
@@ -165,18 +171,34 @@ fn albedo(a: AlbedoArgs) -> Result<(), String> {
                 "stderr": e.stderr,
                 "order_albedo": e.order_value,
                 "order_stderr": e.order_stderr,
+                "reflection": r.value,
+                "reflection_stderr": r.stderr,
+                "transmission": t.value,
+                "transmission_stderr": t.stderr,
             });
             println!("{v}");
         }
     }
     if !a.json {
-        print_table(&a.material, &format!("directional albedo, theta_i = {}", a.theta), &models, &results, a.samples);
+        let totals: Vec<_> = results.iter().map(|[e, ..]| e.clone()).collect();
+        print_table(&a.material, &format!("directional albedo, theta_i = {}", a.theta), &models, &totals, a.samples);
+        if models.iter().any(|m| m.flags().contains(multibounce::BsdfFlags::TRANSMISSION)) {
+            for (label, k) in [("refl.", 1), ("trans.", 2)] {
+                print!("{label:>7}");
+                for r in &results {
+                    print!("  {:>12.6} +- {:<8.6}", r[k].value, r[k].stderr);
+                }
+                println!();
+            }
+        }
     }
     Ok(())
 }
 
 fn eval(a: EvalArgs) -> Result<(), String> {
     let models = a.material.models()?;
+    check_side(&models, "--wi", a.wi.theta)?;
+    check_side(&models, "--wo", a.wo.theta)?;
     let (wi, wo) = (a.wi.vector(), a.wo.vector());
     let orders = a.material.max_order as usize;
     // Deterministic models need one evaluation.

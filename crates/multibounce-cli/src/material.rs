@@ -167,13 +167,46 @@ pub fn parse_theta(s: &str) -> Result<f32, String> {
     }
 }
 
+/// Parses a polar angle in degrees over the whole sphere, in [0, 180] but not 90 (the
+/// horizon): past 90 degrees a direction is below the surface, inside a dielectric.
+pub fn parse_theta_sphere(s: &str) -> Result<f32, String> {
+    let t: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number: expected an angle in [0, 180] degrees (not 90)"))?;
+    if !(t.is_finite() && (0.0..=180.0).contains(&t)) {
+        Err(format!("theta {t} is out of range: expected an angle in [0, 180] degrees (not 90)"))
+    } else if (t - 90.0).abs() < 1e-4 {
+        Err(format!("theta {t} is the horizon, where no BSDF is defined: expected an angle in [0, 180] other than 90"))
+    } else {
+        Ok(t)
+    }
+}
+
+/// Refuses a direction below the surface (theta past 90 degrees) for a model that only
+/// reflects: what such a direction means is light inside a dielectric.
+pub fn check_side(models: &[Box<dyn multibounce::Bsdf>], what: &str, theta: f32) -> Result<(), String> {
+    let reflect_only: Vec<&str> =
+        models.iter().filter(|m| !m.flags().contains(multibounce::BsdfFlags::TRANSMISSION)).map(|m| m.name()).collect();
+    if theta > 90.0 && !reflect_only.is_empty() {
+        return Err(format!(
+            "{what} theta {theta} is below the surface, but {} only reflects: directions past 90 degrees are for \
+             dielectrics (--fresnel dielectric:ETA with {})",
+            reflect_only.join(", "),
+            multibounce::models::dielectric_models()
+        ));
+    }
+    Ok(())
+}
+
 /// Parses an azimuth in degrees (any finite value).
 pub fn parse_phi(s: &str) -> Result<f32, String> {
     let p: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number: expected an azimuth in degrees"))?;
     if p.is_finite() { Ok(p) } else { Err(format!("phi {p} is not finite")) }
 }
 
-/// A direction given as `THETA,PHI` in degrees, theta in [0, 90).
+/// A direction given as `THETA,PHI` in degrees, theta in [0, 180] (not 90): past 90
+/// degrees below the surface.
 #[derive(Clone, Copy, Debug)]
 pub struct Direction {
     pub theta: f32,
@@ -191,8 +224,8 @@ impl Direction {
 pub fn parse_direction(s: &str) -> Result<Direction, String> {
     let parts: Vec<&str> = s.split(',').collect();
     match parts.as_slice() {
-        [t] => Ok(Direction { theta: parse_theta(t)?, phi: 0.0 }),
-        [t, p] => Ok(Direction { theta: parse_theta(t)?, phi: parse_phi(p)? }),
+        [t] => Ok(Direction { theta: parse_theta_sphere(t)?, phi: 0.0 }),
+        [t, p] => Ok(Direction { theta: parse_theta_sphere(t)?, phi: parse_phi(p)? }),
         _ => Err(format!("malformed direction '{s}': expected THETA,PHI in degrees, e.g. 30,180")),
     }
 }

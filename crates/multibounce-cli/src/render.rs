@@ -199,7 +199,7 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
     // Overrides for scene files (built-in scenes took them at construction).
     if model.is_some() || a.alpha.is_some() || a.max_order.is_some() || options != Options::default() {
         scene
-            .override_conductors(&|c: &Conductor| {
+            .override_conductors(a.alpha.is_some(), &|c: &Conductor| {
                 let mut params = c.params;
                 if let Some(al) = a.alpha {
                     params.microfacet = Microfacet::isotropic(params.microfacet.distribution(), al)?;
@@ -207,12 +207,14 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
                 if let Some(k) = a.max_order {
                     params = params.with_max_bounces(k)?;
                 }
-                // A rough dielectric keeps its model when the one asked for has no
-                // dielectric version.
+                // A rough dielectric takes the model the registry says scenes render
+                // glass with when this one is asked for (its own, the walk, or the one
+                // it has when the model is a conductor model).
                 let dielectric = matches!(c.params.fresnel, multibounce::Fresnel::Dielectric { .. });
                 let kind = match model {
-                    Some(m) if !dielectric || matches!(m, ModelKind::Single | ModelKind::Heitz2016) => m,
-                    _ => c.model,
+                    Some(m) if dielectric => m.for_glass(c.model),
+                    Some(m) => m,
+                    None => c.model,
                 };
                 // The scene file's `uncorrelated` stays unless the model does not take it;
                 // a dielectric that kept its model keeps the options that model takes.

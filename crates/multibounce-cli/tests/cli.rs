@@ -22,7 +22,8 @@ fn bad_arguments_exit_2_with_clap_naming_the_value_on_the_first_line() {
         (&["albedo", "--fresnel", "conductor:1,1,1"], "conductor:1,1,1"),
         (&["albedo", "--distribution", "phong"], "phong"),
         (&["albedo", "--max-order", "0"], "0"),
-        (&["eval", "--wi", "30,0", "--wo", "95,0"], "95"),
+        (&["eval", "--wi", "30,0", "--wo", "190,0"], "190"),
+        (&["eval", "--wi", "90,0", "--wo", "10,0"], "90"),
         (&["eval", "--wi", "30,0,1", "--wo", "10,0"], "30,0,1"),
         (&["eval", "--wi", "abc", "--wo", "10,0"], "abc"),
     ];
@@ -505,4 +506,70 @@ fn list_unsupported_names_each_ignored_feature_once() {
     assert!(text.contains("participating media"), "{text}");
     assert!(!dir.join("multibounce.png").exists(), "it rendered");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The command line accepts exactly the registry's (model, Fresnel kind) pairs and refuses
+/// the rest with the registry's message, directions on both sides of a dielectric
+/// included.
+#[test]
+fn eval_accepts_exactly_the_registrys_model_and_fresnel_pairs() {
+    for kind in multibounce::ModelKind::ALL {
+        let name = kind.name();
+        let out =
+            multibounce(&["eval", "--model", name, "--fresnel", "Au", "--wi", "30,0", "--wo", "40,180", "-n", "20"]);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = multibounce(&[
+            "eval",
+            "--model",
+            name,
+            "--fresnel",
+            "dielectric:1.5",
+            "--wi",
+            "30,0",
+            "--wo",
+            "140,180",
+            "-n",
+            "20",
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        if kind.info().dielectric() {
+            assert!(out.status.success(), "{name}: {err}");
+        } else {
+            assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+            let message = multibounce::ParamError::NoDielectric { model: name }.to_string();
+            assert!(err.contains(&message), "{name}: {err}");
+        }
+    }
+}
+
+/// A direction below the surface is a dielectric's: a conductor model refuses it with a
+/// message that says so (exit 2), a dielectric evaluates its transmission and its albedo
+/// splits into reflection and transmission that add up to the total.
+#[test]
+fn directions_below_the_surface_are_for_dielectrics() {
+    let out = multibounce(&["eval", "--model", "single", "--wi", "30,0", "--wo", "95,0"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("95") && err.contains("only reflects") && err.contains("dielectric"), "{err}");
+    let out = multibounce(&[
+        "albedo",
+        "--model",
+        "single,heitz2016",
+        "--fresnel",
+        "dielectric:1.5",
+        "--theta",
+        "150",
+        "-n",
+        "40000",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let get = |k: &str| v[k].as_f64().unwrap();
+        let (r, t, total) = (get("reflection"), get("transmission"), get("albedo"));
+        assert!((r + t - total).abs() < 1e-9 * total.max(1.0), "{v}");
+        // From inside glass at 150 degrees (30 from the normal), most light leaves.
+        assert!(t > 3.0 * get("transmission_stderr") && t > r, "{v}");
+    }
 }

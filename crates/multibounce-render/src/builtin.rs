@@ -49,13 +49,14 @@ impl ModelChoice {
         Conductor::new(self.model, params, self.options).map(Material::Conductor).map_err(|e| e.to_string())
     }
 
-    /// A rough dielectric of relative index `eta`: `single` when that is the model, else
-    /// the random walk (`heitz2016`, the exact multiple-scattering model for dielectrics).
+    /// A rough dielectric of relative index `eta`, with the model the registry says
+    /// scenes render glass with for this model ([`ModelKind::for_glass`]; the walk,
+    /// `heitz2016`, for a conductor model).
     pub fn dielectric(&self, eta: f32, alpha: f32) -> Result<Material, String> {
         let mf = Microfacet::isotropic(self.distribution, alpha).map_err(|e| e.to_string())?;
         let fresnel = Fresnel::dielectric(eta).map_err(|e| e.to_string())?;
         let params = Params::new(mf, fresnel).with_max_bounces(self.max_bounces).map_err(|e| e.to_string())?;
-        let model = if self.model == ModelKind::Single { ModelKind::Single } else { ModelKind::Heitz2016 };
+        let model = self.model.for_glass(ModelKind::Heitz2016);
         Conductor::new(model, params, self.options.for_model(model)).map(Material::Conductor).map_err(|e| e.to_string())
     }
 }

@@ -81,6 +81,22 @@ impl Frame {
         }
     }
 
+    /// The frame with normal `n` and tangent `dpdu` projected into the plane of `n` (its
+    /// `t` axis), as pbrt-v4 builds its shading frame (`Frame::FromXZ(dpdu, ns)`: `b = n x
+    /// t`), so that anisotropic roughness follows the surface's `u` direction. Where `dpdu`
+    /// is (nearly) parallel to `n`, zero or not finite, the frame of [`Frame::new`].
+    #[must_use]
+    #[inline]
+    pub fn from_normal_tangent(n: Vec3, dpdu: Vec3) -> Self {
+        let t = dpdu - n * n.dot(dpdu);
+        let len2 = t.length_squared();
+        if !(len2 > 1e-12 * dpdu.length_squared()) || !len2.is_finite() {
+            return Self::new(n);
+        }
+        let t = t * (1.0 / len2.sqrt());
+        Self { t, b: n.cross(t), n }
+    }
+
     /// World to local coordinates.
     #[must_use]
     #[inline]
@@ -187,6 +203,36 @@ impl Primitive {
                     None => ng,
                 };
                 Hit { t, p, ng, ns, prim, bary, instance: NO_INSTANCE }
+            }
+        }
+    }
+}
+
+impl Primitive {
+    /// The surface's `dp/du` at `hit` (not normalised), as pbrt-v4 parameterises it: a
+    /// sphere by `u = phi / 2 pi` about its `z` axis (`dpdu = 2 pi (-y, x, 0)` about the
+    /// centre; at a pole, where it vanishes, pbrt-v4's nudge `x = 1e-5 r`), a triangle by
+    /// its vertices' `uv` (`uv` of the mesh, else pbrt-v4's default `(0,0), (1,0), (1,1)`);
+    /// a triangle whose `uv` are degenerate gets a tangent of its plane.
+    #[must_use]
+    pub fn dpdu(&self, hit: &Hit, uv: Option<&[glam::Vec2; 3]>) -> Vec3 {
+        match self {
+            Self::Sphere { center, radius } => {
+                let d = hit.p - *center;
+                let x = if d.x == 0.0 && d.y == 0.0 { 1e-5 * radius } else { d.x };
+                std::f32::consts::TAU * Vec3::new(-d.y, x, 0.0)
+            }
+            Self::Triangle { p, .. } => {
+                let t = uv.copied().unwrap_or([glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::ONE]);
+                let (duv02, duv12) = (t[0] - t[2], t[1] - t[2]);
+                let (dp02, dp12) = (p[0] - p[2], p[1] - p[2]);
+                let det = duv02.x * duv12.y - duv02.y * duv12.x;
+                let dpdu = (duv12.y * dp02 - duv02.y * dp12) * (1.0 / det);
+                let dpdv = (duv02.x * dp12 - duv12.x * dp02) * (1.0 / det);
+                if det.abs() < 1e-9 || !(dpdu.cross(dpdv).length_squared() > 0.0) || !dpdu.is_finite() {
+                    return Frame::new((p[1] - p[0]).cross(p[2] - p[0]).normalize_or(Vec3::Z)).t;
+                }
+                dpdu
             }
         }
     }
@@ -715,6 +761,20 @@ mod frame_tests {
             let w = Vec3::new(0.3, -0.5, 0.81).normalize();
             assert!((f.to_world(f.to_local(w)) - w).length() < 1e-5);
             assert!((f.to_local(n) - Vec3::Z).length() < 1e-5);
+            // With a tangent: the same properties, t along the tangent's projection.
+            let dpdu = Vec3::new(0.2, 1.0, -0.4);
+            let g = Frame::from_normal_tangent(n, dpdu);
+            assert!(g.t.dot(g.n).abs() < 1e-5 && g.b.dot(g.n).abs() < 1e-5 && g.t.dot(g.b).abs() < 1e-5);
+            assert!(g.t.cross(g.b).dot(g.n) > 0.999, "{n}: not right-handed");
+            let proj = dpdu - n * n.dot(dpdu);
+            if proj.length() > 1e-3 {
+                assert!(g.t.dot(proj.normalize()) > 0.9999, "{n}: t not along dpdu");
+            }
+        }
+        // A tangent along the normal, zero or NaN falls back to the normal-only frame.
+        for bad in [Vec3::Z, Vec3::ZERO, Vec3::NAN] {
+            let g = Frame::from_normal_tangent(Vec3::Z, bad);
+            assert!(g.t.is_finite() && g.t.dot(Vec3::Z).abs() < 1e-6);
         }
     }
 }

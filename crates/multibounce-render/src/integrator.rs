@@ -347,6 +347,8 @@ fn trace(
     work: &mut Work,
 ) -> Rgb {
     let mut beta = Rgb::ONE;
+    // The product of eta^2 over the refractions so far (pbrt-v4's etaScale).
+    let mut eta_scale = 1.0f32;
     let mut radiance = Rgb::ZERO;
     // MIS pdf of the BSDF sample that produced `ray`; None for camera rays and specular
     // bounces, whose emission is counted in full.
@@ -383,7 +385,8 @@ fn trace(
         // Opaque surfaces are two-sided: the shading frame faces the arriving ray.
         // Transmissive ones keep the geometric orientation (+z outside).
         let (ng, ns) = if !transmits && ray.d.dot(hit.ng) > 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
-        let frame = Frame::new(ns);
+        // The frame's x axis along dp/du, as pbrt-v4 orients it (anisotropic roughness).
+        let frame = Frame::from_normal_tangent(ns, scene.dpdu(&hit));
         let view = frame.to_local(-ray.d);
         if !transmits && view.z <= 0.0 {
             break; // shading normal facing away: a black fringe rather than a light leak
@@ -402,11 +405,17 @@ fn trace(
             break;
         }
         beta *= bs.weight;
+        if bs.lobe.contains(BsdfFlags::TRANSMISSION) {
+            eta_scale *= bs.eta * bs.eta;
+        }
         prev_pdf = (!bs.lobe.contains(BsdfFlags::SPECULAR)).then_some(bs.pdf);
         prev_ns = ns;
         ray = Ray { o: v.origin(dir), d: dir };
         if depth >= ROULETTE_DEPTH {
-            let q = beta.max_element().min(ROULETTE_MAX);
+            // On the throughput with the radiance scaling of refractions divided out
+            // (pbrt-v4's etaScale): inside glass beta carries 1 / eta^2, which is undone
+            // on the way out and says nothing about the path's worth.
+            let q = (beta * eta_scale).max_element().min(ROULETTE_MAX);
             if !(vs.roulette < q) {
                 break;
             }

@@ -145,7 +145,7 @@ impl TexturedRoughness {
 }
 
 /// Room for the BSDF a textured material builds at a hit.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct BsdfSlot {
     pub lambertian: Lambertian,
     pub model: Option<multibounce::models::Model>,
@@ -471,6 +471,21 @@ impl Scene {
         crate::texture::surface_uv(&self.primitives[hit.prim as usize], &local, uv)
     }
 
+    /// The surface's `dp/du` at a hit, in world space (the instance's transform applied to
+    /// the prototype's): the tangent the shading frame is built from
+    /// ([`crate::geometry::Frame::from_normal_tangent`]).
+    #[must_use]
+    pub fn dpdu(&self, hit: &Hit) -> Vec3 {
+        let uv = self.uvs.get(hit.prim as usize).and_then(Option::as_ref);
+        match self.instances.get(hit.instance as usize) {
+            Some(inst) => {
+                let local = Hit { p: inst.object_from_world.transform_point3(hit.p), ..*hit };
+                inst.world_from_object.transform_vector3(self.primitives[hit.prim as usize].dpdu(&local, uv))
+            }
+            None => self.primitives[hit.prim as usize].dpdu(hit, uv),
+        }
+    }
+
     /// The material of primitive `prim`.
     #[must_use]
     #[inline]
@@ -485,15 +500,20 @@ impl Scene {
             || (!self.instances.is_empty() && self.intersect_instances(ray, t_max, true).is_some())
     }
 
-    /// Rebuilds every conductor, coated bases included (the command line's `--model` /
-    /// `--alpha` overrides).
+    /// Rebuilds every conductor and rough dielectric, coated bases and roughness-mapped
+    /// ones included (the command line's `--model` / `--alpha` overrides). A roughness map
+    /// keeps its textures unless `fixed_roughness` (an `--alpha` given): then the material
+    /// becomes the plain one `f` builds from its base.
     pub fn override_conductors(
         &mut self,
+        fixed_roughness: bool,
         f: &dyn Fn(&Conductor) -> Result<Conductor, ParamError>,
     ) -> Result<(), ParamError> {
         for m in &mut self.materials {
             match m {
                 Material::Conductor(c) => *c = f(c)?,
+                Material::TexturedRoughness(t) if fixed_roughness => *m = Material::Conductor(f(&t.base)?),
+                Material::TexturedRoughness(t) => t.base = f(&t.base)?,
                 Material::Coated(coat) => {
                     if let Some(base) = &coat.base {
                         *coat = coat.with_base(f(base)?);

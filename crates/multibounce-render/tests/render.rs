@@ -298,3 +298,84 @@ fn coated_spheres_over_lossless_bases_vanish_in_a_white_furnace() {
         }
     }
 }
+
+/// The principal axis (degrees in [0, 180), from world +x) and the ratio of the principal
+/// spreads of a rendered highlight on the plane z = 0: the luminance-weighted covariance
+/// of the points where the pixel centres' camera rays meet the plane.
+fn highlight_axis(text: &str) -> (f64, f64) {
+    let loaded = pbrt::parse(text, "t.pbrt", Path::new(".")).unwrap();
+    assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+    let mut scene = loaded.scene;
+    scene.sampler = PixelSampler::Independent;
+    let settings = RenderSettings { spp: 4, time: None, seed: 5, max_depth: 1 };
+    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
+    let img = acc.image();
+    let (mut s, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for j in 0..scene.height {
+        for i in 0..scene.width {
+            let ray = scene.camera.ray(scene.width, scene.height, i as f32 + 0.5, j as f32 + 0.5);
+            let t = -ray.o.z / ray.d.z;
+            let p = ray.o + t * ray.d;
+            let w = f64::from(multibounce_render::luminance(img[(j * scene.width + i) as usize]));
+            let (x, y) = (f64::from(p.x), f64::from(p.y));
+            s += w;
+            sx += w * x;
+            sy += w * y;
+            sxx += w * x * x;
+            syy += w * y * y;
+            sxy += w * x * y;
+        }
+    }
+    let (mx, my) = (sx / s, sy / s);
+    let (cxx, cyy, cxy) = (sxx / s - mx * mx, syy / s - my * my, sxy / s - mx * my);
+    // The major axis of the 2x2 covariance and its eigenvalues.
+    let angle = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let (mean, half) = (0.5 * (cxx + cyy), (0.25 * (cxx - cyy).powi(2) + cxy * cxy).sqrt());
+    (angle.to_degrees().rem_euclid(180.0), (mean + half) / (mean - half))
+}
+
+/// An anisotropic rough conductor on a quad whose uv axes are turned 30 degrees from the
+/// world's: the shading frame's x axis follows dp/du, as pbrt-v4 builds it, so the
+/// highlight of a light at the camera is stretched along v (120 degrees) when v is the
+/// rougher direction and along u (30 degrees) after the swap. The highlight is the
+/// closed-form single-scattering lobe: with wi = wo the half vector at a point is the
+/// direction to the light, and D's level sets there are ellipses whose major axis is the
+/// rougher tangent direction. A frame built from the normal alone puts the axes at 0 and
+/// 90 degrees, 30 degrees off.
+#[test]
+fn anisotropic_highlight_follows_the_surface_uv_axes() {
+    let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+    let uv = |x: f32, y: f32| (c * x + s * y, -s * x + c * y);
+    let corners = [(-3.0f32, -3.0f32), (3.0, -3.0), (3.0, 3.0), (-3.0, 3.0)];
+    let uvs: Vec<String> = corners.iter().map(|&(x, y)| uv(x, y)).map(|(u, v)| format!("{u} {v}")).collect();
+    for ((ru, rv), expected) in [((0.05, 0.5), 120.0), ((0.5, 0.05), 30.0)] {
+        let text = format!(
+            "LookAt 0 0 4  0 0 0  0 1 0\nCamera \"perspective\" \"float fov\" 60\nFilm \"rgb\" \"integer xresolution\" 96 \"integer yresolution\" 96\nPixelFilter \"box\"\nWorldBegin\nLightSource \"point\" \"point3 from\" [0 0 4] \"rgb I\" [10 10 10]\nMaterial \"conductor\" \"string multibounce\" \"single\" \"float uroughness\" {ru} \"float vroughness\" {rv} \"bool remaproughness\" false\nShape \"trianglemesh\" \"point3 P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0] \"integer indices\" [0 1 2 0 2 3] \"point2 uv\" [{}]\n",
+            uvs.join("  ")
+        );
+        let (angle, elongation) = highlight_axis(&text);
+        let off = (angle - expected + 90.0).rem_euclid(180.0) - 90.0;
+        assert!(elongation > 2.0, "({ru}, {rv}): the highlight is not elongated ({elongation})");
+        assert!(off.abs() < 2.0, "({ru}, {rv}): highlight axis at {angle} degrees, expected {expected}");
+    }
+}
+
+/// The tangent the shading frame is built from: a sphere's dp/du runs along its parallels
+/// (pbrt-v4's `(-y, x, 0)` about the centre), a triangle's along its uv's u direction,
+/// and an instanced primitive's is turned with the instance.
+#[test]
+fn dpdu_follows_pbrt_v4_parameterisations() {
+    let text = "LookAt 0 -5 0  0 0 0  0 0 1\nCamera \"perspective\"\nWorldBegin\nShape \"sphere\" \"float radius\" 1\nShape \"trianglemesh\" \"point3 P\" [0 0 3  1 0 3  0 1 3] \"integer indices\" [0 1 2] \"point2 uv\" [0 0  0 1  1 0]\nObjectBegin \"s\"\nShape \"sphere\" \"float radius\" 1\nObjectEnd\nAttributeBegin\nTranslate 10 0 0\nRotate 90 1 0 0\nObjectInstance \"s\"\nAttributeEnd\n";
+    let scene = pbrt::parse(text, "t.pbrt", Path::new(".")).unwrap().scene;
+    let hit = |o: Vec3, d: Vec3| scene.intersect(&Ray { o, d }).unwrap();
+    // The sphere seen from -y: hit at (0, -1, 0), dp/du along +x.
+    let h = hit(Vec3::new(0.0, -5.0, 0.0), Vec3::Y);
+    assert!(scene.dpdu(&h).normalize().dot(Vec3::X) > 0.9999, "{}", scene.dpdu(&h));
+    // The triangle: u = y there, so dp/du is +y.
+    let h = hit(Vec3::new(0.2, 0.2, 5.0), -Vec3::Z);
+    assert!(scene.dpdu(&h).normalize().dot(Vec3::Y) > 0.9999, "{}", scene.dpdu(&h));
+    // The instance turned 90 degrees about x: world (10, 0, -1) is object (0, -1, 0),
+    // where dp/du is object +x, which the turn keeps: world +x.
+    let h = hit(Vec3::new(10.0, 0.0, -5.0), Vec3::Z);
+    assert!(scene.dpdu(&h).normalize().dot(Vec3::X).abs() > 0.9999, "{}", scene.dpdu(&h));
+}

@@ -184,6 +184,11 @@ pub struct BsdfSample {
     pub lobe: BsdfFlags,
     /// Number of microfacet bounces of the sampled path (1 = single scattering).
     pub bounces: u32,
+    /// The index of refraction on `wo`'s side relative to `wi`'s (pbrt-v4's
+    /// `BSDFSample::eta`): 1 for a reflection. Radiance transport scales a transmission's
+    /// weight by `1 / eta^2`; a renderer's Russian roulette divides that back out (pbrt-v4's
+    /// `etaScale`), so that paths inside glass are not ended for it.
+    pub eta: f32,
 }
 
 impl BsdfSample {
@@ -191,7 +196,7 @@ impl BsdfSample {
     #[must_use]
     pub fn walk(wo: Vec3, weight: Rgb, pdf: f32, bounces: u32) -> Self {
         let lobe = BsdfFlags::REFLECTION.union(BsdfFlags::GLOSSY);
-        Self { wo, weight, pdf, pdf_is_density: false, lobe, bounces }
+        Self { wo, weight, pdf, pdf_is_density: false, lobe, bounces, eta: 1.0 }
     }
 }
 

@@ -14,6 +14,9 @@ pub enum ParamError {
     Malformed { what: &'static str, value: String, expected: &'static str },
     /// An option given to a model that does not take it.
     Unsupported { model: &'static str, option: &'static str, accepted: &'static str },
+    /// A dielectric Fresnel given to a conductor model (the registry says which have a
+    /// dielectric version).
+    NoDielectric { model: &'static str },
 }
 
 impl fmt::Display for ParamError {
@@ -31,6 +34,11 @@ impl fmt::Display for ParamError {
             Self::Unsupported { model, option, accepted } => {
                 write!(f, "{model} does not take the option {option} (its options: {accepted})")
             }
+            Self::NoDielectric { model } => write!(
+                f,
+                "{model} is a conductor model and takes no dielectric Fresnel (the models with a dielectric version: {})",
+                crate::models::dielectric_models()
+            ),
         }
     }
 }

@@ -286,6 +286,7 @@ impl Bsdf for Layered {
                             pdf_is_density: false,
                             lobe,
                             bounces: depth + 1,
+                            eta: 1.0,
                         });
                     }
                     w.d = s.wo;

@@ -31,7 +31,15 @@ impl Bsdf for Lambertian {
     fn sample_local(&self, _: Vec3, u: SampleValues, _: TransportMode, _: &mut Stream) -> Option<BsdfSample> {
         let wo = cosine_hemisphere(u.u[0], u.u[1]);
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::DIFFUSE;
-        Some(BsdfSample { wo, weight: self.albedo, pdf: wo.z * FRAC_1_PI, pdf_is_density: true, lobe, bounces: 1 })
+        Some(BsdfSample {
+            wo,
+            weight: self.albedo,
+            pdf: wo.z * FRAC_1_PI,
+            pdf_is_density: true,
+            lobe,
+            bounces: 1,
+            eta: 1.0,
+        })
     }
 
     fn pdf_local(&self, _: Vec3, wo: Vec3) -> f32 {
@@ -85,22 +93,23 @@ impl Bsdf for SmoothDielectric {
         let eta_rel = if entering { 1.0 / self.eta } else { self.eta };
         let cos_i = wi.z.abs();
         let (r, cos_t) = dielectric_fresnel(cos_i, eta_rel);
-        let sample = |wo: Vec3, weight: f32, lobe: BsdfFlags| BsdfSample {
+        let sample = |wo: Vec3, weight: f32, lobe: BsdfFlags, eta: f32| BsdfSample {
             wo,
             weight: Rgb::splat(weight),
             pdf: 0.0,
             pdf_is_density: true,
             lobe: lobe | BsdfFlags::SPECULAR,
             bounces: 1,
+            eta,
         };
         if u.uc < r {
-            return Some(sample(Vec3::new(-wi.x, -wi.y, wi.z), 1.0, BsdfFlags::REFLECTION));
+            return Some(sample(Vec3::new(-wi.x, -wi.y, wi.z), 1.0, BsdfFlags::REFLECTION, 1.0));
         }
         // Refraction: -eta_rel wi + (eta_rel cos_i - cos_t) n, n the normal on wi's side.
         let n = if entering { Vec3::Z } else { -Vec3::Z };
         let wo = (-eta_rel * wi + (eta_rel * cos_i - cos_t) * n).normalize();
         let scale = if mode == TransportMode::Radiance { eta_rel * eta_rel } else { 1.0 };
-        Some(sample(wo, scale, BsdfFlags::TRANSMISSION))
+        Some(sample(wo, scale, BsdfFlags::TRANSMISSION, 1.0 / eta_rel))
     }
 
     fn pdf_local(&self, _: Vec3, _: Vec3) -> f32 {

@@ -315,7 +315,7 @@ fn nothing_breaks_near_eta_one_or_under_total_internal_reflection() {
 fn dielectric_fresnel_is_for_single_heitz2016_cui2023_and_tabulated() {
     let params = Params::new(ggx(0.5), Fresnel::dielectric(1.5).unwrap());
     let e = build(ModelKind::Bitterli2022, params, Options::default()).err().unwrap().to_string();
-    assert!(e.contains("single, heitz2016, cui2023 and tabulated"), "{e}");
+    assert!(e.contains("cui2023, heitz2016, single and tabulated"), "{e}");
     assert!(build(ModelKind::Cui2023, params, Options::default()).is_ok());
     assert!(Fresnel::dielectric(1.0).is_err() && Fresnel::dielectric(f32::NAN).is_err());
     assert_eq!("dielectric:1.5".parse::<Fresnel>().unwrap(), Fresnel::Dielectric { eta: 1.5 });
@@ -511,4 +511,62 @@ fn position_free_dielectric_single_scattering_is_the_closed_form() {
     }
     assert!(worst < 2.5e-4, "worst relative error of order 1: {worst}");
     assert!(worst > 0.0, "compared nothing");
+}
+
+/// Every sample carries the relative index across it (pbrt-v4's `BSDFSample::eta`): 1 for
+/// a reflection, the index of `wo`'s side over `wi`'s for a transmission, and that is the
+/// factor radiance transport divides the weight by (`eta^2`; the renderer's roulette
+/// multiplies it back). The two transport modes draw the same path from the same stream,
+/// so their weights differ by exactly that factor (but for `tabulated`, whose lobe scale
+/// also depends on which side the light is on: its eta alone is checked).
+#[test]
+fn samples_carry_the_relative_index_the_radiance_weight_is_scaled_by() {
+    let mf = ggx(0.4);
+    for kind in [ModelKind::Single, ModelKind::Heitz2016, ModelKind::Cui2023, ModelKind::Tabulated] {
+        for eta in [1.5f32, 1.0 / 1.33] {
+            let m = model(kind, mf, eta, 16);
+            let (mut reflected, mut transmitted) = (0, 0);
+            for (k, theta) in [20.0f32, 60.0, 160.0, 120.0].into_iter().enumerate() {
+                let wi = dir(theta, 30.0);
+                let (mut a, mut b) = (stream(17, k as u64), stream(17, k as u64));
+                for _ in 0..400 {
+                    let u = SampleValues::draw(&mut a);
+                    let _ = SampleValues::draw(&mut b);
+                    let r = m.sample_with(wi, u, TransportMode::Radiance, &mut a);
+                    let i = m.sample_with(wi, u, TransportMode::Importance, &mut b);
+                    let (Some(r), Some(i)) = (r, i) else {
+                        assert!(r.is_none() && i.is_none(), "{kind} {eta}: the modes drew different paths");
+                        continue;
+                    };
+                    assert_eq!(r.wo, i.wo, "{kind} {eta}: the modes drew different paths");
+                    assert_eq!(r.eta, i.eta);
+                    let inside = |w: Vec3| if w.z > 0.0 { 1.0 } else { eta };
+                    if (r.wo.z > 0.0) == (wi.z > 0.0) {
+                        reflected += 1;
+                        assert_eq!(r.eta, 1.0, "{kind} {eta}: a reflection's eta");
+                    } else {
+                        transmitted += 1;
+                        let expected = inside(r.wo) / inside(wi);
+                        assert!(
+                            (r.eta - expected).abs() < 1e-6 * expected,
+                            "{kind} {eta}: eta {} for {expected}",
+                            r.eta
+                        );
+                        let back = r.weight * (r.eta * r.eta);
+                        let close = (back - i.weight).abs().max_element() <= 1e-5 * i.weight.max_element();
+                        assert!(
+                            kind == ModelKind::Tabulated || close,
+                            "{kind} {eta}: radiance weight {} times eta^2 against importance {}",
+                            r.weight,
+                            i.weight
+                        );
+                    }
+                }
+            }
+            assert!(
+                reflected > 50 && transmitted > 50,
+                "{kind} {eta}: {reflected} reflected, {transmitted} transmitted"
+            );
+        }
+    }
 }

@@ -20,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import _multibounce
-from ._multibounce import models
+from ._multibounce import dielectric_models, models
 
-__all__ = ["Bsdf", "direction", "render", "models", "__version__"]
+__all__ = ["Bsdf", "direction", "render", "models", "dielectric_models", "__version__"]
 __version__ = _multibounce.__version__
 
 
@@ -132,7 +132,8 @@ class Bsdf:
     def sample(self, wi, u=None, seed=0, mode="radiance"):
         """Samples per row. u: sample values (uc, u0, u1) in [0, 1), shape (N, 3); drawn from
         the seed when None. seed as in eval. Returns a dict of wo (N, 3), weight (N, 3), pdf (N,),
-        pdf_is_density (N,), bounces (N,) and valid (N,)."""
+        pdf_is_density (N,), bounces (N,), eta (N,: the relative index across the sample, 1 for
+        a reflection; radiance divides a refraction's weight by eta^2) and valid (N,)."""
         wi = _rows(wi, "wi")
         if u is None:
             if np.ndim(seed) != 0:
@@ -145,8 +146,9 @@ class Bsdf:
         if not np.all((u >= 0) & (u < 1)):
             raise ValueError("u: sample values must lie in [0, 1)")
         seed, seeds = _seeds(seed, wi.shape[0])
-        wo, weight, pdf, dens, bounces, valid = self._b.sample(wi, u, seed, str(mode), seeds)
-        return {"wo": wo, "weight": weight, "pdf": pdf, "pdf_is_density": dens, "bounces": bounces, "valid": valid}
+        wo, weight, pdf, dens, bounces, eta, valid = self._b.sample(wi, u, seed, str(mode), seeds)
+        return {"wo": wo, "weight": weight, "pdf": pdf, "pdf_is_density": dens, "bounces": bounces, "eta": eta,
+                "valid": valid}
 
     def albedo(self, theta_deg, samples=100_000, seed=0):
         """Directional albedo (mean sample weight, RGB) for incidence angles theta_deg (degrees,

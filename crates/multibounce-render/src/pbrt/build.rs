@@ -74,7 +74,8 @@ pub(super) fn make_material(
                 return Ok(Material::dielectric(eta as f32));
             }
             // A rough interface: the random walk (heitz2016, multiple scattering) unless
-            // the file names another model with a dielectric version (single).
+            // the file names another model; one without a dielectric version is refused
+            // with the registry's message.
             let fresnel = Fresnel::dielectric(eta as f32).map_err(|e| ctx.err(line, e.to_string()))?;
             let model = model_param(p, ModelKind::Heitz2016, line, ctx, st)?;
             microfacet_material(p, (ax.max(1e-3), ay.max(1e-3)), fresnel, model, line, ctx, st)
@@ -159,7 +160,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         let mf =
             Microfacet::new(Distribution::Ggx, ax.max(1e-3), ay.max(1e-3)).map_err(|e| ctx.err(line, e.to_string()))?;
         let fresnel = Fresnel::dielectric(eta).map_err(|e| ctx.err(line, e.to_string()))?;
-        let coat_model = if model == ModelKind::Single { ModelKind::Single } else { ModelKind::Heitz2016 };
+        let coat_model = model.for_glass(ModelKind::Heitz2016);
         let params =
             Params::new(mf, fresnel).with_max_bounces(DEFAULT_MAX_BOUNCES).map_err(|e| ctx.err(line, e.to_string()))?;
         Arc::from(

@@ -319,3 +319,12 @@ pub fn diagnose(mf: &Microfacet, wi: Vec3, paths: u64, max_bounces: usize, rng: 
     }
     out
 }
+
+/// The registry's constructor.
+pub(crate) fn build(params: Params, options: crate::Options) -> crate::models::Model {
+    crate::models::Model::Bitterli2022(Bitterli2022 {
+        params,
+        sampler: options.sampler.unwrap_or_default(),
+        estimator: options.estimator.unwrap_or_default(),
+    })
+}

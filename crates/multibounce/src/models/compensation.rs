@@ -57,7 +57,7 @@ pub(crate) fn sample_mixture(
     let pdf = mixture_pdf(single, p, wi, wo);
     let weight = model.eval_local(wi, wo, mode, rng, &mut []) * (wo.z / pdf);
     let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
-    (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+    (pdf > 0.0).then_some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1, eta: 1.0 })
 }
 
 /// The density of [`sample_mixture`].
@@ -189,4 +189,14 @@ impl Bsdf for Turquin {
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         self.single.pdf_local(wi, wo)
     }
+}
+
+/// The registry's constructor of `kulla-conty`.
+pub(crate) fn build_kulla_conty(params: crate::Params, _: crate::Options) -> crate::models::Model {
+    crate::models::Model::KullaConty(std::sync::Arc::new(KullaConty::new(params.microfacet, params.fresnel)))
+}
+
+/// The registry's constructor of `turquin`.
+pub(crate) fn build_turquin(params: crate::Params, _: crate::Options) -> crate::models::Model {
+    crate::models::Model::Turquin(std::sync::Arc::new(Turquin::new(params.microfacet, params.fresnel)))
 }

@@ -195,3 +195,20 @@ impl Bsdf for Cui2023 {
         }
     }
 }
+
+/// The registry's constructor: the conductor model, or with a dielectric Fresnel the
+/// position-free dielectric ([`crate::models::dielectric::PositionFreeDielectric`]).
+pub(crate) fn build(params: Params, options: crate::Options) -> crate::models::Model {
+    use crate::models::Model;
+    match params.fresnel {
+        crate::Fresnel::Dielectric { eta } => Model::PositionFreeDielectric(std::sync::Arc::new(
+            crate::models::dielectric::PositionFreeDielectric::new(params.microfacet, eta, params.max_bounces()),
+        )),
+        _ => Model::Cui2023(Cui2023 {
+            params,
+            pdf: options.mis_pdf.unwrap_or_default(),
+            estimator: options.estimator.unwrap_or_default(),
+            sampler: options.sampler.unwrap_or_default(),
+        }),
+    }
+}

@@ -208,6 +208,7 @@ impl Bsdf for SingleDielectric {
             pdf_is_density: true,
             lobe: lobe | BsdfFlags::GLOSSY,
             bounces: 1,
+            eta: if b.z < 0.0 { e } else { 1.0 },
         })
     }
 
@@ -394,6 +395,9 @@ impl Bsdf for Heitz2016Dielectric {
                     let weight = Rgb::splat(self.radiance_scale(wi, wo, mode));
                     let mut s = BsdfSample::walk(wo, weight, self.mis_pdf(wi, wo), k);
                     s.lobe = lobe | BsdfFlags::GLOSSY;
+                    if lobe == BsdfFlags::TRANSMISSION {
+                        s.eta = side_of(wi, self.eta).1;
+                    }
                     return Some(s);
                 }
             }

@@ -111,3 +111,19 @@ impl Bsdf for Heitz2016 {
         h_pdf(&self.params.microfacet, wi, wo)
     }
 }
+
+/// The registry's constructor: the conductor walk, or with a dielectric Fresnel the walk
+/// through both media.
+pub(crate) fn build(params: Params, _: crate::Options) -> crate::models::Model {
+    use crate::models::Model;
+    match params.fresnel {
+        crate::Fresnel::Dielectric { eta } => {
+            Model::Heitz2016Dielectric(crate::models::dielectric::Heitz2016Dielectric {
+                microfacet: params.microfacet,
+                eta,
+                max_bounces: params.max_bounces(),
+            })
+        }
+        _ => Model::Heitz2016(Heitz2016::new(params)),
+    }
+}

@@ -20,73 +20,261 @@ pub use single::Single;
 pub use tabulated::Tabulated;
 pub use wang2022::Wang2022;
 
-use crate::bsdf::{Bsdf, Params};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::error::ParamError;
 use crate::fresnel::Fresnel;
+use crate::sampling::Stream;
+use crate::spectrum::Rgb;
 use dielectric::{Heitz2016Dielectric, SingleDielectric};
+use glam::Vec3;
+use std::sync::Arc;
 
-/// The models, named after their papers; [`ModelKind::Cui2023`] is the default.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
-pub enum ModelKind {
-    /// Cui et al. 2023: the exact position-free model.
-    #[default]
-    Cui2023,
-    /// Heitz et al. 2016: the random walk.
-    Heitz2016,
-    /// Bitterli and d'Eon 2022: the hyperexponential position-free model (f32).
-    Bitterli2022,
-    /// Wang et al. 2022: local shadowing (biased).
-    Wang2022,
-    /// Single scattering.
-    Single,
-    /// Kulla and Conty 2017 energy compensation.
-    KullaConty,
-    /// Turquin 2019 energy compensation.
-    Turquin,
-    /// Single scattering plus this project's tables of the exact multiple scattering.
-    Tabulated,
+/// Whether a model takes a dielectric Fresnel, and what a scene renders its rough glass
+/// with when this model is asked for (`--model`, a scene's `"string multibounce"` on a
+/// conductor).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Glass {
+    /// A conductor model only: a dielectric Fresnel is refused, and a scene's glass keeps
+    /// its own model.
+    None,
+    /// A dielectric version that scenes render glass with.
+    Own,
+    /// A dielectric version (for `eval`, `albedo` and the APIs), while scenes render glass
+    /// with the walk, `heitz2016`, which is more efficient at equal time (docs/RESULTS.md).
+    Walk,
 }
 
-/// Comma-separated list of the accepted model names, for messages and `--help`.
-pub const MODEL_LIST: &str = "cui2023, heitz2016, bitterli2022, wang2022, single, kulla-conty, turquin, tabulated";
+/// What the registry knows of one model: what every front end (command line, renderer,
+/// pbrt-v4 loader, C API, Python package) reads, so that they agree.
+#[derive(Debug)]
+pub struct ModelInfo {
+    pub kind: ModelKind,
+    /// The command-line name (`cui2023`).
+    pub name: &'static str,
+    /// The paper it is named after.
+    pub paper: &'static str,
+    /// The options it takes, by their command-line names, `, `-separated (or `none`).
+    pub options: &'static str,
+    /// Whether it has a dielectric version, and whether scenes render glass with it.
+    pub glass: Glass,
+    /// Builds the model (a dielectric one when `params.fresnel` is dielectric; refused
+    /// before this is called when [`ModelInfo::glass`] is [`Glass::None`]); the options
+    /// are checked before.
+    build: fn(Params, Options) -> Model,
+}
+
+impl ModelInfo {
+    /// Whether the model takes the option named `option` (its command-line name).
+    #[must_use]
+    pub fn takes(&self, option: &str) -> bool {
+        self.options.split(", ").any(|o| o == option)
+    }
+
+    /// Whether the model takes a dielectric Fresnel.
+    #[must_use]
+    pub fn dielectric(&self) -> bool {
+        self.glass != Glass::None
+    }
+
+    /// Whether the model takes `fresnel`: every Fresnel for a model with a dielectric
+    /// version, the conductor ones for the others. The refusal is the same message for
+    /// every front end.
+    pub fn check_fresnel(&self, fresnel: &Fresnel) -> Result<(), ParamError> {
+        if matches!(fresnel, Fresnel::Dielectric { .. }) && !self.dielectric() {
+            return Err(ParamError::NoDielectric { model: self.name });
+        }
+        Ok(())
+    }
+}
+
+/// The registry: one entry per model, the default first. Each entry names the model's
+/// kind, its descriptor and the types it dispatches to (the conductor and, if any, the
+/// dielectric version). [`ModelKind`], [`Model`], [`MODEL_LIST`] and the forwarding of
+/// every [`Bsdf`] method are generated from it: adding a model is its file and one entry.
+macro_rules! registry {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident {
+            name: $name:literal,
+            paper: $paper:literal,
+            options: $options:literal,
+            glass: $glass:ident,
+            build: $build:path,
+            types: [$($var:ident($ty:ty)),+ $(,)?] $(,)?
+        }
+    ),+ $(,)?) => {
+        /// The models, named after their papers; the first, [`ModelKind::Cui2023`], is the
+        /// default.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum ModelKind {
+            $($(#[$doc])* $kind,)+
+        }
+
+        /// Every model's descriptor, in the order of [`ModelKind::ALL`].
+        static REGISTRY: [ModelInfo; registry!(@count $($kind)+)] = [$(
+            ModelInfo {
+                kind: ModelKind::$kind,
+                name: $name,
+                paper: $paper,
+                options: $options,
+                glass: Glass::$glass,
+                build: $build,
+            },
+        )+];
+
+        impl ModelKind {
+            /// Every model, the default first.
+            pub const ALL: [Self; registry!(@count $($kind)+)] = [$(Self::$kind),+];
+
+            /// The command-line name.
+            #[must_use]
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Self::$kind => $name,)+
+                }
+            }
+        }
+
+        /// Comma-separated list of the accepted model names, for messages and `--help`.
+        pub const MODEL_LIST: &str = registry!(@join $($name)+);
+
+        /// A model held by value, whichever it is: what [`build`] returns boxed, what a
+        /// renderer builds at each shading point when a parameter varies over the surface
+        /// (a roughness map; [`Model::is_shared`] tells which ones hold tables behind an
+        /// `Arc` and are not built per point). Every [`Bsdf`] method is forwarded.
+        #[derive(Clone, Debug)]
+        pub enum Model {
+            $($($var($ty),)+)+
+        }
+
+        /// Calls `$body` with the model inside `$self` bound to `$m`.
+        macro_rules! with_model {
+            ($self_:expr, $m_:ident => $body_:expr) => {
+                match $self_ {
+                    $($(Model::$var($m_) => $body_,)+)+
+                }
+            };
+        }
+    };
+    (@count) => { 0 };
+    (@count $head:ident $($tail:ident)*) => { 1 + registry!(@count $($tail)*) };
+    (@join $first:literal $($rest:literal)*) => { concat!($first $(, ", ", $rest)*) };
+}
+
+registry! {
+    /// Cui et al. 2023: the exact position-free model.
+    Cui2023 {
+        name: "cui2023",
+        paper: "Cui et al. 2023",
+        options: "estimator, mis-pdf, sampler",
+        glass: Walk,
+        build: cui2023::build,
+        types: [Cui2023(Cui2023), PositionFreeDielectric(Arc<dielectric::PositionFreeDielectric>)],
+    },
+    /// Heitz et al. 2016: the random walk.
+    Heitz2016 {
+        name: "heitz2016",
+        paper: "Heitz et al. 2016",
+        options: "none",
+        glass: Own,
+        build: heitz2016::build,
+        types: [Heitz2016(Heitz2016), Heitz2016Dielectric(Heitz2016Dielectric)],
+    },
+    /// Bitterli and d'Eon 2022: the hyperexponential position-free model (f32).
+    Bitterli2022 {
+        name: "bitterli2022",
+        paper: "Bitterli and d'Eon 2022",
+        options: "estimator, sampler",
+        glass: None,
+        build: bitterli2022::build,
+        types: [Bitterli2022(Bitterli2022)],
+    },
+    /// Wang et al. 2022: local shadowing (biased).
+    Wang2022 {
+        name: "wang2022",
+        paper: "Wang et al. 2022",
+        options: "estimator, uncorrelated",
+        glass: None,
+        build: wang2022::build,
+        types: [Wang2022(Wang2022)],
+    },
+    /// Single scattering.
+    Single {
+        name: "single",
+        paper: "Cook-Torrance, Walter et al. 2007",
+        options: "uncorrelated",
+        glass: Own,
+        build: single::build,
+        types: [Single(Single), SingleDielectric(SingleDielectric)],
+    },
+    /// Kulla and Conty 2017 energy compensation.
+    KullaConty {
+        name: "kulla-conty",
+        paper: "Kulla and Conty 2017",
+        options: "none",
+        glass: None,
+        build: compensation::build_kulla_conty,
+        types: [KullaConty(Arc<KullaConty>)],
+    },
+    /// Turquin 2019 energy compensation.
+    Turquin {
+        name: "turquin",
+        paper: "Turquin 2019",
+        options: "none",
+        glass: None,
+        build: compensation::build_turquin,
+        types: [Turquin(Arc<Turquin>)],
+    },
+    /// Single scattering plus this project's tables of the exact multiple scattering.
+    Tabulated {
+        name: "tabulated",
+        paper: "this project",
+        options: "none",
+        glass: Own,
+        build: tabulated::build,
+        types: [Tabulated(Arc<Tabulated>), TabulatedDielectric(Arc<tabulated::TabulatedDielectric>)],
+    },
+}
+
+/// The models with a dielectric version, from the registry, for messages:
+/// `cui2023, heitz2016, single and tabulated` (in the registry's order).
+#[must_use]
+pub fn dielectric_models() -> String {
+    let names: Vec<&str> = ModelKind::ALL.iter().filter(|k| k.info().dielectric()).map(|k| k.name()).collect();
+    match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        Some((last, _)) => (*last).to_string(),
+        None => String::new(),
+    }
+}
+
+impl Default for ModelKind {
+    fn default() -> Self {
+        Self::ALL[0]
+    }
+}
 
 impl ModelKind {
-    /// Every model, the default first.
-    pub const ALL: [Self; 8] = [
-        Self::Cui2023,
-        Self::Heitz2016,
-        Self::Bitterli2022,
-        Self::Wang2022,
-        Self::Single,
-        Self::KullaConty,
-        Self::Turquin,
-        Self::Tabulated,
-    ];
-
-    /// The command-line name.
+    /// The model's descriptor.
     #[must_use]
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Cui2023 => "cui2023",
-            Self::Heitz2016 => "heitz2016",
-            Self::Bitterli2022 => "bitterli2022",
-            Self::Wang2022 => "wang2022",
-            Self::Single => "single",
-            Self::KullaConty => "kulla-conty",
-            Self::Turquin => "turquin",
-            Self::Tabulated => "tabulated",
-        }
+    pub fn info(self) -> &'static ModelInfo {
+        &REGISTRY[self as usize]
     }
 
     /// The options this model takes, by their command-line names.
     #[must_use]
-    pub const fn option_names(self) -> &'static str {
-        match self {
-            Self::Cui2023 => "estimator, mis-pdf, sampler",
-            Self::Bitterli2022 => "estimator, sampler",
-            Self::Wang2022 => "estimator, uncorrelated",
-            Self::Single => "uncorrelated",
-            Self::Heitz2016 | Self::KullaConty | Self::Turquin | Self::Tabulated => "none",
+    pub fn option_names(self) -> &'static str {
+        self.info().options
+    }
+
+    /// The model a scene renders a rough dielectric with when `self` is asked for and
+    /// the glass would otherwise render with `current` ([`Glass`]).
+    #[must_use]
+    pub fn for_glass(self, current: Self) -> Self {
+        match self.info().glass {
+            Glass::Own => self,
+            Glass::Walk => Self::Heitz2016,
+            Glass::None => current,
         }
     }
 }
@@ -126,19 +314,21 @@ pub struct Options {
 }
 
 impl Options {
+    /// The options given, by their command-line names.
+    fn given(&self) -> [(&'static str, bool); 4] {
+        [
+            ("estimator", self.estimator.is_some()),
+            ("mis-pdf", self.mis_pdf.is_some()),
+            ("sampler", self.sampler.is_some()),
+            ("uncorrelated", self.uncorrelated),
+        ]
+    }
+
     /// Checks that `kind` takes every option given.
     pub fn check(&self, kind: ModelKind) -> Result<(), ParamError> {
-        use ModelKind::*;
-        let given = [
-            ("estimator", self.estimator.is_some(), matches!(kind, Cui2023 | Bitterli2022 | Wang2022)),
-            ("mis-pdf", self.mis_pdf.is_some(), matches!(kind, Cui2023)),
-            ("sampler", self.sampler.is_some(), matches!(kind, Cui2023 | Bitterli2022)),
-            ("uncorrelated", self.uncorrelated, matches!(kind, Wang2022 | Single)),
-        ];
-        match given.iter().find(|(_, is_given, takes)| *is_given && !*takes) {
-            Some((option, ..)) => {
-                Err(ParamError::Unsupported { model: kind.name(), option, accepted: kind.option_names() })
-            }
+        let info = kind.info();
+        match self.given().into_iter().find(|&(option, is_given)| is_given && !info.takes(option)) {
+            Some((option, _)) => Err(ParamError::Unsupported { model: info.name, option, accepted: info.options }),
             None => Ok(()),
         }
     }
@@ -147,12 +337,12 @@ impl Options {
     /// apply one command line's options to several models on purpose.
     #[must_use]
     pub fn for_model(&self, kind: ModelKind) -> Self {
-        use ModelKind::*;
+        let info = kind.info();
         Self {
-            estimator: self.estimator.filter(|_| matches!(kind, Cui2023 | Bitterli2022 | Wang2022)),
-            mis_pdf: self.mis_pdf.filter(|_| matches!(kind, Cui2023)),
-            sampler: self.sampler.filter(|_| matches!(kind, Cui2023 | Bitterli2022)),
-            uncorrelated: self.uncorrelated && matches!(kind, Wang2022 | Single),
+            estimator: self.estimator.filter(|_| info.takes("estimator")),
+            mis_pdf: self.mis_pdf.filter(|_| info.takes("mis-pdf")),
+            sampler: self.sampler.filter(|_| info.takes("sampler")),
+            uncorrelated: self.uncorrelated && info.takes("uncorrelated"),
         }
     }
 }
@@ -175,126 +365,119 @@ pub fn build_named(
     build(kind, Params::new(mf, fresnel).with_max_bounces(max_bounces)?, options)
 }
 
-/// A model held by value: what a renderer builds at each shading point, without
-/// allocation, when a parameter varies over the surface (a roughness map). Every model but
-/// the table-driven models (kulla-conty, turquin, tabulated: their tables make them large)
-/// has one.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Model {
-    Cui2023(Cui2023),
-    Heitz2016(Heitz2016),
-    Bitterli2022(Bitterli2022),
-    Wang2022(Wang2022),
-    Single(Single),
-    SingleDielectric(SingleDielectric),
-    Heitz2016Dielectric(Heitz2016Dielectric),
-}
+impl Model {
+    /// Whether the model holds tables behind an `Arc` (the table-driven models and the
+    /// dielectric `cui2023`): built once per material, not per shading point.
+    #[must_use]
+    pub fn is_shared(&self) -> bool {
+        matches!(
+            self,
+            Self::KullaConty(_)
+                | Self::Turquin(_)
+                | Self::Tabulated(_)
+                | Self::TabulatedDielectric(_)
+                | Self::PositionFreeDielectric(_)
+        )
+    }
 
-/// Calls `$body` with the model inside `$self` bound to `$m`.
-macro_rules! with_model {
-    ($self:expr, $m:ident => $body:expr) => {
-        match $self {
-            Model::Cui2023($m) => $body,
-            Model::Heitz2016($m) => $body,
-            Model::Bitterli2022($m) => $body,
-            Model::Wang2022($m) => $body,
-            Model::Single($m) => $body,
-            Model::SingleDielectric($m) => $body,
-            Model::Heitz2016Dielectric($m) => $body,
-        }
-    };
+    /// Builds `kind` by value; an option it does not take, or a dielectric Fresnel for a
+    /// conductor model, is an error.
+    pub fn new(kind: ModelKind, params: Params, options: Options) -> Result<Self, ParamError> {
+        let info = kind.info();
+        options.check(kind)?;
+        info.check_fresnel(&params.fresnel)?;
+        Ok((info.build)(params, options))
+    }
+
+    /// The model boxed as itself (no enum dispatch in the hot path).
+    #[must_use]
+    pub fn boxed(self) -> Box<dyn Bsdf> {
+        with_model!(self, m => Box::new(m) as Box<dyn Bsdf>)
+    }
 }
 
 impl Bsdf for Model {
     fn name(&self) -> &'static str {
         with_model!(self, m => m.name())
     }
-    fn flags(&self) -> crate::bsdf::BsdfFlags {
+    fn flags(&self) -> BsdfFlags {
         with_model!(self, m => m.flags())
     }
     fn max_bounces(&self) -> u32 {
         with_model!(self, m => m.max_bounces())
     }
-    fn eval_local(
-        &self,
-        wi: glam::Vec3,
-        wo: glam::Vec3,
-        mode: crate::bsdf::TransportMode,
-        rng: &mut crate::sampling::Stream,
-        orders: &mut [crate::spectrum::Rgb],
-    ) -> crate::spectrum::Rgb {
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         with_model!(self, m => m.eval_local(wi, wo, mode, rng, orders))
     }
-    fn sample_local(
-        &self,
-        wi: glam::Vec3,
-        u: crate::bsdf::SampleValues,
-        mode: crate::bsdf::TransportMode,
-        rng: &mut crate::sampling::Stream,
-    ) -> Option<crate::bsdf::BsdfSample> {
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         with_model!(self, m => m.sample_local(wi, u, mode, rng))
     }
-    fn pdf_local(&self, wi: glam::Vec3, wo: glam::Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         with_model!(self, m => m.pdf_local(wi, wo))
     }
+    fn accepts(&self, wi: Vec3, wo: Vec3) -> bool {
+        with_model!(self, m => m.accepts(wi, wo))
+    }
+    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        with_model!(self, m => m.eval_with(wi, wo, mode, rng, orders))
+    }
+    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+        with_model!(self, m => m.pdf(wi, wo))
+    }
+    fn eval_pdf(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> (Rgb, f32) {
+        with_model!(self, m => m.eval_pdf(wi, wo, rng))
+    }
+    fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        with_model!(self, m => m.sample_with(wi, u, mode, rng))
+    }
 }
 
-/// `kind` by value ([`Model`]); `None` for the table-driven models (kulla-conty,
-/// turquin, tabulated). An option the model
-/// does not take is an error.
+/// A model behind an `Arc` is the model: every method forwarded.
+impl<T: Bsdf + ?Sized> Bsdf for Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn flags(&self) -> BsdfFlags {
+        (**self).flags()
+    }
+    fn max_bounces(&self) -> u32 {
+        (**self).max_bounces()
+    }
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        (**self).eval_local(wi, wo, mode, rng, orders)
+    }
+    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        (**self).sample_local(wi, u, mode, rng)
+    }
+    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+        (**self).pdf_local(wi, wo)
+    }
+    fn accepts(&self, wi: Vec3, wo: Vec3) -> bool {
+        (**self).accepts(wi, wo)
+    }
+    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        (**self).eval_with(wi, wo, mode, rng, orders)
+    }
+    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+        (**self).pdf(wi, wo)
+    }
+    fn eval_pdf(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> (Rgb, f32) {
+        (**self).eval_pdf(wi, wo, rng)
+    }
+    fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
+        (**self).sample_with(wi, u, mode, rng)
+    }
+}
+
+/// `kind` by value ([`Model`]) where it is cheap to build at every shading point; `None`
+/// for the models that hold tables ([`Model::is_shared`]). An option the model does not
+/// take is an error.
 pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<Option<Model>, ParamError> {
-    options.check(kind)?;
-    let (mf, fresnel) = (params.microfacet, params.fresnel);
-    let estimator = options.estimator.unwrap_or_default();
-    let sampler = options.sampler.unwrap_or_default();
-    if let Fresnel::Dielectric { eta } = fresnel {
-        // A dielectric is the same model with a dielectric Fresnel (docs/MODEL.md).
-        return match kind {
-            ModelKind::Single => Ok(Some(Model::SingleDielectric(SingleDielectric {
-                microfacet: mf,
-                eta,
-                correlated: !options.uncorrelated,
-            }))),
-            ModelKind::Heitz2016 => Ok(Some(Model::Heitz2016Dielectric(Heitz2016Dielectric {
-                microfacet: mf,
-                eta,
-                max_bounces: params.max_bounces(),
-            }))),
-            ModelKind::Tabulated | ModelKind::Cui2023 => Ok(None),
-            other => Err(ParamError::Unsupported {
-                model: other.name(),
-                option: "a dielectric Fresnel",
-                accepted: "dielectrics: single, heitz2016, cui2023 and tabulated (the others are conductor models)",
-            }),
-        };
-    }
-    Ok(Some(match kind {
-        ModelKind::Cui2023 => {
-            Model::Cui2023(Cui2023 { params, pdf: options.mis_pdf.unwrap_or_default(), estimator, sampler })
-        }
-        ModelKind::Heitz2016 => Model::Heitz2016(Heitz2016::new(params)),
-        ModelKind::Bitterli2022 => Model::Bitterli2022(Bitterli2022 { params, sampler, estimator }),
-        ModelKind::Wang2022 => Model::Wang2022(Wang2022 { params, estimator, correlated: !options.uncorrelated }),
-        ModelKind::Single => Model::Single(Single { microfacet: mf, fresnel, correlated: !options.uncorrelated }),
-        ModelKind::KullaConty | ModelKind::Turquin | ModelKind::Tabulated => return Ok(None),
-    }))
+    Model::new(kind, params, options).map(|m| (!m.is_shared()).then_some(m))
 }
 
-/// Builds `kind`; an option it does not take is an error.
+/// Builds `kind`; an option it does not take, or a dielectric Fresnel for a conductor
+/// model, is an error.
 pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
-    // Each model boxed as itself: no enum dispatch in the hot path.
-    if let Some(m) = build_value(kind, params, options)? {
-        return Ok(with_model!(m, x => Box::new(x) as Box<dyn Bsdf>));
-    }
-    let (mf, fresnel) = (params.microfacet, params.fresnel);
-    // What build_value leaves: the table-driven models and the dielectric cui2023.
-    Ok(match (kind, fresnel) {
-        (ModelKind::KullaConty, _) => Box::new(KullaConty::new(mf, fresnel)),
-        (ModelKind::Tabulated, Fresnel::Dielectric { eta }) => Box::new(tabulated::TabulatedDielectric::new(mf, eta)),
-        (ModelKind::Tabulated, _) => Box::new(Tabulated::new(mf, fresnel)),
-        (ModelKind::Cui2023, Fresnel::Dielectric { eta }) => {
-            Box::new(dielectric::PositionFreeDielectric::new(mf, eta, params.max_bounces()))
-        }
-        _ => Box::new(Turquin::new(mf, fresnel)),
-    })
+    Model::new(kind, params, options).map(Model::boxed)
 }

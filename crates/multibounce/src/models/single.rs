@@ -175,6 +175,19 @@ impl Single {
             return None; // grazing wi where G1 underflows: a null set
         }
         let lobe = BsdfFlags::REFLECTION | BsdfFlags::GLOSSY;
-        Some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1 })
+        Some(BsdfSample { wo, weight, pdf, pdf_is_density: true, lobe, bounces: 1, eta: 1.0 })
+    }
+}
+
+/// The registry's constructor: the conductor, or with a dielectric Fresnel Walter et al.'s
+/// reflection and transmission ([`crate::models::dielectric::SingleDielectric`]).
+pub(crate) fn build(params: crate::Params, options: crate::Options) -> crate::models::Model {
+    use crate::models::Model;
+    let (microfacet, correlated) = (params.microfacet, !options.uncorrelated);
+    match params.fresnel {
+        Fresnel::Dielectric { eta } => {
+            Model::SingleDielectric(crate::models::dielectric::SingleDielectric { microfacet, eta, correlated })
+        }
+        fresnel => Model::Single(Single { microfacet, fresnel, correlated }),
     }
 }

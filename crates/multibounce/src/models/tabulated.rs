@@ -390,3 +390,15 @@ impl Bsdf for TabulatedDielectric {
         self.single.pdf_local(wi, wo)
     }
 }
+
+/// The registry's constructor: the conductor, or with a dielectric Fresnel
+/// [`TabulatedDielectric`].
+pub(crate) fn build(params: crate::Params, _: crate::Options) -> crate::models::Model {
+    use crate::models::Model;
+    match params.fresnel {
+        Fresnel::Dielectric { eta } => {
+            Model::TabulatedDielectric(std::sync::Arc::new(TabulatedDielectric::new(params.microfacet, eta)))
+        }
+        fresnel => Model::Tabulated(std::sync::Arc::new(Tabulated::new(params.microfacet, fresnel))),
+    }
+}

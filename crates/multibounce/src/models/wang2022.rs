@@ -132,7 +132,7 @@ impl Bsdf for Wang2022 {
             let f = self.eval_with(wi, wo, mode, rng, &mut []);
             let weight = f * (wo.z / density);
             let pdf = self.pdf(wi, wo);
-            return Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces: 1 });
+            return Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces: 1, eta: 1.0 });
         }
         let (wo, weight, bounces) = match (p.max_bounces() <= SMALL_CAP as u32, self.correlated) {
             (true, true) => sample_walk::<LocalShadowing<true>, SMALL_CAP>(p, wi, u.u, rng)?,
@@ -141,10 +141,19 @@ impl Bsdf for Wang2022 {
             (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         let pdf = self.pdf_local(wi, wo);
-        Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces })
+        Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces, eta: 1.0 })
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
         Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
     }
+}
+
+/// The registry's constructor.
+pub(crate) fn build(params: Params, options: crate::Options) -> crate::models::Model {
+    crate::models::Model::Wang2022(Wang2022 {
+        params,
+        estimator: options.estimator.unwrap_or_default(),
+        correlated: !options.uncorrelated,
+    })
 }

@@ -143,6 +143,34 @@ pub fn albedo_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, ac
     }
 }
 
+/// [`albedo_into`] that also splits the albedo by where the sampled direction leaves:
+/// `reflected` gets the samples on `wi`'s side, `transmitted` those on the other (each
+/// sample counted as zero in the other), so that their means add up to `total`'s.
+pub fn albedo_split_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, acc: [&mut Accumulator; 3]) {
+    let mode = albedo_mode(brdf);
+    let [total, reflected, transmitted] = acc;
+    for _ in 0..samples {
+        let u = crate::bsdf::SampleValues::draw(rng);
+        match brdf.sample_with(wi, u, mode, rng) {
+            Some(s) => {
+                total.add_single_order(s.weight, s.bounces);
+                let (hit, miss) = if (s.wo.z > 0.0) == (wi.z > 0.0) {
+                    (&mut *reflected, &mut *transmitted)
+                } else {
+                    (&mut *transmitted, &mut *reflected)
+                };
+                hit.add_single_order(s.weight, s.bounces);
+                miss.add_zero();
+            }
+            None => {
+                total.add_zero();
+                reflected.add_zero();
+                transmitted.add_zero();
+            }
+        }
+    }
+}
+
 /// The transport mode in which an albedo is the energy share: importance for a
 /// transmissive BSDF, radiance (the same for reflection) otherwise.
 #[must_use]
