@@ -379,14 +379,19 @@ fn trace(
         }
         let vs = smp.vertex();
         let mut slot = crate::scene::BsdfSlot::default();
-        let bsdf = scene.material_of(hit.prim).bsdf_at(|| scene.uv(&hit), &mut slot);
+        let material = scene.material_of(hit.prim);
+        let bsdf = material.bsdf_at(|| scene.uv(&hit), &mut slot);
         let flags = bsdf.flags();
         let transmits = flags.contains(BsdfFlags::TRANSMISSION);
         // Opaque surfaces are two-sided: the shading frame faces the arriving ray.
         // Transmissive ones keep the geometric orientation (+z outside).
         let (ng, ns) = if !transmits && ray.d.dot(hit.ng) > 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
-        // The frame's x axis along dp/du, as pbrt-v4 orients it (anisotropic roughness).
-        let frame = Frame::from_normal_tangent(ns, scene.dpdu(&hit));
+        // The frame's x axis along dp/du, as pbrt-v4 orients it, where the material is
+        // anisotropic; an isotropic BSDF does not depend on the turn about the normal, and
+        // the normal alone gives its frame for less (the tangent cost 7 % more
+        // instructions per sample of `single` on benches/speed/spheres.pbrt).
+        let frame =
+            if material.is_anisotropic() { Frame::from_normal_tangent(ns, scene.dpdu(&hit)) } else { Frame::new(ns) };
         let view = frame.to_local(-ray.d);
         if !transmits && view.z <= 0.0 {
             break; // shading normal facing away: a black fringe rather than a light leak

@@ -184,6 +184,22 @@ impl Material {
         }
     }
 
+    /// Whether the material's BSDF may depend on the turn of the shading frame about the
+    /// normal (anisotropic roughness; roughness maps and coats conservatively): the
+    /// integrator builds its frame from the surface's `dp/du` only for these.
+    #[must_use]
+    #[inline]
+    pub fn is_anisotropic(&self) -> bool {
+        match self {
+            Self::Conductor(c) => {
+                let (ax, ay) = c.params.microfacet.alpha();
+                ax != ay
+            }
+            Self::TexturedRoughness(_) | Self::Coated(_) => true,
+            Self::Diffuse(_) | Self::Dielectric(_) | Self::TexturedDiffuse(_) => false,
+        }
+    }
+
     /// The material's BSDF at surface coordinates `uv()` (asked only for a textured
     /// material), built in `slot` when it varies over the surface.
     #[must_use]
