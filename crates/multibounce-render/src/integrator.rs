@@ -390,8 +390,10 @@ fn trace(
         // anisotropic; an isotropic BSDF does not depend on the turn about the normal, and
         // the normal alone gives its frame for less (the tangent cost 7 % more
         // instructions per sample of `single` on benches/speed/spheres.pbrt).
-        let frame =
-            if material.is_anisotropic() { Frame::from_normal_tangent(ns, scene.dpdu(&hit)) } else { Frame::new(ns) };
+        let mut frame = Frame::new(ns);
+        if material.is_anisotropic() {
+            frame = Frame::from_normal_tangent(ns, scene.dpdu(&hit));
+        }
         let view = frame.to_local(-ray.d);
         if !transmits && view.z <= 0.0 {
             break; // shading normal facing away: a black fringe rather than a light leak
