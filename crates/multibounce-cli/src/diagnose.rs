@@ -26,8 +26,8 @@ pub struct DiagnoseArgs {
     #[arg(long, short = 'n', default_value = "100000", value_parser = parse_count)]
     paths: u64,
     /// Bounce limit of the walks.
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=256))]
-    max_order: u32,
+    #[arg(long, alias = "max-order", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=256))]
+    max_bounces: u32,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -65,7 +65,7 @@ pub fn run(a: DiagnoseArgs) -> Result<(), String> {
         .enumerate()
         .map(|(i, (mf, _, theta))| {
             let mut rng = stream(a.seed, i as u64);
-            diagnose(mf, multibounce::direction_deg(*theta, 0.0), a.paths, a.max_order as usize, &mut rng)
+            diagnose(mf, multibounce::direction_deg(*theta, 0.0), a.paths, a.max_bounces as usize, &mut rng)
         })
         .collect();
     if !a.json {

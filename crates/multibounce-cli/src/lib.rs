@@ -17,7 +17,7 @@ pub fn fuzz_values(data: &[u8]) {
         let _ = parse_alpha(s);
         let _ = parse_distribution(s);
         let _ = parse_fresnel(s);
-        let _ = parse_max_order(s);
+        let _ = parse_max_bounces(s);
         let _ = parse_mis_pdf(s);
         let _ = parse_estimator(s);
         let _ = parse_theta(s);

@@ -155,7 +155,7 @@ fn albedo(a: AlbedoArgs) -> Result<(), String> {
     let models = a.material.models()?;
     check_side(&models, "--theta", a.theta)?;
     let wi = multibounce::direction_deg(a.theta, a.phi);
-    let orders = a.material.max_order as usize;
+    let orders = a.material.max_bounces as usize;
     let bar = estimate::progress(a.samples * models.len() as u64, "albedo");
     let results: Vec<[multibounce::testing::Estimate; 3]> =
         models.iter().map(|m| estimate::albedo_split(m.as_ref(), wi, a.samples, orders, a.seed, &bar)).collect();
@@ -200,7 +200,7 @@ fn eval(a: EvalArgs) -> Result<(), String> {
     check_side(&models, "--wi", a.wi.theta)?;
     check_side(&models, "--wo", a.wo.theta)?;
     let (wi, wo) = (a.wi.vector(), a.wo.vector());
-    let orders = a.material.max_order as usize;
+    let orders = a.material.max_bounces as usize;
     // Deterministic models need one evaluation.
     let count = |m: &dyn multibounce::Bsdf| if m.is_stochastic() { a.samples } else { 1 };
     let bar = estimate::progress(models.iter().map(|m| count(m.as_ref())).sum(), "eval");
@@ -250,11 +250,11 @@ fn print_table(
 ) {
     let alpha_y = m.alpha_y.map(|a| format!(" x {a}")).unwrap_or_default();
     println!(
-        "{title}\n{} alpha {}{alpha_y}, Fresnel {}, max order {}, {samples} samples per model\n",
+        "{title}\n{} alpha {}{alpha_y}, Fresnel {}, max bounces {}, {samples} samples per model\n",
         m.distribution.name(),
         m.alpha,
         m.fresnel,
-        m.max_order
+        m.max_bounces
     );
     print!("{:>7}", "order");
     for model in models {

@@ -27,9 +27,10 @@ pub struct MaterialArgs {
     /// conductor:ETA_R,ETA_G,ETA_B:K_R,K_G,K_B.
     #[arg(long, short, default_value = "one", value_parser = parse_fresnel)]
     pub fresnel: Fresnel,
-    /// Maximum bounce count K of a path, 1..=256.
-    #[arg(long, default_value_t = DEFAULT_MAX_BOUNCES, value_parser = parse_max_order)]
-    pub max_order: u32,
+    /// Maximum bounce count K of a microfacet path, 1..=256 (`max_bounces` in the APIs,
+    /// `maxbounces` in scene files; not the depth of a light path, `render --max-depth`).
+    #[arg(long, alias = "max-order", default_value_t = DEFAULT_MAX_BOUNCES, value_parser = parse_max_bounces)]
+    pub max_bounces: u32,
     /// Bounce count from which the paper sampler's depth roulette may end an eval walk (>= 1).
     #[arg(long, default_value_t = DEFAULT_RR_DEPTH, value_parser = clap::value_parser!(u32).range(1..))]
     pub rr_depth: u32,
@@ -83,7 +84,7 @@ impl MaterialArgs {
         let mf = Microfacet::new(self.distribution, self.alpha, self.alpha_y.unwrap_or(self.alpha))
             .map_err(|e| e.to_string())?;
         Params::new(mf, self.fresnel)
-            .with_max_bounces(self.max_order)
+            .with_max_bounces(self.max_bounces)
             .and_then(|p| p.with_rr_depth(self.rr_depth))
             .map_err(|e| e.to_string())
     }
@@ -137,7 +138,7 @@ pub fn parse_fresnel(s: &str) -> Result<Fresnel, String> {
 }
 
 /// A clap value parser.
-pub fn parse_max_order(s: &str) -> Result<u32, String> {
+pub fn parse_max_bounces(s: &str) -> Result<u32, String> {
     let k: u32 = s.trim().parse().map_err(|_| format!("'{s}' is not an integer: expected 1..={MAX_BOUNCES}"))?;
     if (1..=MAX_BOUNCES as u32).contains(&k) {
         Ok(k)

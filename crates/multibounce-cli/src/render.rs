@@ -6,7 +6,7 @@ use multibounce::bsdf::DEFAULT_MAX_BOUNCES;
 use multibounce::models::{ModelKind, Options};
 use multibounce::{Distribution, Microfacet};
 use multibounce_cli::material::{
-    ModelList, ModelOptions, parse_count, parse_distribution, parse_max_order, parse_model, parse_models,
+    ModelList, ModelOptions, parse_count, parse_distribution, parse_max_bounces, parse_model, parse_models,
 };
 use multibounce_cli::output::check_files;
 use multibounce_render::builtin::{self, ModelChoice};
@@ -37,8 +37,8 @@ pub struct RenderArgs {
     pub distribution: Distribution,
     /// Bounce limit of the multiple-bounce models, 1..=256 (default: the scene file's
     /// `maxbounces`, else 10).
-    #[arg(long, value_parser = parse_max_order)]
-    pub max_order: Option<u32>,
+    #[arg(long, alias = "max-order", value_parser = parse_max_bounces)]
+    pub max_bounces: Option<u32>,
     #[command(flatten)]
     pub options: ModelOptions,
     /// Samples per pixel (default: the scene's; in --time mode, a cap).
@@ -146,12 +146,12 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
     let o = &a.options;
     let show = |v: Option<String>| v.unwrap_or_else(|| "default".into());
     format!(
-        "scene={} model={} alpha={} distribution={} max_order={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} filter={} pixel_sampler={} seed={}",
+        "scene={} model={} alpha={} distribution={} max_bounces={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} filter={} pixel_sampler={} seed={}",
         a.scene,
         model.map_or_else(|| "(scene)".to_string(), |m| m.to_string()),
         show(a.alpha.map(|x| x.to_string())),
         a.distribution.name(),
-        show(a.max_order.map(|x| x.to_string())),
+        show(a.max_bounces.map(|x| x.to_string())),
         show(o.estimator.map(|x| x.to_string())),
         show(o.mis_pdf.map(|x| x.to_string())),
         show(o.sampler.map(|x| x.to_string())),
@@ -191,20 +191,20 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
         let choice = ModelChoice {
             model: model.unwrap_or_default(),
             options,
-            max_bounces: a.max_order.unwrap_or(DEFAULT_MAX_BOUNCES),
+            max_bounces: a.max_bounces.unwrap_or(DEFAULT_MAX_BOUNCES),
             distribution: a.distribution,
         };
         builtin::scene(&a.scene, &choice, a.alpha)?
     };
     // Overrides for scene files (built-in scenes took them at construction).
-    if model.is_some() || a.alpha.is_some() || a.max_order.is_some() || options != Options::default() {
+    if model.is_some() || a.alpha.is_some() || a.max_bounces.is_some() || options != Options::default() {
         scene
             .override_conductors(a.alpha.is_some(), &|c: &Conductor| {
                 let mut params = c.params;
                 if let Some(al) = a.alpha {
                     params.microfacet = Microfacet::isotropic(params.microfacet.distribution(), al)?;
                 }
-                if let Some(k) = a.max_order {
+                if let Some(k) = a.max_bounces {
                     params = params.with_max_bounces(k)?;
                 }
                 // A rough dielectric takes the model the registry says scenes render

@@ -742,7 +742,7 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
     let single = table.first().map_or(1.0, |s| s.1[0]);
     let _ = write!(
         md,
-        "## Cost of eval and sample (gold, alpha 0.5, max order 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of {COST_ROUNDS} rounds, the models interleaved in each and each model's GGX and Beckmann timings back to back (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n"
+        "## Cost of eval and sample (gold, alpha 0.5, max bounces 10, directions up to 85 degrees)\n\nMeasured in one run, relative to `single`'s GGX eval: the fastest of {COST_ROUNDS} rounds, the models interleaved in each and each model's GGX and Beckmann timings back to back (this machine's speed drifts by up to 1.5x from minute to minute). `cargo bench -p multibounce` measures the same with criterion (near-normal directions there).\n\n| model | GGX eval | GGX sample | Beckmann eval | Beckmann sample | Beckmann eval / GGX eval |\n|---|---|---|---|---|---|\n"
     );
     for (label, [e, s, be, bs]) in &table {
         if ![e, s, be, bs].iter().all(|x| x.is_finite()) {

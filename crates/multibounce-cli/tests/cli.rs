@@ -21,7 +21,7 @@ fn bad_arguments_exit_2_with_clap_naming_the_value_on_the_first_line() {
         (&["albedo", "--fresnel", "schlick:1,2"], "1,2"),
         (&["albedo", "--fresnel", "conductor:1,1,1"], "conductor:1,1,1"),
         (&["albedo", "--distribution", "phong"], "phong"),
-        (&["albedo", "--max-order", "0"], "0"),
+        (&["albedo", "--max-bounces", "0"], "0"),
         (&["eval", "--wi", "30,0", "--wo", "190,0"], "190"),
         (&["eval", "--wi", "90,0", "--wo", "10,0"], "90"),
         (&["eval", "--wi", "30,0,1", "--wo", "10,0"], "30,0,1"),
@@ -100,7 +100,7 @@ fn every_bad_invocation_says_what_to_do() {
 #[test]
 fn albedo_json_has_the_documented_fields_and_conserves_energy() {
     let out =
-        multibounce(&["albedo", "--json", "--alpha", "0.6", "--theta", "30", "-n", "100000", "--max-order", "64"]);
+        multibounce(&["albedo", "--json", "--alpha", "0.6", "--theta", "30", "-n", "100000", "--max-bounces", "64"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in ["model", "samples", "albedo", "albedo_rgb", "stderr", "order_albedo", "order_stderr"] {
@@ -441,8 +441,8 @@ fn quick_report_runs_and_writes_finite_numbers_into_its_own_folder() {
 }
 
 #[test]
-fn max_order_overrides_a_scene_files_maxbounces_even_at_its_default_value() {
-    // The file asks for single scattering; --max-order 10 (the default value) must still
+fn max_bounces_overrides_a_scene_files_maxbounces_even_at_its_default_value() {
+    // The file asks for single scattering; --max-bounces 10 (the default value) must still
     // override it: the image then differs from the file's own (same seed, same streams).
     let dir = temp_dir("maxorder");
     let scene = dir.join("k1.pbrt");
@@ -464,11 +464,11 @@ fn max_order_overrides_a_scene_files_maxbounces_even_at_its_default_value() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         out
     };
-    let (a, b) = (render(&[], "a.exr"), render(&["--max-order", "10"], "b.exr"));
+    let (a, b) = (render(&[], "a.exr"), render(&["--max-bounces", "10"], "b.exr"));
     let o = multibounce(&["diff", a.to_str().unwrap(), b.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     let mse: f64 = text.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0.0);
-    assert!(mse > 0.0, "--max-order 10 was ignored: {text}");
+    assert!(mse > 0.0, "--max-bounces 10 was ignored: {text}");
 }
 
 #[test]

@@ -102,11 +102,11 @@ pub struct Coated {
 }
 
 impl Coated {
-    /// The same coat over another conductor base.
-    #[must_use]
-    pub fn with_base(&self, base: Conductor) -> Self {
-        let layered = multibounce::layered::Layered { bottom: base.brdf.clone(), ..(*self.layered).clone() };
-        Self { base: Some(base), layered: Arc::new(layered) }
+    /// The same coat over another conductor base (refused if that base transmits: a rough
+    /// dielectric).
+    pub fn with_base(&self, base: Conductor) -> Result<Self, ParamError> {
+        let layered = self.layered.with_bottom(base.brdf.clone())?;
+        Ok(Self { base: Some(base), layered: Arc::new(layered) })
     }
 }
 
@@ -532,7 +532,7 @@ impl Scene {
                 Material::TexturedRoughness(t) => t.base = f(&t.base)?,
                 Material::Coated(coat) => {
                     if let Some(base) = &coat.base {
-                        *coat = coat.with_base(f(base)?);
+                        *coat = coat.with_base(f(base)?)?;
                     }
                 }
                 _ => {}

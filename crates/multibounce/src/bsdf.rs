@@ -377,42 +377,25 @@ pub fn vertex_with_d(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, wo: Vec3) -> (
     (fresnel.eval_cos2(-0.5 * d.dot(h)) * (dm / (4.0 * d.z.abs())), dm)
 }
 
-/// One VNDF reflection of the travel direction `d`: `m ~ D_{-d}`, `d' = reflect(d, m)`,
-/// with the uniforms from the stream. See [`reflect`].
-#[inline]
-pub(crate) fn scatter(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, rng: &mut Stream) -> Option<(Vec3, Rgb)> {
-    let (u1, u2) = (uniform(rng), uniform(rng));
-    reflect(mf, fresnel, d, u1, u2)
+/// One visible-normal reflection of a travel direction `d` (`m ~ D_{-d}`, `next =
+/// reflect(d, m)`): what [`reflect`] and [`reflect_random`] return. The Fresnel factor is
+/// the caller's, `F(cos)`, evaluated only once the path can use it; the position-free
+/// weight `v(d, next) / p(next | d)` is that factor times `|Lambda(d)|` (the D and cosines
+/// cancel).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Reflection {
+    /// The new travel direction.
+    pub next: Vec3,
+    /// The sampled microfacet normal.
+    pub m: Vec3,
+    /// The collision cosine `|d.m|`.
+    pub cos: f32,
 }
 
-/// [`scatter`] without the Fresnel term: `d'` and the collision cosine `|d.m|`, for walks
-/// that evaluate the Fresnel factor only once they know the path goes on.
-#[inline]
-pub(crate) fn scatter_cos(mf: &Microfacet, d: Vec3, rng: &mut Stream) -> Option<(Vec3, f32)> {
-    let (u1, u2) = (uniform(rng), uniform(rng));
-    reflect_cos(mf, d, u1, u2)
-}
-
-/// One VNDF reflection of the travel direction `d` for the uniforms `(u1, u2)`.
-/// Returns `d'` and the Fresnel factor `F(|d.m|)`; the position-free weight
-/// `v(d, d') / p(d' | d)` is that factor times `|Lambda(d)|` (the D and cosines cancel).
-/// `None` for a numerically horizontal `d'`, where Lambda is infinite (a null set).
-#[inline]
-pub(crate) fn reflect(mf: &Microfacet, fresnel: &Fresnel, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Rgb)> {
-    let (next, c) = reflect_cos(mf, d, u1, u2)?;
-    Some((next, fresnel.eval(c)))
-}
-
-/// [`reflect`] without the Fresnel term: `d'` and the collision cosine `|d.m|` (the
-/// tables take the Fresnel product of many terms from one walk).
+/// The reflection of `d` for the uniforms `(u1, u2)`; `None` for a numerically horizontal
+/// new direction, where Lambda is infinite (a null set).
 #[inline(always)]
-pub(crate) fn reflect_cos(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, f32)> {
-    reflect_normal(mf, d, u1, u2).map(|(next, _, c)| (next, c))
-}
-
-/// [`reflect_cos`] that also returns the sampled normal: `(d', m, |d.m|)`.
-#[inline(always)]
-pub(crate) fn reflect_normal(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<(Vec3, Vec3, f32)> {
+pub(crate) fn reflect(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Option<Reflection> {
     let m = mf.sample_visible(-d, u1, u2);
     let dm = d.dot(m);
     if !(dm < 0.0) {
@@ -422,7 +405,14 @@ pub(crate) fn reflect_normal(mf: &Microfacet, d: Vec3, u1: f32, u2: f32) -> Opti
     if !(next.z.abs() > 1e-7) || !next.is_finite() {
         return None;
     }
-    Some((next, m, -dm))
+    Some(Reflection { next, m, cos: -dm })
+}
+
+/// [`reflect`] with its two uniforms drawn from the stream (`u1` first).
+#[inline]
+pub(crate) fn reflect_random(mf: &Microfacet, d: Vec3, rng: &mut Stream) -> Option<Reflection> {
+    let (u1, u2) = (uniform(rng), uniform(rng));
+    reflect(mf, d, u1, u2)
 }
 
 /// Adds `c` to `orders[k - 1]` when that slot exists.

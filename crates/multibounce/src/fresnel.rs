@@ -105,12 +105,6 @@ impl Fresnel {
         Ok(Self::Dielectric { eta })
     }
 
-    /// Whether this is the furnace material `F = 1`.
-    #[must_use]
-    pub fn is_one(&self) -> bool {
-        matches!(self, Self::One)
-    }
-
     /// Reflectance for the cosine between the travel direction and the microfacet normal
     /// (`cos` in `[0, 1]`; it is clamped).
     #[must_use]

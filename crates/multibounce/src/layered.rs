@@ -25,6 +25,7 @@
 //! false`, as pbrt-v4's `pdfIsProportional`). Reflection only: `wi` and `wo` above.
 
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
+use crate::error::ParamError;
 use crate::sampling::{Stream, exponential, uniform};
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -34,13 +35,84 @@ use std::sync::Arc;
 /// A coating over a base. See the module documentation.
 #[derive(Clone)]
 pub struct Layered {
-    pub top: Arc<dyn Bsdf>,
-    pub bottom: Arc<dyn Bsdf>,
+    top: Arc<dyn Bsdf>,
+    bottom: Arc<dyn Bsdf>,
+    thickness: f32,
+    albedo: Rgb,
+    g: f32,
+    max_depth: u32,
+    samples: u32,
+}
+
+/// The slab between a [`Layered`] coating and its base, with pbrt-v4's defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slab {
+    /// In mean free paths of the medium, `> 0` and finite.
     pub thickness: f32,
+    /// Single-scattering albedo of the medium, each channel in `[0, 1]`.
     pub albedo: Rgb,
+    /// Henyey-Greenstein asymmetry, in `(-1, 1)`.
     pub g: f32,
+    /// Scattering events per path, `1..=1000`.
     pub max_depth: u32,
+    /// Independent paths averaged per eval, `1..=1000`.
     pub samples: u32,
+}
+
+impl Default for Slab {
+    fn default() -> Self {
+        Self { thickness: 0.01, albedo: Rgb::ZERO, g: 0.0, max_depth: 10, samples: 1 }
+    }
+}
+
+impl Layered {
+    /// A coating `top` (a dielectric: it must transmit) over a base `bottom` (it must
+    /// reflect only), with the slab between; every parameter checked.
+    pub fn new(top: Arc<dyn Bsdf>, bottom: Arc<dyn Bsdf>, slab: Slab) -> Result<Self, ParamError> {
+        let range = |name, value: f64, accepted| ParamError::OutOfRange { name, value, accepted };
+        if !top.flags().contains(BsdfFlags::TRANSMISSION) {
+            return Err(ParamError::Malformed {
+                what: "coating",
+                value: top.name().to_string(),
+                expected: "a dielectric (a BSDF that transmits)",
+            });
+        }
+        if bottom.flags().contains(BsdfFlags::TRANSMISSION) {
+            return Err(ParamError::Malformed {
+                what: "coated base",
+                value: bottom.name().to_string(),
+                expected: "a reflection model",
+            });
+        }
+        let Slab { thickness, albedo, g, max_depth, samples } = slab;
+        if !(thickness > 0.0 && thickness.is_finite()) {
+            return Err(range("slab thickness", f64::from(thickness), "a finite value > 0"));
+        }
+        if !(albedo.min_element() >= 0.0 && albedo.max_element() <= 1.0) {
+            return Err(range("slab albedo", f64::from(albedo.max_element()), "each channel in [0, 1]"));
+        }
+        if !(g > -1.0 && g < 1.0) {
+            return Err(range("slab g", f64::from(g), "a value in (-1, 1)"));
+        }
+        for (name, v) in [("slab max depth", max_depth), ("slab samples", samples)] {
+            if !(1..=1000).contains(&v) {
+                return Err(range(name, f64::from(v), "an integer in 1..=1000"));
+            }
+        }
+        Ok(Self { top, bottom, thickness, albedo, g, max_depth, samples })
+    }
+
+    /// The same coating and slab over another base (checked as [`Layered::new`] checks it).
+    pub fn with_bottom(&self, bottom: Arc<dyn Bsdf>) -> Result<Self, ParamError> {
+        let slab = Slab {
+            thickness: self.thickness,
+            albedo: self.albedo,
+            g: self.g,
+            max_depth: self.max_depth,
+            samples: self.samples,
+        };
+        Self::new(self.top.clone(), bottom, slab)
+    }
 }
 
 impl std::fmt::Debug for Layered {

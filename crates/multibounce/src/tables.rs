@@ -27,7 +27,7 @@
 //! choice of families), [`assemble`]
 //! builds the tables. The command line runs the jobs in parallel and writes the files.
 
-use crate::bsdf::{Bsdf, SampleValues, TransportMode, reflect_cos};
+use crate::bsdf::{Bsdf, SampleValues, TransportMode, reflect_random};
 use crate::fresnel::{Fresnel, PRESETS};
 use crate::microfacet::{Distribution, Microfacet};
 use crate::models::dielectric::Heitz2016Dielectric;
@@ -363,7 +363,8 @@ fn conductor_walk(
     let mut d = -wi;
     let mut tau = exponential(rng, -mf.lambda(d));
     for (k, slot) in cosines.iter_mut().enumerate() {
-        let (next, c) = reflect_cos(mf, d, uniform(rng), uniform(rng))?;
+        let r = reflect_random(mf, d, rng)?;
+        let (next, c) = (r.next, r.cos);
         *slot = c.min(1.0);
         d = next;
         match flight(rng, tau, d, mf.lambda(d)) {

@@ -5,7 +5,7 @@
 //! Tolerances: 5 standard errors of the estimates plus 1e-3 (the closed form's quadrature).
 
 use multibounce::bsdf::{Bsdf, BsdfFlags, SampleValues, TransportMode};
-use multibounce::layered::Layered;
+use multibounce::layered::{Layered, Slab};
 use multibounce::materials::{Lambertian, SmoothDielectric, dielectric_fresnel};
 use multibounce::models::dielectric::SingleDielectric;
 use multibounce::models::{ModelKind, Options, build};
@@ -14,15 +14,8 @@ use multibounce::{Distribution, Fresnel, Microfacet, Params, Rgb};
 use std::sync::Arc;
 
 fn coat_over(bottom: Arc<dyn Bsdf>, eta: f32, thickness: f32) -> Layered {
-    Layered {
-        top: Arc::new(SmoothDielectric { eta }),
-        bottom,
-        thickness,
-        albedo: Rgb::ZERO,
-        g: 0.0,
-        max_depth: 64,
-        samples: 1,
-    }
+    let slab = Slab { thickness, albedo: Rgb::ZERO, g: 0.0, max_depth: 64, samples: 1 };
+    Layered::new(Arc::new(SmoothDielectric { eta }), bottom, slab).unwrap()
 }
 
 fn dir(mu: f32) -> glam::Vec3 {
@@ -115,15 +108,12 @@ fn eval_matches_sample_and_importance_is_the_adjoint() {
         Options::default(),
     )
     .unwrap();
-    let m = Layered {
-        top: Arc::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
-        bottom: Arc::from(gold),
-        thickness: 0.05,
-        albedo: Rgb::ZERO,
-        g: 0.0,
-        max_depth: 32,
-        samples: 1,
-    };
+    let m = Layered::new(
+        Arc::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
+        Arc::from(gold),
+        Slab { thickness: 0.05, albedo: Rgb::ZERO, g: 0.0, max_depth: 32, samples: 1 },
+    )
+    .unwrap();
     assert!(m.flags().contains(BsdfFlags::STOCHASTIC) && !m.flags().contains(BsdfFlags::SPECULAR));
     let wi = dir(0.6);
     let (e_sample, s1) = albedo_by_sample(&m, wi, 400_000, 5);
@@ -155,18 +145,38 @@ fn eval_matches_sample_and_importance_is_the_adjoint() {
 fn a_scattering_slab_conserves_energy_over_a_white_base() {
     // Medium albedo 1 (no absorption) over a white base under a clear coat: everything
     // comes back out, whatever the thickness and the phase function.
-    let m = Layered {
-        top: Arc::new(SmoothDielectric { eta: 1.5 }),
-        bottom: Arc::new(Lambertian { albedo: Rgb::ONE }),
-        thickness: 0.5,
-        albedo: Rgb::ONE,
-        g: 0.6,
-        max_depth: 512,
-        samples: 1,
-    };
+    let m = Layered::new(
+        Arc::new(SmoothDielectric { eta: 1.5 }),
+        Arc::new(Lambertian { albedo: Rgb::ONE }),
+        Slab { thickness: 0.5, albedo: Rgb::ONE, g: 0.6, max_depth: 512, samples: 1 },
+    )
+    .unwrap();
     let (e, se) = albedo_by_sample(&m, dir(0.8), 200_000, 10);
     assert!((e - 1.0).abs() < 5.0 * se + 2e-3, "{e} +- {se}");
     let (ev, sev) = multibounce::testing::albedo_by_eval(&m, dir(0.8), 200_000, &mut stream(11, 0));
     let r = f64::from(dielectric_fresnel(0.8, 1.0 / 1.5).0);
     assert!((ev + r - 1.0).abs() < 5.0 * sev + 2e-3, "eval {} +- {sev}", ev + r);
+}
+
+/// The constructor refuses what no coating can be: a coat that does not transmit, a base
+/// that does, and slab parameters out of range, each with a message naming it.
+#[test]
+fn layered_refuses_bad_coats_bases_and_slabs() {
+    let glass: Arc<dyn Bsdf> = Arc::new(SmoothDielectric { eta: 1.5 });
+    let white: Arc<dyn Bsdf> = Arc::new(Lambertian { albedo: Rgb::ONE });
+    let ok = Slab::default();
+    assert!(Layered::new(glass.clone(), white.clone(), ok).is_ok());
+    assert!(Layered::new(white.clone(), white.clone(), ok).unwrap_err().to_string().contains("coating"));
+    assert!(Layered::new(glass.clone(), glass.clone(), ok).unwrap_err().to_string().contains("base"));
+    for (bad, name) in [
+        (Slab { thickness: 0.0, ..ok }, "thickness"),
+        (Slab { thickness: f32::NAN, ..ok }, "thickness"),
+        (Slab { albedo: Rgb::splat(1.5), ..ok }, "albedo"),
+        (Slab { g: 1.0, ..ok }, "g"),
+        (Slab { max_depth: 0, ..ok }, "max depth"),
+        (Slab { samples: 5000, ..ok }, "samples"),
+    ] {
+        let e = Layered::new(glass.clone(), white.clone(), bad).unwrap_err().to_string();
+        assert!(e.contains(name), "{e}");
+    }
 }

@@ -127,7 +127,7 @@ fn prefixed_roughness(p: &ParamList, prefix: &str, ctx: &Ctx, st: &mut State) ->
 /// Textured inputs are taken at their mean, with a warning.
 fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> Result<Material, SceneError> {
     use crate::scene::Coated;
-    use multibounce::layered::Layered;
+    use multibounce::layered::{Layered, Slab};
     use multibounce::materials::{Lambertian, SmoothDielectric};
     use std::sync::Arc;
     let conductor = kind == "coatedconductor";
@@ -222,15 +222,14 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
     if !valid || !(1..=1000).contains(&max_depth) || !(1..=1000).contains(&samples) {
         return Err(ctx.err(line, format!("{kind}: thickness {thickness} (>= 0), g {g} (in (-1, 1)), maxdepth {max_depth} and nsamples {samples} (1 to 1000)")));
     }
-    let layered = Layered {
-        top,
-        bottom,
+    let slab = Slab {
         thickness: thickness.max(1e-6),
         albedo: albedo.clamp(Rgb::ZERO, Rgb::ONE),
         g,
         max_depth: max_depth as u32,
         samples: samples as u32,
     };
+    let layered = Layered::new(top, bottom, slab).map_err(|e| ctx.err(line, format!("{kind}: {e}")))?;
     Ok(Material::Coated(Coated { base, layered: Arc::new(layered) }))
 }
 

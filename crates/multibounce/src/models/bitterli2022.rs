@@ -24,7 +24,8 @@
 //! default, or (`Sampler::Paper`) the VNDF walk with G1 exits weighted by `p_exit`.
 
 use crate::bsdf::{
-    Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter, scatter_cos, upward, vertex,
+    Bsdf, BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, upward,
+    vertex,
 };
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_pdf;
@@ -157,7 +158,7 @@ impl Bitterli2022 {
             if !exit_roulette(rng, &mut throughput, lambda) {
                 break;
             }
-            let Some((next, c)) = scatter_cos(mf, d, rng) else {
+            let Some(Reflection { next, cos: c, .. }) = reflect_random(mf, d, rng) else {
                 break;
             };
             // As `cui2023`'s walk: no Fresnel factor for a path that cannot connect.
@@ -266,7 +267,6 @@ pub struct Breakdown {
 /// every prefix `d0..dj` and the walk's exit direction, compares Bitterli and d'Eon's f32
 /// `p_exit / prod |Lambda|` with the core f32 segment term.
 pub fn diagnose(mf: &Microfacet, wi: Vec3, paths: u64, max_bounces: usize, rng: &mut Stream) -> Breakdown {
-    let fresnel = crate::Fresnel::One;
     let mut out = Breakdown::default();
     let cap = max_bounces.min(MAX_BOUNCES);
     for _ in 0..paths {
@@ -277,7 +277,7 @@ pub fn diagnose(mf: &Microfacet, wi: Vec3, paths: u64, max_bounces: usize, rng: 
         let exit = loop {
             lambdas[n] = mf.lambda(d);
             n += 1;
-            let Some((next, _)) = scatter(mf, &fresnel, d, rng) else {
+            let Some(Reflection { next, .. }) = reflect_random(mf, d, rng) else {
                 break None;
             };
             d = next;

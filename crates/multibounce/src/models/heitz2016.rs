@@ -16,7 +16,9 @@
 //! `exp(-Lambda(wo) tau)` from that depth. Unbiased; the independent cross-check of the
 //! position-free estimators, which never use depths.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode, add_order, scatter_cos, vertex};
+use crate::bsdf::{
+    Bsdf, BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, vertex,
+};
 use crate::models::cui2023::h_pdf;
 use crate::models::position_free::random_walk_sample;
 use crate::sampling::{Stream, exponential};
@@ -82,7 +84,7 @@ impl Bsdf for Heitz2016 {
             if k == self.params.max_bounces() {
                 break;
             }
-            let Some((next, c)) = scatter_cos(mf, d, rng) else {
+            let Some(Reflection { next, cos: c, .. }) = reflect_random(mf, d, rng) else {
                 break;
             };
             if next.z >= wo.z {

@@ -10,7 +10,7 @@
 //! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
 //! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
 
-use crate::bsdf::{Params, add_order, reflect, reflect_normal, scatter, scatter_cos, upward, vertex, vertex_with_d};
+use crate::bsdf::{Params, Reflection, add_order, reflect, reflect_random, upward, vertex, vertex_with_d};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -19,7 +19,7 @@ use crate::spectrum::Rgb;
 use glam::Vec3;
 
 /// A path term read incrementally: fixed exit direction, travel directions pushed in order.
-pub trait PathTerm: Clone {
+pub(crate) trait PathTerm: Clone {
     /// A term for paths that end in a direction with Lambda `lambda_o >= 0`.
     fn start(lambda_o: f32) -> Self;
     /// Appends the next travel direction by its signed Lambda.
@@ -165,7 +165,7 @@ pub(crate) fn exit_roulette(rng: &mut Stream, throughput: &mut Rgb, lambda: f32)
 /// Unidirectional eval (`f`, no cosine) for `wi`, `wo` above the horizon. `sampler` picks
 /// the roulette: [`Sampler::Walk`] the exit roulette alone, [`Sampler::Paper`] the
 /// released depth roulette alone.
-pub fn eval_pt<T: PathTerm>(
+pub(crate) fn eval_pt<T: PathTerm>(
     params: &Params,
     sampler: Sampler,
     wi: Vec3,
@@ -200,7 +200,7 @@ pub fn eval_pt<T: PathTerm>(
         if !paper && !exit_roulette(rng, &mut throughput, lambda) {
             break;
         }
-        let Some((next, c)) = scatter_cos(mf, d, rng) else {
+        let Some(Reflection { next, cos: c, .. }) = reflect_random(mf, d, rng) else {
             break;
         };
         // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo (checked
@@ -241,7 +241,7 @@ fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
 /// unbiased for every order; order 1 (`d0` to `wo`) has one strategy and weight 1. The
 /// reverse strategy finds the second collision that a narrow lobe makes the forward
 /// walk miss, at the cost of one VNDF sample and one more connection per vertex.
-pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+pub(crate) fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
     let Params { microfacet: mf, fresnel, .. } = params;
     let k_max = params.max_bounces();
     let lambda_o = mf.lambda(wo);
@@ -249,7 +249,7 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
     let pr_scale = 1.0 / (4.0 * wo.z * (1.0 + lambda_o));
     // The reverse sample: r, Lambda(r), v(r, wo) / cos_o and p_r(r).
     let (u1, u2) = (uniform(rng), uniform(rng));
-    let reverse = reflect_normal(mf, -wo, u1, u2).and_then(|(e, m, c)| {
+    let reverse = reflect(mf, -wo, u1, u2).and_then(|Reflection { next: e, m, cos: c }| {
         let r = -e;
         let d_r = mf.d(m);
         let v_r = fresnel.eval(c) * (d_r / (4.0 * r.z.abs()));
@@ -295,7 +295,7 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
             break;
         }
         let (u1, u2) = (uniform(rng), uniform(rng));
-        let Some((next, m, c)) = reflect_normal(mf, d, u1, u2) else {
+        let Some(Reflection { next, m, cos: c }) = reflect(mf, d, u1, u2) else {
             break;
         };
         // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo or r
@@ -317,13 +317,14 @@ pub fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stre
 /// the phase function, free flights the depth), or `None` for a path absorbed by the
 /// bounce limit or leaving below the horizon.
 /// The first reflection takes the uniforms `u`, every later decision the stream.
-pub fn random_walk_sample(params: &Params, wi: Vec3, u: [f32; 2], rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
+pub(crate) fn random_walk_sample(params: &Params, wi: Vec3, u: [f32; 2], rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
     let Params { microfacet: mf, fresnel, .. } = params;
     let mut d = -wi;
     let mut tau = exponential(rng, -mf.lambda(d));
     let mut throughput = Rgb::ONE;
     for k in 1..=params.max_bounces() {
-        let (next, fr) = if k == 1 { reflect(mf, fresnel, d, u[0], u[1])? } else { scatter(mf, fresnel, d, rng)? };
+        let (next, fr) = if k == 1 { reflect(mf, d, u[0], u[1]) } else { reflect_random(mf, d, rng) }
+            .map(|r| (r.next, fresnel.eval(r.cos)))?;
         throughput *= fr;
         d = next;
         match flight(rng, tau, d, mf.lambda(d)) {
@@ -336,7 +337,7 @@ pub fn random_walk_sample(params: &Params, wi: Vec3, u: [f32; 2], rng: &mut Stre
 
 /// Sampling walk: returns `(wo, weight = prod F |Lambda| T / p(exit decisions), bounces)`.
 /// The first reflection takes the uniforms `u`, every later decision the stream.
-pub fn sample_walk<T: PathTerm, const CAP: usize>(
+pub(crate) fn sample_walk<T: PathTerm, const CAP: usize>(
     params: &Params,
     wi: Vec3,
     u: [f32; 2],
@@ -353,7 +354,8 @@ pub fn sample_walk<T: PathTerm, const CAP: usize>(
     let mut k = 0u32;
     loop {
         lambdas[k as usize] = lambda;
-        let (next, fr) = if k == 0 { reflect(mf, fresnel, d, u[0], u[1])? } else { scatter(mf, fresnel, d, rng)? };
+        let (next, fr) = if k == 0 { reflect(mf, d, u[0], u[1]) } else { reflect_random(mf, d, rng) }
+            .map(|r| (r.next, fresnel.eval(r.cos)))?;
         fresnel_product *= fr;
         rates *= lambda.abs() as f64;
         k += 1;
@@ -419,7 +421,7 @@ impl<const CAP: usize> SubPath<CAP> {
         p.throughput[0] = Rgb::ONE;
         let mut d = start;
         while p.len <= steps.min(CAP - 1) {
-            let Some((next, c)) = scatter_cos(mf, d, rng) else {
+            let Some(Reflection { next, cos: c, .. }) = reflect_random(mf, d, rng) else {
                 break;
             };
             if next.z >= z_stop {
@@ -443,7 +445,7 @@ impl<const CAP: usize> SubPath<CAP> {
 /// differ from the forward ones by a ratio of cosines that telescopes to `cos_o /
 /// |d_{s+1}.z|`, and `f = f cos_o / cos_o`), weighted by the balance heuristic over the
 /// `k` splits of the same path.
-pub fn eval_bdpt<T: PathTerm, const CAP: usize>(
+pub(crate) fn eval_bdpt<T: PathTerm, const CAP: usize>(
     params: &Params,
     wi: Vec3,
     wo: Vec3,
