@@ -18,11 +18,11 @@
 //! definition's; a definition with emitters is copied instead.
 
 mod build;
+mod directives;
 mod lexer;
 mod params;
 mod ply;
 
-use build::directive_do;
 use lexer::{Tok, Token, describe, tokenize};
 use params::{is_declaration, parse_params, type_strings};
 
@@ -337,7 +337,8 @@ fn run(text: &str, ctx: &Ctx, st: &mut State, depth: usize) -> Result<(), SceneE
         }
         let (params, next) = parse_params(&toks, i, ctx)?;
         i = next;
-        directive_do(&directive, &names, &nums, &params, line, ctx, st, depth)?;
+        let call = directives::Call { name: &directive, names: &names, nums: &nums, p: &params, line, ctx, depth };
+        directives::directive(&call, st)?;
         for p in params.unused() {
             st.warnings.push(format!(
                 "{}:{}: parameter \"{} {}\" of {directive} is not supported; ignored",

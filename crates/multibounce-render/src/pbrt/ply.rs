@@ -11,21 +11,25 @@ pub(super) type PlyElement = (String, usize, Vec<PlyProperty>);
 
 /// Reads an ASCII or binary little-endian PLY: vertex x, y, z (nx, ny, nz optional) and
 /// faces with `vertex_indices` (triangles and quads).
-pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
-    let raw = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
-    // pbrt-v4's official scenes ship gzipped PLY (`.ply.gz`); the magic bytes decide.
-    let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
-        use std::io::Read;
-        let mut out = Vec::new();
-        // Bounded: a hostile file must not inflate without end.
-        flate2::read::GzDecoder::new(raw.as_slice())
-            .take(4 << 30)
-            .read_to_end(&mut out)
-            .map_err(|e| format!("cannot decompress: {e}"))?;
-        out
-    } else {
-        raw
-    };
+/// The file's bytes, gunzipped when they are gzip (pbrt-v4's official scenes ship
+/// `.ply.gz`; the magic bytes decide).
+fn inflate(raw: Vec<u8>) -> Result<Vec<u8>, String> {
+    if !raw.starts_with(&[0x1f, 0x8b]) {
+        return Ok(raw);
+    }
+    use std::io::Read;
+    let mut out = Vec::new();
+    // Bounded: a hostile file must not inflate without end.
+    flate2::read::GzDecoder::new(raw.as_slice())
+        .take(4 << 30)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("cannot decompress: {e}"))?;
+    Ok(out)
+}
+
+/// The header: the format (`ascii` or `le`), the elements with their properties, and
+/// where the body starts.
+fn header(bytes: &[u8]) -> Result<(&'static str, Vec<PlyElement>, usize), String> {
     let end = bytes.windows(11).position(|w| w == b"end_header\n").ok_or("no end_header")? + 11;
     let header = String::from_utf8_lossy(&bytes[..end]);
     let mut format = "";
@@ -59,6 +63,12 @@ pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
     if format == "?" || format.is_empty() {
         return Err("only ascii and binary_little_endian PLY files are supported".into());
     }
+    Ok((format, elements, end))
+}
+
+pub(super) fn read_ply(path: &Path) -> Result<PlyData, String> {
+    let bytes = inflate(std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?)?;
+    let (format, elements, end) = header(&bytes)?;
     let size = |t: &str| -> Result<usize, String> {
         Ok(match t {
             "char" | "uchar" | "int8" | "uint8" => 1,
