@@ -531,9 +531,31 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         md.push_str("**Quick mode**: sizes and budgets are a smoke test; these numbers mean nothing.\n\n");
     }
 
-    // 1. Efficiency.
+    efficiency_section(&a, &z, &results, &mut md)?;
+    let variants = render_variants()?;
+    let mut references = equal_time_section(&a, &z, &results, &variants, &mut md)?;
+    let cui = variants::by_label("cui2023 mis").ok_or("no cui2023 variant")?;
+    references.push(("mis", mis_section(&a, &z, &results, &cui, &mut md)?));
+    dielectric_section(&a, &z, &results, &mut md)?;
+    dielectric_estimator_section(&a, &z, &mut md)?;
+    sampler_section(&a, &z, &cui, &references, &mut md)?;
+    cost_section(&z, a.seed, &mut md)?;
+    // 7. Traversal and renderer speed.
+    eprintln!("report: traversal");
+    md.push_str(&traversal_section(a.quick));
+    eprintln!("report: renderer speed");
+    md.push_str(&render_speed_section(a.quick)?);
+    let _ = writeln!(md, "\nThis page took {:.0} s to generate.", started.elapsed().as_secs_f64());
+    let path = a.out.join("RESULTS.md");
+    crate::atomic_write(&path, md.as_bytes())?;
+    eprintln!("wrote {} in {:.0} s", path.display(), started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// The efficiency panel (`multibounce efficiency`) and its tables.
+fn efficiency_section(a: &ReportArgs, z: &Sizes, results: &Path, md: &mut String) -> Result<(), String> {
     eprintln!("report: efficiency panel");
-    let eff_args = EfficiencyArgs { samples: z.samples, quick: a.quick, out: results.clone(), seed: a.seed };
+    let eff_args = EfficiencyArgs { samples: z.samples, quick: a.quick, out: results.to_path_buf(), seed: a.seed };
     let rows = efficiency::run_panel(&eff_args)?;
     let n = if a.quick { z.samples.min(400) } else { z.samples };
     efficiency::write_outputs(&eff_args, &rows, n)?;
@@ -559,8 +581,18 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         eff_of("cui2023 mis") / eff_of("bitterli2022 mis")
     );
 
-    // 2. Equal-time renders.
-    let variants = render_variants()?;
+    Ok(())
+}
+
+/// Equal-time renders of `paper` and `spheres` against their references; returns the
+/// references (for the pixel-sampler section).
+fn equal_time_section(
+    a: &ReportArgs,
+    z: &Sizes,
+    results: &Path,
+    variants: &[RenderVariant],
+    md: &mut String,
+) -> Result<Vec<(&'static str, Reference)>, String> {
     let heitz = variants.first().map(|v| v.1.clone()).ok_or("no render variants")?;
     let mut ratios = Vec::new();
     let mut references = Vec::new();
@@ -570,7 +602,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     ] {
         eprintln!("report: equal-time renders of {scene}");
         let _ = writeln!(md, "## Equal-time renders: {title}\n");
-        let (r, reference) = equal_time(scene, &heitz, &variants, &z, a.seed, &results, scene, &mut md)?;
+        let (r, reference) = equal_time(scene, &heitz, variants, z, a.seed, results, scene, md)?;
         references.push((scene, reference));
         let mse_of = |l: &str| r.iter().find(|p| p.label == l).map_or(f64::NAN, |p| p.mse.0);
         let _ = writeln!(
@@ -587,25 +619,30 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
     }
     md.push_str("Goal: `cui2023` at most 0.7x the equal-time MSE of `heitz2016` and of `bitterli2022`. The published figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz, 0.80x) and 1.62e-4 (Bitterli, 0.94x).\n\n");
 
-    // 3. MIS pdf comparison.
+    Ok(references)
+}
+
+/// The MIS pdfs on the `mis` scene; returns its reference.
+fn mis_section(a: &ReportArgs, z: &Sizes, results: &Path, cui: &Variant, md: &mut String) -> Result<Reference, String> {
     eprintln!("report: MIS pdf comparison");
     md.push_str("## MIS pdf: H-function lobe against single + Lambert (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
-    let cui = variants::by_label("cui2023 mis").ok_or("no cui2023 variant")?;
-    let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..cui };
+    let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..*cui };
     let mis_variants = vec![
-        ("cui2023, H-function pdf".to_string(), choice(&cui), None),
+        ("cui2023, H-function pdf".to_string(), choice(cui), None),
         ("cui2023, single + Lambert pdf".to_string(), choice(&lambert), None),
     ];
-    let (mis, mis_reference) =
-        equal_time("mis", &choice(&cui), &mis_variants, &z, a.seed + 7, &results, "mis", &mut md)?;
-    references.push(("mis", mis_reference));
+    let (mis, mis_reference) = equal_time("mis", &choice(cui), &mis_variants, z, a.seed + 7, results, "mis", md)?;
     let _ = writeln!(
         md,
         "MSE ratio H-function / Lambert: {:.3} (below 1: the paper's pdf lowers the noise).\n",
         mis[0].mse.0 / mis[1].mse.0
     );
 
-    // 4. Rough dielectrics.
+    Ok(mis_reference)
+}
+
+/// The rough dielectrics: albedo by order, and equal time on `glass`.
+fn dielectric_section(a: &ReportArgs, z: &Sizes, results: &Path, md: &mut String) -> Result<(), String> {
     eprintln!("report: rough dielectrics");
     let alphas: &[f32] = if a.quick { &[0.3, 1.0] } else { &[0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3] };
     let dsamples = if a.quick { 2_000 } else { 200_000 };
@@ -650,7 +687,7 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         false,
     )?;
     md.push_str("\n![transmission per order](results/dielectric_transmission.png)\n\n");
-    let glass_z = Sizes { reference_spp: (z.reference_spp / 2).max(16), ..z };
+    let glass_z = Sizes { reference_spp: (z.reference_spp / 2).max(16), ..*z };
     let walk_choice = ModelChoice { model: multibounce::models::ModelKind::Heitz2016, ..ModelChoice::default() };
     let single_choice = ModelChoice { model: multibounce::models::ModelKind::Single, ..ModelChoice::default() };
     md.push_str("Equal time on the `glass` scene (a rough glass sphere, alpha 0.3, and torus, alpha 0.6), against a converged walk: `single` is cheaper per sample but biased (energy lost), so its MSE does not fall with time.\n\n");
@@ -660,12 +697,17 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         &[("heitz2016".to_string(), walk_choice.clone(), None), ("single".to_string(), single_choice, None)],
         &glass_z,
         a.seed + 17,
-        &results,
+        results,
         "glass",
-        &mut md,
+        md,
     )?;
     let _ = writeln!(md, "MSE ratio single / heitz2016: {:.2}.\n", glass.0[1].mse.0 / glass.0[0].mse.0);
 
+    Ok(())
+}
+
+/// The position-free dielectric estimator against the walk.
+fn dielectric_estimator_section(a: &ReportArgs, z: &Sizes, md: &mut String) -> Result<(), String> {
     eprintln!("report: position-free dielectric estimator");
     let alphas: &[f32] = if a.quick { &[0.1, 1.0] } else { &[0.05, 0.1, 0.2, 0.3, 0.6, 1.0] };
     let n = if a.quick { 2_000 } else { z.samples };
@@ -705,7 +747,17 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         summary.join(", ")
     );
 
-    // 5. Pixel samplers.
+    Ok(())
+}
+
+/// Independent against Sobol' pixel samples on every reference scene.
+fn sampler_section(
+    a: &ReportArgs,
+    z: &Sizes,
+    cui: &Variant,
+    references: &[(&'static str, Reference)],
+    md: &mut String,
+) -> Result<(), String> {
     eprintln!("report: pixel samplers");
     let spps: &[u32] = if a.quick { &[2, 4] } else { &[4, 16, 64] };
     let _ = writeln!(
@@ -722,9 +774,9 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
         z.budget
     );
     let mut sobol_ratios = Vec::new();
-    for (scene, reference) in &references {
+    for (scene, reference) in references {
         let budget = (*scene == "spheres").then_some(z.budget);
-        let r = samplers(scene, &choice(&cui), reference, spps, budget, &z, a.seed + 13, &mut md)?;
+        let r = samplers(scene, &choice(cui), reference, spps, budget, z, a.seed + 13, md)?;
         sobol_ratios.push((scene.to_string(), r));
     }
     let equal_time_ratio = sobol_ratios.iter().find(|s| s.0 == "spheres").and_then(|s| s.1.last().copied());
@@ -736,9 +788,13 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
         equal_time_ratio.unwrap_or(f64::NAN)
     );
 
-    // 6. Costs.
+    Ok(())
+}
+
+/// The cost table of eval and sample.
+fn cost_section(z: &Sizes, seed: u64, md: &mut String) -> Result<(), String> {
     eprintln!("report: costs");
-    let table = costs(z.timed, a.seed)?;
+    let table = costs(z.timed, seed)?;
     let single = table.first().map_or(1.0, |s| s.1[0]);
     let _ = write!(
         md,
@@ -764,14 +820,5 @@ The default scene's equal-time MSE with `sobol`: {:.2}x `independent`'s. Sobol' 
     }
     md.push_str("\nGoal: `single` eval at most 40 ns, `cui2023` eval at most 2.5x `single`'s, a Beckmann eval within 1.5x of the same GGX eval.\n");
 
-    // 7. Traversal and renderer speed.
-    eprintln!("report: traversal");
-    md.push_str(&traversal_section(a.quick));
-    eprintln!("report: renderer speed");
-    md.push_str(&render_speed_section(a.quick)?);
-    let _ = writeln!(md, "\nThis page took {:.0} s to generate.", started.elapsed().as_secs_f64());
-    let path = a.out.join("RESULTS.md");
-    crate::atomic_write(&path, md.as_bytes())?;
-    eprintln!("wrote {} in {:.0} s", path.display(), started.elapsed().as_secs_f64());
     Ok(())
 }
