@@ -200,16 +200,60 @@ impl BsdfSample {
     }
 }
 
-/// A BSDF in the local shading frame (normal +z): every model of this library and every
-/// material of the renderer. `wi` and `wo` point away from the surface.
+mod sealed {
+    use super::{BsdfFlags, BsdfSample, Rgb, SampleValues, Stream, TransportMode, Vec3};
+
+    /// The unchecked local-frame layer (pbrt-v4's `BxDF`): what every model and material
+    /// of this crate implements, and nothing outside it can (the trait is sealed). Its
+    /// methods may assume valid arguments: finite unit directions off the horizon, above
+    /// it for a BSDF without [`BsdfFlags::TRANSMISSION`], and sample values in `[0, 1)`.
+    /// Callers outside this crate reach a model only through the checked [`super::Bsdf`],
+    /// which every `LocalModel` is.
+    pub trait LocalModel: Send + Sync {
+        /// The model's command-line name (`cui2023`, `heitz2016`, `single`, `diffuse`, ...).
+        fn name(&self) -> &'static str;
+
+        /// What the BSDF does.
+        fn flags(&self) -> BsdfFlags;
+
+        /// Largest bounce count of a path this model counts (1 for single scattering).
+        fn max_bounces(&self) -> u32 {
+            1
+        }
+
+        /// `f(wi, wo)` (no cosine), RGB: exact for deterministic models, an unbiased
+        /// estimate for stochastic ones; the adjoint for importance transport. The
+        /// contribution of paths with `k` bounces is also *added* to `orders[k - 1]` where
+        /// that index exists (`&mut []` skips it).
+        fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb;
+
+        /// Draws `wo`; `None` when the sampled path is absorbed, truncated or leaves the
+        /// allowed hemispheres.
+        fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample>;
+
+        /// The deterministic MIS pdf of `wo` given `wi`, per unit solid angle.
+        fn pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32;
+
+        /// `f` and the MIS pdf together: the hook for models that share work between the
+        /// two (next-event estimation asks for both).
+        fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
+            (self.eval_local(wi, wo, mode, rng, &mut []), self.pdf_local(wi, wo, mode))
+        }
+    }
+}
+
+pub(crate) use sealed::LocalModel;
+
+/// A BSDF in the local shading frame (normal +z), checked: every model of this library and
+/// every material of the renderer, as the integrator, the C API, the Python package and
+/// the Mitsuba plugin call it. `wi` and `wo` point away from the surface.
 ///
-/// The provided methods [`eval`](Bsdf::eval), [`pdf`](Bsdf::pdf),
-/// [`eval_pdf`](Bsdf::eval_pdf) and [`sample`](Bsdf::sample) check their arguments once
-/// (finite, unit length within 1e-3, not within `MIN_COS` of the horizon, and for a
-/// BSDF without [`BsdfFlags::TRANSMISSION`] both above it) and call the required
-/// `*_local` methods, which may assume valid directions. Bad input gives zero, a zero pdf
-/// or no sample; no input makes a method return NaN, infinity or a negative value, or
-/// panic.
+/// Every method checks its arguments once (finite, unit length within 1e-3, not within
+/// `MIN_COS` of the horizon, and for a BSDF without [`BsdfFlags::TRANSMISSION`] both above
+/// it; sample values in `[0, 1)`) and calls the model's unchecked local layer. Bad input
+/// gives zero, a zero pdf or no sample; no input makes a method return NaN, infinity or a
+/// negative value, or panic. Every sample carries its `eta`. The trait is implemented for
+/// every model of this crate (and for `Arc`s of them); it cannot be implemented outside it.
 pub trait Bsdf: Send + Sync {
     /// The model's command-line name (`cui2023`, `heitz2016`, `single`, `diffuse`, ...).
     fn name(&self) -> &'static str;
@@ -218,22 +262,27 @@ pub trait Bsdf: Send + Sync {
     fn flags(&self) -> BsdfFlags;
 
     /// Largest bounce count of a path this model counts (1 for single scattering).
-    fn max_bounces(&self) -> u32 {
-        1
-    }
+    fn max_bounces(&self) -> u32;
 
-    /// `f(wi, wo)` (no cosine) for valid directions, RGB: exact for deterministic models,
-    /// an unbiased estimate for stochastic ones. The contribution of paths with `k`
-    /// bounces is also *added* to `orders[k - 1]` where that index exists: the optional
-    /// per-bounce sink (`&mut []` skips it).
-    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb;
+    /// The unchecked layer, for the models of this crate that hold other models (a coat's
+    /// interface and base).
+    #[doc(hidden)]
+    fn as_local(&self) -> &dyn LocalModel;
 
-    /// Draws `wo` for a valid `wi`; `None` when the sampled path is absorbed, truncated
-    /// or leaves the allowed hemispheres.
-    fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample>;
+    /// `f(wi, wo)` (or its adjoint for importance transport), split into `orders` by
+    /// bounce count (the contribution of `k`-bounce paths added to `orders[k - 1]`).
+    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb;
 
-    /// The deterministic MIS pdf of `wo` given valid `wi`, per unit solid angle.
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32;
+    /// The MIS pdf of `wo` given `wi`, finite and `>= 0`.
+    fn pdf_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32;
+
+    /// `f(wi, wo)` and the MIS pdf together (one input check; what next-event estimation
+    /// needs).
+    fn eval_pdf_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32);
+
+    /// Samples `wo` for either transport mode from the sample values `u` (and, for the
+    /// stochastic models, the stream).
+    fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample>;
 
     /// Whether `eval` and `sample` consume random numbers.
     fn is_stochastic(&self) -> bool {
@@ -256,34 +305,17 @@ pub trait Bsdf: Send + Sync {
         self.eval_with(wi, wo, TransportMode::Radiance, rng, orders)
     }
 
-    /// `f(wi, wo)` (or its adjoint for importance transport), split into `orders`.
-    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        if !self.accepts(wi, wo) {
-            return Rgb::ZERO;
-        }
-        value_or_zero(self.eval_local(wi, wo, mode, rng, orders))
-    }
-
-    /// The MIS pdf of `wo` given `wi`, finite and `>= 0`.
+    /// The MIS pdf of `wo` given `wi` for radiance transport.
     fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if !self.accepts(wi, wo) {
-            return 0.0;
-        }
-        density_or_zero(self.pdf_local(wi, wo))
+        self.pdf_with(wi, wo, TransportMode::Radiance)
     }
 
-    /// `f(wi, wo)` and the MIS pdf together (one input check; what next-event estimation
-    /// needs).
+    /// `f(wi, wo)` and the MIS pdf for radiance transport.
     fn eval_pdf(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> (Rgb, f32) {
-        if !self.accepts(wi, wo) {
-            return (Rgb::ZERO, 0.0);
-        }
-        let f = self.eval_local(wi, wo, TransportMode::Radiance, rng, &mut []);
-        (value_or_zero(f), density_or_zero(self.pdf_local(wi, wo)))
+        self.eval_pdf_with(wi, wo, TransportMode::Radiance, rng)
     }
 
-    /// Samples `wo` for radiance transport from the sample values `u` (and, for the
-    /// stochastic models, the stream).
+    /// Samples `wo` for radiance transport.
     fn sample(&self, wi: Vec3, u: SampleValues, rng: &mut Stream) -> Option<BsdfSample> {
         self.sample_with(wi, u, TransportMode::Radiance, rng)
     }
@@ -293,11 +325,50 @@ pub trait Bsdf: Send + Sync {
         let u = SampleValues::draw(rng);
         self.sample_with(wi, u, TransportMode::Radiance, rng)
     }
+}
 
-    /// Samples `wo` for either transport mode.
+/// The checked layer over the unchecked one: every input checked once, here.
+impl<T: LocalModel> Bsdf for T {
+    fn name(&self) -> &'static str {
+        LocalModel::name(self)
+    }
+
+    fn flags(&self) -> BsdfFlags {
+        LocalModel::flags(self)
+    }
+
+    fn max_bounces(&self) -> u32 {
+        LocalModel::max_bounces(self)
+    }
+
+    fn as_local(&self) -> &dyn LocalModel {
+        self
+    }
+
+    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        if !self.accepts(wi, wo) {
+            return Rgb::ZERO;
+        }
+        value_or_zero(self.eval_local(wi, wo, mode, rng, orders))
+    }
+
+    fn pdf_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32 {
+        if !self.accepts(wi, wo) {
+            return 0.0;
+        }
+        density_or_zero(self.pdf_local(wi, wo, mode))
+    }
+
+    fn eval_pdf_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
+        if !self.accepts(wi, wo) {
+            return (Rgb::ZERO, 0.0);
+        }
+        let (f, p) = self.eval_pdf_local(wi, wo, mode, rng);
+        (value_or_zero(f), density_or_zero(p))
+    }
+
     fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        debug_assert!(u.is_valid(), "sample values must lie in [0, 1): {u:?}");
-        let transmits = self.flags().contains(BsdfFlags::TRANSMISSION);
+        let transmits = LocalModel::flags(self).contains(BsdfFlags::TRANSMISSION);
         if !allowed(transmits, wi) || !u.is_valid() {
             return None;
         }

@@ -24,6 +24,7 @@
 //! specular sample and every other exit with this model's MIS pdf (`pdf_is_density:
 //! false`, as pbrt-v4's `pdfIsProportional`). Reflection only: `wi` and `wo` above.
 
+use crate::bsdf::LocalModel;
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
 use crate::error::ParamError;
 use crate::sampling::{Stream, exponential, uniform};
@@ -216,10 +217,12 @@ impl Layered {
     /// without the coating's own reflection.
     fn path(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> Rgb {
         // Into the slab from wi, and the exit towards wo (adjoint: importance).
-        let Some(enter) = self.top.sample_local(wi, SampleValues::draw(rng), TransportMode::Radiance, rng) else {
+        let Some(enter) = self.top.as_local().sample_local(wi, SampleValues::draw(rng), TransportMode::Radiance, rng)
+        else {
             return Rgb::ZERO;
         };
-        let Some(exit) = self.top.sample_local(wo, SampleValues::draw(rng), TransportMode::Importance, rng) else {
+        let Some(exit) = self.top.as_local().sample_local(wo, SampleValues::draw(rng), TransportMode::Importance, rng)
+        else {
             return Rgb::ZERO;
         };
         if !(enter.wo.z < 0.0 && exit.wo.z < 0.0) {
@@ -239,10 +242,14 @@ impl Layered {
                 }
                 Event::Interface if w.d.z < 0.0 => {
                     // The base, seen from inside: view -d, light -x, both up.
-                    let fb = self.bottom.eval_local(-w.d, -x, TransportMode::Radiance, rng, &mut []);
+                    let fb = self.bottom.as_local().eval_local(-w.d, -x, TransportMode::Radiance, rng, &mut []);
                     f += w.beta * fb * exit.weight * self.to_top(0.0, x);
-                    let Some(s) = self.bottom.sample_local(-w.d, SampleValues::draw(rng), TransportMode::Radiance, rng)
-                    else {
+                    let Some(s) = self.bottom.as_local().sample_local(
+                        -w.d,
+                        SampleValues::draw(rng),
+                        TransportMode::Radiance,
+                        rng,
+                    ) else {
                         break;
                     };
                     if !(s.wo.z > 0.0) {
@@ -254,7 +261,8 @@ impl Layered {
                 Event::Interface => {
                     // The coating from inside: reflect back down, or leave (counted by the
                     // connections, so the path ends).
-                    let Some(s) = self.top.sample_local(-w.d, SampleValues::draw(rng), TransportMode::Radiance, rng)
+                    let Some(s) =
+                        self.top.as_local().sample_local(-w.d, SampleValues::draw(rng), TransportMode::Radiance, rng)
                     else {
                         break;
                     };
@@ -283,14 +291,14 @@ impl Layered {
 
     /// `f(wi, wo)` in radiance transport: the coating's reflection plus the slab.
     fn eval_radiance(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> Rgb {
-        let top = self.top.eval_local(wi, wo, TransportMode::Radiance, rng, &mut []);
+        let top = self.top.as_local().eval_local(wi, wo, TransportMode::Radiance, rng, &mut []);
         let n = self.samples.max(1);
         let slab = (0..n).fold(Rgb::ZERO, |acc, _| acc + self.path(wi, wo, rng)) / n as f32;
         top + slab
     }
 }
 
-impl Bsdf for Layered {
+impl LocalModel for Layered {
     fn name(&self) -> &'static str {
         "layered"
     }
@@ -321,13 +329,13 @@ impl Bsdf for Layered {
         if !(wi.z > 0.0) {
             return None;
         }
-        let first = self.top.sample_local(wi, u, mode, rng)?;
+        let first = self.top.as_local().sample_local(wi, u, mode, rng)?;
         if first.wo.z > 0.0 {
             // Reflected by the coating: a delta lobe stays specular, a rough one takes this
             // model's MIS pdf.
             let mut s = first;
             if !s.lobe.contains(BsdfFlags::SPECULAR) {
-                s.pdf = self.pdf_local(wi, s.wo);
+                s.pdf = self.pdf_local(wi, s.wo, mode);
                 s.pdf_is_density = false;
             }
             return Some(s);
@@ -337,7 +345,7 @@ impl Bsdf for Layered {
             match self.fly(&mut w, rng) {
                 Event::Medium => w.d = sample_hg(w.d, self.g, uniform(rng), uniform(rng)),
                 Event::Interface if w.d.z < 0.0 => {
-                    let s = self.bottom.sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
+                    let s = self.bottom.as_local().sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
                     if !(s.wo.z > 0.0) {
                         return None;
                     }
@@ -345,11 +353,11 @@ impl Bsdf for Layered {
                     w.d = s.wo;
                 }
                 Event::Interface => {
-                    let s = self.top.sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
+                    let s = self.top.as_local().sample_local(-w.d, SampleValues::draw(rng), mode, rng)?;
                     w.beta *= s.weight;
                     if s.wo.z > 0.0 {
                         let weight = w.beta;
-                        let pdf = self.pdf_local(wi, s.wo);
+                        let pdf = self.pdf_local(wi, s.wo, mode);
                         let lobe = BsdfFlags::REFLECTION | self.lobe();
                         return (weight.is_finite() && pdf > 0.0).then_some(BsdfSample {
                             wo: s.wo,
@@ -372,10 +380,10 @@ impl Bsdf for Layered {
     }
 
     /// The MIS pdf: half the coating's own reflection density, half a cosine lobe.
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         if !(wi.z > 0.0 && wo.z > 0.0) {
             return 0.0;
         }
-        0.5 * self.top.pdf_local(wi, wo) + 0.5 * wo.z * FRAC_1_PI
+        0.5 * self.top.as_local().pdf_local(wi, wo, TransportMode::Radiance) + 0.5 * wo.z * FRAC_1_PI
     }
 }

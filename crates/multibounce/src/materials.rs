@@ -1,7 +1,8 @@
 //! The renderer's non-microfacet materials behind the same [`Bsdf`] trait as every model:
 //! a Lambertian reflector and a smooth dielectric interface.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
 use crate::sampling::{Stream, cosine_hemisphere};
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -13,7 +14,7 @@ pub struct Lambertian {
     pub albedo: Rgb,
 }
 
-impl Bsdf for Lambertian {
+impl LocalModel for Lambertian {
     fn name(&self) -> &'static str {
         "diffuse"
     }
@@ -42,7 +43,7 @@ impl Bsdf for Lambertian {
         })
     }
 
-    fn pdf_local(&self, _: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, _: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         wo.z * FRAC_1_PI
     }
 }
@@ -75,7 +76,7 @@ pub fn dielectric_fresnel(cos_i: f32, eta_rel: f32) -> (f32, f32) {
     (0.5 * (rs * rs + rp * rp), cos_t)
 }
 
-impl Bsdf for SmoothDielectric {
+impl LocalModel for SmoothDielectric {
     fn name(&self) -> &'static str {
         "dielectric"
     }
@@ -112,7 +113,7 @@ impl Bsdf for SmoothDielectric {
         Some(sample(wo, scale, BsdfFlags::TRANSMISSION, 1.0 / eta_rel))
     }
 
-    fn pdf_local(&self, _: Vec3, _: Vec3) -> f32 {
+    fn pdf_local(&self, _: Vec3, _: Vec3, _: TransportMode) -> f32 {
         0.0
     }
 }

@@ -27,7 +27,7 @@
 //! choice of families), [`assemble`]
 //! builds the tables. The command line runs the jobs in parallel and writes the files.
 
-use crate::bsdf::{Bsdf, SampleValues, TransportMode, reflect_random};
+use crate::bsdf::{LocalModel, SampleValues, TransportMode, reflect_random};
 use crate::fresnel::{Fresnel, PRESETS};
 use crate::microfacet::{Distribution, Microfacet};
 use crate::models::dielectric::Heitz2016Dielectric;

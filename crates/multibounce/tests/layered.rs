@@ -30,7 +30,7 @@ fn albedo_by_sample(m: &dyn Bsdf, wi: glam::Vec3, n: u64, seed: u64) -> (f64, f6
     for _ in 0..n {
         let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
         let w = m
-            .sample_local(wi, u, TransportMode::Radiance, &mut rng)
+            .sample_with(wi, u, TransportMode::Radiance, &mut rng)
             .map_or(0.0, |s| f64::from(multibounce::spectrum::mean(s.weight)));
         s += w;
         s2 += w * w;

@@ -10,9 +10,7 @@ use multibounce::sampling::stream;
 use multibounce::testing::{
     HemisphereGrid, albedo, albedo_quadrature, chi2_sample_vs_pdf, chi2_weighted_sample_vs_eval, eval_mean,
 };
-use multibounce::{
-    Bsdf, BsdfFlags, BsdfSample, Distribution, Fresnel, Microfacet, Params, SampleValues, Stream, TransportMode,
-};
+use multibounce::{Bsdf, Distribution, Fresnel, Microfacet, Params, Stream};
 
 fn furnace(model: ModelKind, mf: Microfacet, theta: f32, samples: u64) {
     // cui2023's own Algorithm 2 sampler: its default sampler is the random walk of
@@ -192,41 +190,6 @@ fn weighted_sample_histogram_matches_integrated_eval() {
             );
         }
     }
-}
-
-#[test]
-fn weighted_histogram_test_catches_a_wrong_sampler() {
-    // A model whose sample() drops the Fresnel colour while eval keeps it must fail.
-    struct Wrong(Cui2023);
-    impl Bsdf for Wrong {
-        fn name(&self) -> &'static str {
-            "wrong"
-        }
-        fn flags(&self) -> BsdfFlags {
-            self.0.flags()
-        }
-        fn max_bounces(&self) -> u32 {
-            10
-        }
-        fn eval_local(&self, wi: Vec3, wo: Vec3, m: TransportMode, rng: &mut Stream, o: &mut [Vec3]) -> Vec3 {
-            self.0.eval_local(wi, wo, m, rng, o)
-        }
-        fn sample_local(&self, wi: Vec3, u: SampleValues, m: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-            self.0.sample_local(wi, u, m, rng).map(|mut s| {
-                if s.bounces > 1 {
-                    s.weight *= 1.1;
-                }
-                s
-            })
-        }
-        fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-            self.0.pdf_local(wi, wo)
-        }
-    }
-    let wrong = Wrong(Cui2023::new(params(ggx(1.0), Fresnel::One, 10)));
-    let grid = HemisphereGrid { n_cos: 8, n_phi: 16, below: false };
-    let c = chi2_weighted_sample_vs_eval(&wrong, dir(60.0, 0.0), grid, 400_000, 256, &mut stream(14, 0));
-    assert!(c.p_value < 1e-6, "a 10% error in multiple scattering went unnoticed: p = {}", c.p_value);
 }
 
 #[test]

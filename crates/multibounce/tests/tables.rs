@@ -127,7 +127,7 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
         let (mut m, mut m2) = ([0.0f64; 2], [0.0f64; 2]);
         for _ in 0..n {
             let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
-            if let Some(s) = model.sample_local(wi, u, TransportMode::Importance, &mut rng) {
+            if let Some(s) = model.sample_with(wi, u, TransportMode::Importance, &mut rng) {
                 let side = usize::from((s.wo.z > 0.0) != (wi.z > 0.0));
                 let w = f64::from(s.weight.x);
                 m[side] += w;
@@ -266,7 +266,7 @@ fn tabulated_dielectric_conserves_energy_at_table_nodes() {
             for _ in 0..n {
                 let u = SampleValues { uc: uniform(&mut rng), u: [uniform(&mut rng), uniform(&mut rng)] };
                 let w =
-                    m.sample_local(wi, u, TransportMode::Importance, &mut rng).map_or(0.0, |x| f64::from(x.weight.x));
+                    m.sample_with(wi, u, TransportMode::Importance, &mut rng).map_or(0.0, |x| f64::from(x.weight.x));
                 s += w;
                 s2 += w * w;
             }

@@ -23,9 +23,9 @@
 //! connection at every vertex, as `cui2023`; sample: the random walk in optical depth by
 //! default, or (`Sampler::Paper`) the VNDF walk with G1 exits weighted by `p_exit`.
 
+use crate::bsdf::LocalModel;
 use crate::bsdf::{
-    Bsdf, BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, upward,
-    vertex,
+    BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, upward, vertex,
 };
 use crate::microfacet::Microfacet;
 use crate::models::cui2023::h_pdf;
@@ -200,7 +200,7 @@ impl<const CAP: usize> PathTerm for ExitTerm<CAP> {
     }
 }
 
-impl Bsdf for Bitterli2022 {
+impl LocalModel for Bitterli2022 {
     fn name(&self) -> &'static str {
         "bitterli2022"
     }
@@ -236,11 +236,11 @@ impl Bsdf for Bitterli2022 {
             (Sampler::Paper, false) => sample_walk::<ExitTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         // `sample` checks wo and the pdf afterwards: no second input check here.
-        let pdf = self.pdf_local(wi, wo);
+        let pdf = self.pdf_local(wi, wo, TransportMode::Radiance);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         h_pdf(&self.params.microfacet, wi, wo)
     }
 }

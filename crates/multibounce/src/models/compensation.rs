@@ -20,7 +20,8 @@
 //!   (the one a renderer passes towards the viewer) is `wi`, so `mu = mu_i` here, which is
 //!   what makes `int f cos dwo = 1` hold for `F = 1`. Not reciprocal. Sampled like `single`.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward};
 use crate::fresnel::Fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::energy::{EnergyTable, table};
@@ -42,7 +43,7 @@ fn table_alpha(mf: &Microfacet) -> f32 {
 /// normals with probability `p`, else a cosine lobe; the weight `f cos / pdf` of `model`
 /// with the mixture's exact density ([`mixture_pdf`]).
 pub(crate) fn sample_mixture(
-    model: &dyn Bsdf,
+    model: &dyn LocalModel,
     single: &Single,
     p: f32,
     wi: Vec3,
@@ -62,7 +63,7 @@ pub(crate) fn sample_mixture(
 
 /// The density of [`sample_mixture`].
 pub(crate) fn mixture_pdf(single: &Single, p: f32, wi: Vec3, wo: Vec3) -> f32 {
-    p * single.pdf_local(wi, wo) + (1.0 - p) * wo.z * FRAC_1_PI
+    p * single.pdf_local(wi, wo, TransportMode::Radiance) + (1.0 - p) * wo.z * FRAC_1_PI
 }
 
 /// The Kulla-Conty compensated conductor.
@@ -109,7 +110,7 @@ impl KullaConty {
     }
 }
 
-impl Bsdf for KullaConty {
+impl LocalModel for KullaConty {
     fn name(&self) -> &'static str {
         "kulla-conty"
     }
@@ -128,7 +129,7 @@ impl Bsdf for KullaConty {
         sample_mixture(self, &self.single, self.single_probability(wi), wi, u, mode, rng)
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         mixture_pdf(&self.single, self.single_probability(wi), wi, wo)
     }
 }
@@ -161,7 +162,7 @@ impl Turquin {
     }
 }
 
-impl Bsdf for Turquin {
+impl LocalModel for Turquin {
     fn name(&self) -> &'static str {
         "turquin"
     }
@@ -186,8 +187,8 @@ impl Bsdf for Turquin {
         Some(s)
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        self.single.pdf_local(wi, wo)
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
+        self.single.pdf_local(wi, wo, TransportMode::Radiance)
     }
 }
 

@@ -36,7 +36,8 @@
 //!
 //! All are unbiased for the Smith multiple-scattering model truncated at K bounces.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{
     Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, eval_pt, random_walk_sample, sample_walk,
 };
@@ -140,7 +141,7 @@ pub fn h_pdf(mf: &crate::Microfacet, wi: Vec3, wo: Vec3) -> f32 {
     Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
 }
 
-impl Bsdf for Cui2023 {
+impl LocalModel for Cui2023 {
     fn name(&self) -> &'static str {
         "cui2023"
     }
@@ -183,11 +184,11 @@ impl Bsdf for Cui2023 {
             (Sampler::Paper, false) => sample_walk::<SegmentTerm<MAX_BOUNCES>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
         // `sample` checks wo and the pdf afterwards: no second input check here.
-        let pdf = self.pdf_local(wi, wo);
+        let pdf = self.pdf_local(wi, wo, TransportMode::Radiance);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         let mf = &self.params.microfacet;
         match self.pdf {
             MisPdf::HFunction => h_pdf(mf, wi, wo),

@@ -21,7 +21,8 @@
 //! `heitz2016`'s order 1 equals it. `--uncorrelated` gives `G1 G1` for both (Walter's and
 //! Mitsuba 3's `roughdielectric`).
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
 use crate::materials::dielectric_fresnel;
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
@@ -164,7 +165,7 @@ impl SingleDielectric {
 
 const DIELECTRIC_FLAGS: BsdfFlags = BsdfFlags::REFLECTION.union(BsdfFlags::TRANSMISSION).union(BsdfFlags::GLOSSY);
 
-impl Bsdf for SingleDielectric {
+impl LocalModel for SingleDielectric {
     fn name(&self) -> &'static str {
         "single"
     }
@@ -212,7 +213,7 @@ impl Bsdf for SingleDielectric {
         })
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         self.eval_pdf_world(wi, wo, TransportMode::Radiance).1
     }
 }
@@ -342,11 +343,15 @@ impl Heitz2016Dielectric {
 
     /// The MIS pdf: single scattering's density (the walk's own has no closed form).
     fn mis_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true }.pdf_local(wi, wo)
+        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true }.pdf_local(
+            wi,
+            wo,
+            TransportMode::Radiance,
+        )
     }
 }
 
-impl Bsdf for Heitz2016Dielectric {
+impl LocalModel for Heitz2016Dielectric {
     fn name(&self) -> &'static str {
         "heitz2016"
     }
@@ -405,7 +410,7 @@ impl Bsdf for Heitz2016Dielectric {
         None // more collisions than max_bounces: discarded, as the conductor walk does
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         self.mis_pdf(wi, wo)
     }
 }
@@ -563,7 +568,7 @@ impl PositionFreeDielectric {
     }
 }
 
-impl Bsdf for PositionFreeDielectric {
+impl LocalModel for PositionFreeDielectric {
     fn name(&self) -> &'static str {
         "cui2023"
     }
@@ -631,7 +636,7 @@ impl Bsdf for PositionFreeDielectric {
         self.walk().sample_local(wi, u, mode, rng)
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         self.walk().mis_pdf(wi, wo)
     }
 }

@@ -16,8 +16,9 @@
 //! `exp(-Lambda(wo) tau)` from that depth. Unbiased; the independent cross-check of the
 //! position-free estimators, which never use depths.
 
+use crate::bsdf::LocalModel;
 use crate::bsdf::{
-    Bsdf, BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, vertex,
+    BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, vertex,
 };
 use crate::models::cui2023::h_pdf;
 use crate::models::position_free::random_walk_sample;
@@ -54,7 +55,7 @@ pub(crate) fn flight(rng: &mut Stream, tau: f32, d: Vec3, lambda: f32) -> Option
     }
 }
 
-impl Bsdf for Heitz2016 {
+impl LocalModel for Heitz2016 {
     fn name(&self) -> &'static str {
         "heitz2016"
     }
@@ -105,11 +106,11 @@ impl Bsdf for Heitz2016 {
     fn sample_local(&self, wi: Vec3, u: SampleValues, _: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let (wo, weight, bounces) = random_walk_sample(&self.params, wi, u.u, rng)?;
         // `sample` checks wo and the pdf afterwards: no second input check here.
-        let pdf = self.pdf_local(wi, wo);
+        let pdf = self.pdf_local(wi, wo, TransportMode::Radiance);
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         h_pdf(&self.params.microfacet, wi, wo)
     }
 }

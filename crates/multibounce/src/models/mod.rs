@@ -20,7 +20,7 @@ pub use single::Single;
 pub use tabulated::Tabulated;
 pub use wang2022::Wang2022;
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, LocalModel, Params, SampleValues, TransportMode};
 use crate::error::ParamError;
 use crate::fresnel::Fresnel;
 use crate::sampling::Stream;
@@ -396,15 +396,15 @@ impl Model {
     }
 }
 
-impl Bsdf for Model {
+impl LocalModel for Model {
     fn name(&self) -> &'static str {
-        with_model!(self, m => m.name())
+        with_model!(self, m => LocalModel::name(m))
     }
     fn flags(&self) -> BsdfFlags {
-        with_model!(self, m => m.flags())
+        with_model!(self, m => LocalModel::flags(m))
     }
     fn max_bounces(&self) -> u32 {
-        with_model!(self, m => m.max_bounces())
+        with_model!(self, m => LocalModel::max_bounces(m))
     }
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         with_model!(self, m => m.eval_local(wi, wo, mode, rng, orders))
@@ -412,28 +412,16 @@ impl Bsdf for Model {
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         with_model!(self, m => m.sample_local(wi, u, mode, rng))
     }
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        with_model!(self, m => m.pdf_local(wi, wo))
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32 {
+        with_model!(self, m => m.pdf_local(wi, wo, mode))
     }
-    fn accepts(&self, wi: Vec3, wo: Vec3) -> bool {
-        with_model!(self, m => m.accepts(wi, wo))
-    }
-    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        with_model!(self, m => m.eval_with(wi, wo, mode, rng, orders))
-    }
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        with_model!(self, m => m.pdf(wi, wo))
-    }
-    fn eval_pdf(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> (Rgb, f32) {
-        with_model!(self, m => m.eval_pdf(wi, wo, rng))
-    }
-    fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        with_model!(self, m => m.sample_with(wi, u, mode, rng))
+    fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
+        with_model!(self, m => m.eval_pdf_local(wi, wo, mode, rng))
     }
 }
 
 /// A model behind an `Arc` is the model: every method forwarded.
-impl<T: Bsdf + ?Sized> Bsdf for Arc<T> {
+impl<T: LocalModel + ?Sized> LocalModel for Arc<T> {
     fn name(&self) -> &'static str {
         (**self).name()
     }
@@ -449,23 +437,11 @@ impl<T: Bsdf + ?Sized> Bsdf for Arc<T> {
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         (**self).sample_local(wi, u, mode, rng)
     }
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        (**self).pdf_local(wi, wo)
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32 {
+        (**self).pdf_local(wi, wo, mode)
     }
-    fn accepts(&self, wi: Vec3, wo: Vec3) -> bool {
-        (**self).accepts(wi, wo)
-    }
-    fn eval_with(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        (**self).eval_with(wi, wo, mode, rng, orders)
-    }
-    fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        (**self).pdf(wi, wo)
-    }
-    fn eval_pdf(&self, wi: Vec3, wo: Vec3, rng: &mut Stream) -> (Rgb, f32) {
-        (**self).eval_pdf(wi, wo, rng)
-    }
-    fn sample_with(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        (**self).sample_with(wi, u, mode, rng)
+    fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
+        (**self).eval_pdf_local(wi, wo, mode, rng)
     }
 }
 
@@ -480,4 +456,57 @@ pub fn build_value(kind: ModelKind, params: Params, options: Options) -> Result<
 /// model, is an error.
 pub fn build(kind: ModelKind, params: Params, options: Options) -> Result<Box<dyn Bsdf>, ParamError> {
     Model::new(kind, params, options).map(Model::boxed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::microfacet::{Distribution, Microfacet};
+    use crate::sampling::stream;
+    use crate::testing::chi_square::{HemisphereGrid, chi2_weighted_sample_vs_eval};
+
+    /// A model whose sample() weighs its multiple scattering 10 % up while eval keeps it
+    /// must fail the eval-against-sample test (a test that cannot fail is a defect). It
+    /// lives here, not in tests/, because models implement the crate's sealed local layer.
+    #[test]
+    fn weighted_histogram_test_catches_a_wrong_sampler() {
+        struct Wrong(Cui2023);
+        impl LocalModel for Wrong {
+            fn name(&self) -> &'static str {
+                "wrong"
+            }
+            fn flags(&self) -> BsdfFlags {
+                LocalModel::flags(&self.0)
+            }
+            fn max_bounces(&self) -> u32 {
+                10
+            }
+            fn eval_local(&self, wi: Vec3, wo: Vec3, m: TransportMode, rng: &mut Stream, o: &mut [Rgb]) -> Rgb {
+                self.0.eval_local(wi, wo, m, rng, o)
+            }
+            fn sample_local(
+                &self,
+                wi: Vec3,
+                u: SampleValues,
+                m: TransportMode,
+                rng: &mut Stream,
+            ) -> Option<BsdfSample> {
+                self.0.sample_local(wi, u, m, rng).map(|mut s| {
+                    if s.bounces > 1 {
+                        s.weight *= 1.1;
+                    }
+                    s
+                })
+            }
+            fn pdf_local(&self, wi: Vec3, wo: Vec3, m: TransportMode) -> f32 {
+                self.0.pdf_local(wi, wo, m)
+            }
+        }
+        let mf = Microfacet::isotropic(Distribution::Ggx, 1.0).unwrap();
+        let wrong = Wrong(Cui2023::new(Params::new(mf, Fresnel::One)));
+        let grid = HemisphereGrid { n_cos: 8, n_phi: 16, below: false };
+        let wi = crate::direction_deg(60.0, 0.0);
+        let c = chi2_weighted_sample_vs_eval(&wrong, wi, grid, 400_000, 256, &mut stream(14, 0));
+        assert!(c.p_value < 1e-6, "a 10% error in multiple scattering went unnoticed: p = {}", c.p_value);
+    }
 }

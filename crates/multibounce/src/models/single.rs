@@ -10,10 +10,8 @@
 //! exact pdf `D(h) G1(wi) / (4 cos_i)`. Unbiased for the single-scattering Smith model; it
 //! loses the energy of every higher order (MODEL.md section 7).
 
-use crate::bsdf::{
-    Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, density_or_zero, upward, value_or_zero,
-    vertex_with_d,
-};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order, upward, vertex_with_d};
 use crate::fresnel::Fresnel;
 use crate::microfacet::{Distribution, Microfacet};
 use crate::sampling::Stream;
@@ -109,7 +107,7 @@ fn vndf_density(d: f32, g1_i: f32, cos_i: f32) -> f32 {
     if p.is_finite() { p } else { 0.0 }
 }
 
-impl Bsdf for Single {
+impl LocalModel for Single {
     fn name(&self) -> &'static str {
         "single"
     }
@@ -128,18 +126,14 @@ impl Bsdf for Single {
         self.sample_from(wi, u.u[0], u.u[1])
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         Self::vndf_pdf(&self.microfacet, wi, wo)
     }
 
     /// `eval` and `pdf` in one pass (the same float operations as each alone: next-event
     /// estimation calls this).
-    fn eval_pdf(&self, wi: Vec3, wo: Vec3, _: &mut Stream) -> (Rgb, f32) {
-        if !self.accepts(wi, wo) {
-            return (Rgb::ZERO, 0.0);
-        }
-        let (f, p) = self.value_pdf(wi, wo);
-        (value_or_zero(f), density_or_zero(p))
+    fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, _: &mut Stream) -> (Rgb, f32) {
+        self.value_pdf(wi, wo)
     }
 }
 

@@ -23,7 +23,8 @@
 //! The tables are compiled in (`crates/multibounce/data/tabulated/`, written by
 //! `scripts/tables.sh`) and parsed once per distribution.
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
+use crate::bsdf::LocalModel;
+use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
 use crate::fresnel::Fresnel;
 use crate::microfacet::{Distribution, Microfacet};
 use crate::models::compensation::{mixture_pdf, sample_mixture};
@@ -211,7 +212,7 @@ impl Tabulated {
     }
 }
 
-impl Bsdf for Tabulated {
+impl LocalModel for Tabulated {
     fn name(&self) -> &'static str {
         "tabulated"
     }
@@ -232,7 +233,7 @@ impl Bsdf for Tabulated {
         sample_mixture(self, &self.single, self.single_probability(wi), wi, u, mode, rng)
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         mixture_pdf(&self.single, self.single_probability(wi), wi, wo)
     }
 }
@@ -363,13 +364,13 @@ fn light_side(wi: Vec3, wo: Vec3, mode: TransportMode) -> (Vec3, Vec3) {
     if mode == TransportMode::Importance { (wi, wo) } else { (wo, wi) }
 }
 
-impl Bsdf for TabulatedDielectric {
+impl LocalModel for TabulatedDielectric {
     fn name(&self) -> &'static str {
         "tabulated"
     }
 
     fn flags(&self) -> BsdfFlags {
-        self.single.flags() // no RECIPROCAL: neither is single (refraction) nor the scale
+        LocalModel::flags(&self.single) // no RECIPROCAL: neither is single (refraction) nor the scale
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
@@ -386,8 +387,8 @@ impl Bsdf for TabulatedDielectric {
         Some(s)
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
-        self.single.pdf_local(wi, wo)
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
+        self.single.pdf_local(wi, wo, TransportMode::Radiance)
     }
 }
 

@@ -20,6 +20,7 @@
 //! heights of consecutive segments are treated as independent. MIS pdf: single-bounce VNDF
 //! pdf plus `cos(theta_o)`.
 
+use crate::bsdf::LocalModel;
 use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, eval_pt, sample_walk};
 use crate::models::single::Single;
@@ -82,7 +83,7 @@ impl<const CORRELATED: bool> PathTerm for LocalShadowing<CORRELATED> {
     }
 }
 
-impl Bsdf for Wang2022 {
+impl LocalModel for Wang2022 {
     fn name(&self) -> &'static str {
         "wang2022"
     }
@@ -128,7 +129,7 @@ impl Bsdf for Wang2022 {
             } else {
                 cosine_hemisphere(u.u[0], u.u[1])
             };
-            let density = 0.5 * self.pdf_local(wi, wo);
+            let density = 0.5 * self.pdf_local(wi, wo, mode);
             let f = self.eval_with(wi, wo, mode, rng, &mut []);
             let weight = f * (wo.z / density);
             let pdf = self.pdf(wi, wo);
@@ -140,11 +141,11 @@ impl Bsdf for Wang2022 {
             (false, true) => sample_walk::<LocalShadowing<true>, MAX_BOUNCES>(p, wi, u.u, rng)?,
             (false, false) => sample_walk::<LocalShadowing<false>, MAX_BOUNCES>(p, wi, u.u, rng)?,
         };
-        let pdf = self.pdf_local(wi, wo);
+        let pdf = self.pdf_local(wi, wo, mode);
         Some(BsdfSample { wo, weight, pdf, pdf_is_density: false, lobe, bounces, eta: 1.0 })
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
     }
 }
