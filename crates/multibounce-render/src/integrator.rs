@@ -388,11 +388,12 @@ fn trace(
         let (ng, ns) = if !transmits && ray.d.dot(hit.ng) > 0.0 { (-hit.ng, -hit.ns) } else { (hit.ng, hit.ns) };
         // The frame's x axis along dp/du, as pbrt-v4 orients it, where the material is
         // anisotropic; an isotropic BSDF does not depend on the turn about the normal, and
-        // the normal alone gives its frame for less (the tangent cost 7 % more
-        // instructions per sample of `single` on benches/speed/spheres.pbrt).
+        // the normal alone gives its frame for less. (Computing the tangent at every vertex
+        // cost 7 % more instructions per sample of `single` on benches/speed/spheres.pbrt,
+        // inlining the anisotropic branch 2 %; out of line it is 0.4 %.)
         let mut frame = Frame::new(ns);
         if material.is_anisotropic() {
-            frame = Frame::from_normal_tangent(ns, scene.dpdu(&hit));
+            frame = tangent_frame(scene, &hit, ns);
         }
         let view = frame.to_local(-ray.d);
         if !transmits && view.z <= 0.0 {
@@ -430,6 +431,14 @@ fn trace(
         }
     }
     radiance
+}
+
+/// The shading frame along the surface's `dp/du` (kept out of the path loop: only
+/// anisotropic materials need it).
+#[inline(never)]
+#[cold]
+fn tangent_frame(scene: &Scene, hit: &crate::geometry::Hit, ns: Vec3) -> Frame {
+    Frame::from_normal_tangent(ns, scene.dpdu(hit))
 }
 
 #[cfg(test)]
