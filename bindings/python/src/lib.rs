@@ -31,6 +31,11 @@ fn vec3(row: numpy::ndarray::ArrayView1<f32>) -> glam::Vec3 {
 }
 
 fn rgb_array(rows: Vec<Rgb>) -> Array2<f32> {
+    vec3_array(rows.into_iter().map(Rgb::as_vec3).collect())
+}
+
+/// Rows of directions as an `(N, 3)` array.
+fn vec3_array(rows: Vec<glam::Vec3>) -> Array2<f32> {
     let n = rows.len();
     Array2::from_shape_vec((n, 3), rows.into_iter().flat_map(|c| c.to_array()).collect()).unwrap_or_default()
 }
@@ -208,7 +213,7 @@ impl Bsdf {
                 })
                 .collect()
         });
-        let wo = rgb_array(rows.iter().map(|s| s.map_or(Rgb::ZERO, |s| s.wo)).collect());
+        let wo = vec3_array(rows.iter().map(|s| s.map_or(glam::Vec3::ZERO, |s| s.wo)).collect());
         let weight = rgb_array(rows.iter().map(|s| s.map_or(Rgb::ZERO, |s| s.weight)).collect());
         let pdf = Array1::from(rows.iter().map(|s| s.map_or(0.0, |s| s.pdf)).collect::<Vec<_>>());
         let dens = Array1::from(rows.iter().map(|s| s.is_some_and(|s| s.pdf_is_density)).collect::<Vec<_>>());
@@ -257,7 +262,7 @@ impl Bsdf {
                     let n = samples.max(1) as f64;
                     let mean = s / n;
                     let se = ((s2 / n - mean * mean).max(glam::DVec3::ZERO) / n).powf(0.5);
-                    (mean.as_vec3(), se.as_vec3())
+                    (Rgb::from_vec3(mean.as_vec3()), Rgb::from_vec3(se.as_vec3()))
                 })
                 .collect()
         });

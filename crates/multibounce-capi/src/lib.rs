@@ -79,6 +79,10 @@ fn mb_vec3(v: glam::Vec3) -> MbVec3 {
     MbVec3 { x: v.x, y: v.y, z: v.z }
 }
 
+fn mb_rgb(c: multibounce::Rgb) -> MbVec3 {
+    MbVec3 { x: c.x, y: c.y, z: c.z }
+}
+
 fn mode(m: i32) -> TransportMode {
     if m == MB_IMPORTANCE { TransportMode::Importance } else { TransportMode::Radiance }
 }
@@ -205,7 +209,7 @@ pub unsafe extern "C" fn mb_bsdf_eval(
     // SAFETY: null or live by contract.
     let Some(b) = (unsafe { bsdf.as_ref() }) else { return MbVec3::default() };
     let mut rng = stream(seed, stream_);
-    mb_vec3(b.bsdf.eval_with(vec3(wi), vec3(wo), mode(mode_), &mut rng, &mut []))
+    mb_rgb(b.bsdf.eval_with(vec3(wi), vec3(wo), mode(mode_), &mut rng, &mut []))
 }
 
 /// The MIS density of `wo` given `wi` (per unit solid angle); 0 for invalid input.
@@ -251,7 +255,7 @@ pub unsafe extern "C" fn mb_bsdf_sample(
         Some(s) => {
             let sample = MbSample {
                 wo: mb_vec3(s.wo),
-                weight: mb_vec3(s.weight),
+                weight: mb_rgb(s.weight),
                 pdf: s.pdf,
                 pdf_is_density: i32::from(s.pdf_is_density),
                 transmission: i32::from(s.lobe.contains(BsdfFlags::TRANSMISSION)),
@@ -316,12 +320,12 @@ mod tests {
         };
         let c = unsafe { mb_bsdf_eval(b, mb_vec3(wi), mb_vec3(wo), MB_RADIANCE, 7, 3) };
         let r = lib.eval(wi, wo, &mut stream(7, 3));
-        assert_eq!(vec3(c), r);
+        assert_eq!(vec3(c), r.as_vec3());
         assert_eq!(unsafe { mb_bsdf_pdf(b, mb_vec3(wi), mb_vec3(wo)) }, lib.pdf(wi, wo));
         let mut s = MbSample::default();
         assert_eq!(unsafe { mb_bsdf_sample(b, mb_vec3(wi), 0.3, 0.6, 0.2, MB_RADIANCE, 7, 4, &mut s) }, MB_OK);
         let r = lib.sample(wi, SampleValues { uc: 0.3, u: [0.6, 0.2] }, &mut stream(7, 4)).unwrap();
-        assert_eq!((vec3(s.wo), vec3(s.weight), s.pdf), (r.wo, r.weight, r.pdf));
+        assert_eq!((vec3(s.wo), vec3(s.weight), s.pdf), (r.wo, r.weight.as_vec3(), r.pdf));
         assert_eq!(unsafe { mb_bsdf_is_stochastic(b) }, 1);
         unsafe { mb_bsdf_free(b) };
     }

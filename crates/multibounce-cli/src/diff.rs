@@ -1,7 +1,7 @@
 //! `multibounce diff`: MSE, RMSE and relative MSE between two images, and a false-colour
 //! map of the error.
 
-use glam::Vec3;
+use multibounce::Rgb;
 use multibounce_render::image_io::{self, Image};
 use serde_json::json;
 use std::path::PathBuf;
@@ -22,18 +22,19 @@ pub struct DiffArgs {
 }
 
 /// A false-colour ramp (black, blue, magenta, red, yellow, white) for `t` in [0, 1].
-fn ramp(t: f32) -> Vec3 {
+fn ramp(t: f32) -> Rgb {
     let stops = [
-        Vec3::ZERO,
-        Vec3::new(0.0, 0.0, 1.0),
-        Vec3::new(1.0, 0.0, 1.0),
-        Vec3::new(1.0, 0.0, 0.0),
-        Vec3::new(1.0, 1.0, 0.0),
-        Vec3::ONE,
+        Rgb::ZERO,
+        Rgb::new(0.0, 0.0, 1.0),
+        Rgb::new(1.0, 0.0, 1.0),
+        Rgb::new(1.0, 0.0, 0.0),
+        Rgb::new(1.0, 1.0, 0.0),
+        Rgb::ONE,
     ];
     let x = t.clamp(0.0, 1.0) * (stops.len() - 1) as f32;
     let i = (x as usize).min(stops.len() - 2);
-    stops[i].lerp(stops[i + 1], x - i as f32)
+    let f = x - i as f32;
+    stops[i] * (1.0 - f) + stops[i + 1] * f
 }
 
 pub fn diff(a: DiffArgs) -> Result<(), String> {

@@ -3,7 +3,7 @@
 //! temporary file beside the target and is renamed into place, so a reader never sees a
 //! half-written image.
 
-use glam::Vec3;
+use multibounce::Rgb;
 use std::path::{Path, PathBuf};
 
 /// A linear RGB image, rows top to bottom.
@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 pub struct Image {
     pub width: u32,
     pub height: u32,
-    pub pixels: Vec<Vec3>,
+    pub pixels: Vec<Rgb>,
 }
 
 /// Output formats, by extension.
@@ -139,14 +139,10 @@ pub fn read(path: &Path) -> Result<Image, String> {
             let img = read_first_rgba_layer_from_file(
                 path,
                 |resolution, _| {
-                    (
-                        resolution.width(),
-                        resolution.height(),
-                        vec![Vec3::ZERO; resolution.width() * resolution.height()],
-                    )
+                    (resolution.width(), resolution.height(), vec![Rgb::ZERO; resolution.width() * resolution.height()])
                 },
-                |(w, _, px): &mut (usize, usize, Vec<Vec3>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                    px[pos.y() * *w + pos.x()] = Vec3::new(r, g, b);
+                |(w, _, px): &mut (usize, usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
                 },
             )
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -169,7 +165,7 @@ pub fn read_texture(path: &Path) -> Result<Image, String> {
         let c = f32::from(v) / 255.0;
         if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
     };
-    let pixels = img.pixels().map(|p| Vec3::new(linear(p[0]), linear(p[1]), linear(p[2]))).collect();
+    let pixels = img.pixels().map(|p| Rgb::new(linear(p[0]), linear(p[1]), linear(p[2]))).collect();
     Ok(Image { width: img.width(), height: img.height(), pixels })
 }
 
@@ -204,7 +200,7 @@ fn read_pfm(path: &Path) -> Result<Image, String> {
         return Err(bad("truncated pixel data"));
     }
     let little = scale < 0.0;
-    let mut pixels = vec![Vec3::ZERO; w * h];
+    let mut pixels = vec![Rgb::ZERO; w * h];
     for y in 0..h {
         for x in 0..w {
             let o = ((h - 1 - y) * w + x) * 12;
@@ -212,7 +208,7 @@ fn read_pfm(path: &Path) -> Result<Image, String> {
                 let b = [data[o + k], data[o + k + 1], data[o + k + 2], data[o + k + 3]];
                 if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
             };
-            pixels[y * w + x] = Vec3::new(f(0), f(4), f(8));
+            pixels[y * w + x] = Rgb::new(f(0), f(4), f(8));
         }
     }
     Ok(Image { width: w as u32, height: h as u32, pixels })
@@ -251,7 +247,7 @@ pub fn crop(img: &Image, x: u32, y: u32, w: u32, h: u32) -> Image {
 pub fn side_by_side(images: &[Image]) -> Image {
     let h = images.iter().map(|i| i.height).max().unwrap_or(0);
     let w: u32 = images.iter().map(|i| i.width).sum();
-    let mut pixels = vec![Vec3::ZERO; (w * h) as usize];
+    let mut pixels = vec![Rgb::ZERO; (w * h) as usize];
     let mut x0 = 0;
     for img in images {
         for y in 0..img.height {

@@ -61,7 +61,7 @@ impl Accumulation {
     #[must_use]
     pub fn image(&self) -> Vec<Rgb> {
         let inv = 1.0 / self.passes.max(1) as f64;
-        self.sum.iter().map(|s| (*s * inv).as_vec3()).collect()
+        self.sum.iter().map(|s| Rgb::from_vec3((*s * inv).as_vec3())).collect()
     }
 
     /// Variance of each pixel's mean luminance, for independent passes (Sobol' passes are
@@ -73,7 +73,7 @@ impl Accumulation {
             .iter()
             .zip(&self.sum_sq)
             .map(|(s, q)| {
-                let m = luminance(s.as_vec3()) as f64 / n;
+                let m = luminance(Rgb::from_vec3(s.as_vec3())) as f64 / n;
                 ((q / n - m * m).max(0.0)) / (n - 1.0).max(1.0)
             })
             .collect()

@@ -87,8 +87,8 @@ Shape "sphere"
         .collect();
     assert_eq!(textured.len(), 2);
     let at = |u: f32| textured.iter().map(|t| t.eval(glam::Vec2::new(u, 0.01))).collect::<Vec<_>>();
-    assert_eq!(at(0.01), vec![Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.5, 0.0, 0.0)]);
-    assert_eq!(at(0.13), vec![Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 0.5)]);
+    assert_eq!(at(0.01), vec![multibounce::Rgb::new(1.0, 0.0, 0.0), multibounce::Rgb::new(0.5, 0.0, 0.0)]);
+    assert_eq!(at(0.13), vec![multibounce::Rgb::new(0.0, 0.0, 1.0), multibounce::Rgb::new(0.0, 0.0, 0.5)]);
     let alpha = loaded.scene.materials.iter().find_map(|m| match m {
         Material::Conductor(c) => Some(c.params.microfacet.alpha()),
         _ => None,
@@ -268,7 +268,7 @@ fn blackbody_emission_has_the_colour_of_its_temperature() {
         let loaded = parse(&format!("WorldBegin\nAreaLightSource \"diffuse\" \"blackbody L\" {t}\nShape \"sphere\"\n"));
         loaded.scene.objects[0].emission.unwrap()
     };
-    let lum = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+    let lum = |c: multibounce::Rgb| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
     for t in [2700.0, 6500.0, 10000.0] {
         assert!((lum(emission(t)) - 1.0).abs() < 0.03, "{t} K: {}", emission(t));
     }

@@ -111,7 +111,7 @@ fn diffuse_sphere_in_a_white_furnace_has_its_albedo() {
     (scene.width, scene.height) = (48, 48);
     scene.sampler = PixelSampler::Independent; // per-pixel variances of independent passes
     for m in &mut scene.materials {
-        *m = multibounce_render::Material::diffuse(Vec3::splat(0.5));
+        *m = multibounce_render::Material::diffuse(multibounce::Rgb::splat(0.5));
     }
     // Depth 1 too: the sphere is lit directly, by next-event estimation and by the
     // BSDF-sampled ray of its only vertex, which must still be traced to the sky.
@@ -228,7 +228,7 @@ fn image_files_round_trip() {
     let img = Image {
         width: 5,
         height: 3,
-        pixels: (0..15).map(|i| Vec3::new(i as f32, 0.5 * i as f32, 1.0 / (1.0 + i as f32))).collect(),
+        pixels: (0..15).map(|i| multibounce::Rgb::new(i as f32, 0.5 * i as f32, 1.0 / (1.0 + i as f32))).collect(),
     };
     for ext in ["exr", "pfm"] {
         let p = dir.join(format!("a.{ext}"));

@@ -4,8 +4,7 @@
 //! directions next to single scattering, then estimates the directional albedo by
 //! sampling, as a renderer would use the trait.
 
-use glam::Vec3;
-use multibounce::{Distribution, Fresnel, Microfacet, ModelKind, Options, Params, SampleValues};
+use multibounce::{Distribution, Fresnel, Microfacet, ModelKind, Options, Params, Rgb, SampleValues};
 use multibounce::{direction_deg, models, sampling};
 
 fn main() -> Result<(), multibounce::ParamError> {
@@ -21,7 +20,7 @@ fn main() -> Result<(), multibounce::ParamError> {
     for theta_o in [0.0f32, 30.0, 60.0, 85.0] {
         let wo = direction_deg(theta_o, 180.0);
         let n = 10_000;
-        let mean = (0..n).map(|_| cui.eval(wi, wo, &mut rng)).fold(Vec3::ZERO, |a, f| a + f) / n as f32;
+        let mean = (0..n).map(|_| cui.eval(wi, wo, &mut rng)).fold(Rgb::ZERO, |a, f| a + f) / n as f32;
         let s = single.eval(wi, wo, &mut rng);
         println!("{theta_o:7.0}  {:.4}  {:.4}", mean * wo.z, s * wo.z);
     }
@@ -31,7 +30,7 @@ fn main() -> Result<(), multibounce::ParamError> {
     // `pdf_is_density` is false.
     let n = 100_000;
     for bsdf in [&cui, &single] {
-        let mut albedo = Vec3::ZERO;
+        let mut albedo = Rgb::ZERO;
         for _ in 0..n {
             let u = SampleValues::draw(&mut rng);
             if let Some(s) = bsdf.sample(wi, u, &mut rng) {

@@ -165,7 +165,7 @@ fn conductor(c: f32, eta: Rgb, k: Rgb) -> Rgb {
 /// `sqrt(t -+ re) / sqrt 2` with the `1 / sqrt 2` folded into the factors beside them.
 #[inline]
 fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
-    let (eta, k) = (Vec3A::from(eta), Vec3A::from(k));
+    let (eta, k) = (Vec3A::from(eta.as_vec3()), Vec3A::from(k.as_vec3()));
     let re = (eta * eta - k * k - Vec3A::ONE) + Vec3A::splat(c2);
     let im = 2.0 * eta * k;
     let t = sqrt3(re * re + im * im);
@@ -186,7 +186,7 @@ fn conductor_parts(c: f32, c2: f32, s2: f32, eta: Rgb, k: Rgb) -> Rgb {
     let rq = rr * q;
     let r = (pq - n) * rq / ((pq + n) * (rq + n * s2));
     // 0 / 0 only at grazing incidence with t = 0 (eta = 1, k = 0), where F = 1.
-    Rgb::from(clamp_unit_nan_one(r))
+    Rgb::from_vec3(clamp_unit_nan_one(r).into())
 }
 
 /// `clamp(r, 0, 1)` lane-wise with NaN lanes set to 1: on x86-64 two instructions, since

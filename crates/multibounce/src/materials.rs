@@ -1,4 +1,4 @@
-//! The renderer's non-microfacet materials behind the same [`Bsdf`] trait as every model:
+//! The renderer's non-microfacet materials behind the same [`crate::Bsdf`] trait as every model:
 //! a Lambertian reflector and a smooth dielectric interface.
 
 use crate::bsdf::LocalModel;

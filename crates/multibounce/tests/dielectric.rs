@@ -146,9 +146,9 @@ fn the_walks_first_order_is_single_scattering() {
             let exact = f64::from(single.eval_with(*wi, *wo, TransportMode::Radiance, &mut stream(0, 0), &mut []).x);
             let mut rng = stream(k as u64, 7);
             let (mut s, mut s2, n) = (0.0f64, 0.0f64, 200_000);
-            let mut orders = [Vec3::ZERO; 2];
+            let mut orders = [multibounce::Rgb::ZERO; 2];
             for _ in 0..n {
-                orders = [Vec3::ZERO; 2];
+                orders = [multibounce::Rgb::ZERO; 2];
                 let _ = walk.eval_with(*wi, *wo, TransportMode::Radiance, &mut rng, &mut orders);
                 let v = f64::from(orders[0].x);
                 s += v;
@@ -217,7 +217,7 @@ fn the_walks_samples_agree_with_its_eval_per_order_side_and_azimuth() {
             let z = (1.0 - u1).max(0.0).sqrt();
             let wo = Vec3::new(r * phi.cos(), r * phi.sin(), if below { -z } else { z });
             let pdf = 0.5 * f64::from(z) / std::f64::consts::PI;
-            let mut orders = [Vec3::ZERO; 8];
+            let mut orders = [multibounce::Rgb::ZERO; 8];
             let _ = walk.eval_with(wi, wo, TransportMode::Importance, &mut rng, &mut orders);
             for (k, o) in orders.iter().enumerate() {
                 let v = f64::from(o.x) * f64::from(z) / pdf;

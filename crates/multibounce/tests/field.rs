@@ -148,7 +148,7 @@ fn wang2022_single_bounce_part_equals_single() {
             let s = Single { microfacet: mf, fresnel, correlated };
             for (ti, to, phi) in [(0.0, 30.0, 0.0), (45.0, 45.0, 180.0), (80.0, 20.0, 90.0)] {
                 let (wi, wo) = (dir(ti, 0.0), dir(to, phi));
-                let mut orders = [Vec3::ZERO; 10];
+                let mut orders = [multibounce::Rgb::ZERO; 10];
                 w.eval_orders(wi, wo, &mut rng, &mut orders);
                 let e = s.eval(wi, wo, &mut rng);
                 assert!((orders[0] - e).abs().max_element() <= 1e-5 * e.max_element(), "{orders:?} vs {e}");

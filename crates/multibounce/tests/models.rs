@@ -69,7 +69,7 @@ fn one_bounce_part_of_cui2023_eval_equals_single_exactly() {
         let single = Single::new(mf, fresnel);
         for (ti, to, phi) in [(0.0, 30.0, 0.0), (45.0, 45.0, 180.0), (70.0, 20.0, 90.0), (85.0, 85.0, 160.0)] {
             let (wi, wo) = (dir(ti, 0.0), dir(to, phi));
-            let mut orders = [Vec3::ZERO; 10];
+            let mut orders = [multibounce::Rgb::ZERO; 10];
             cui.eval_orders(wi, wo, &mut rng, &mut orders);
             let s = single.eval(wi, wo, &mut rng);
             assert!((orders[0] - s).abs().max_element() <= 1e-6 * s.max_element(), "{orders:?} vs {s}");

@@ -15,7 +15,8 @@ fn fresnel_strategy() -> impl Strategy<Value = Fresnel> {
         Just(Fresnel::One),
         prop::sample::select(vec!["Au", "Ag", "Cu", "Al", "Cr", "Fe", "Ti", "Ni"])
             .prop_map(|n| Fresnel::preset(n).unwrap()),
-        (0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0).prop_map(|(r, g, b)| Fresnel::Schlick { f0: Vec3::new(r, g, b) }),
+        (0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0)
+            .prop_map(|(r, g, b)| Fresnel::Schlick { f0: multibounce::Rgb::new(r, g, b) }),
     ]
 }
 
@@ -42,7 +43,7 @@ fn direction_strategy() -> impl Strategy<Value = Vec3> {
     ]
 }
 
-fn valid(c: Vec3) -> bool {
+fn valid(c: multibounce::Rgb) -> bool {
     c.is_finite() && c.min_element() >= 0.0
 }
 

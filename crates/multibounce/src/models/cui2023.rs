@@ -16,7 +16,7 @@
 //! the exact segment term of [`crate::segment`]. Estimators:
 //! - eval, default (`--estimator mis`): the unidirectional walk below plus one reverse
 //!   sample from `wo` as a second strategy for the last direction of every path, balance
-//!   heuristic ([`crate::models::position_free::eval_mis`]);
+//!   heuristic (`eval_mis`);
 //! - eval, `--estimator pt`: the unidirectional walk of Algorithm 3 (VNDF reflection from
 //!   `-wi`, a connection to `wo` at every vertex). With the default [`Sampler::Walk`] its
 //!   only roulette is the exit roulette: after an upward direction continue with
@@ -25,7 +25,7 @@
 //!   code's `clamp(S, 0.3, 0.95)` from `rr_depth` on, and takes this estimator in place
 //!   of the default `mis` (the paper's own setting; `bdpt` stays `bdpt`);
 //! - eval, `--estimator bdpt`: the bidirectional estimator of Wang et al. 2022 with this
-//!   segment term ([`crate::models::position_free::eval_bdpt`]);
+//!   segment term (`eval_bdpt`);
 //! - sample, [`Sampler::Walk`] (default): the random walk in optical depth, whose weight is
 //!   exactly the Fresnel product, with the model's own MIS pdf. The balance-heuristic
 //!   weights of a renderer still sum to one (the pdf is deterministic and the same in both

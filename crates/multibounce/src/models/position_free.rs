@@ -3,12 +3,12 @@
 //! [`crate::bsdf::vertex`] and a model-specific *path term* `T` of the signed Lambdas
 //! (Cui 2023: the exact segment term; Wang 2022: a product of local shadowing factors).
 //!
-//! - [`eval_pt`]: unidirectional walk from `wi` with a connection to `wo` at every vertex
+//! - `eval_pt`: unidirectional walk from `wi` with a connection to `wo` at every vertex
 //!   (supplementary Alg. 3) and Russian roulette;
-//! - [`eval_bdpt`]: sub-paths from `wi` and from `wo`, every split joined by one vertex term,
+//! - `eval_bdpt`: sub-paths from `wi` and from `wo`, every split joined by one vertex term,
 //!   balance heuristic over the splits (Wang et al. 2022, Sec. 5);
-//! - [`sample_walk`]: VNDF walk exiting upward directions with probability G1 (Alg. 2);
-//! - [`random_walk_sample`]: the random walk in optical depth, the default sampler.
+//! - `sample_walk`: VNDF walk exiting upward directions with probability G1 (Alg. 2);
+//! - `random_walk_sample`: the random walk in optical depth, the default sampler.
 
 use crate::bsdf::{Params, Reflection, add_order, reflect, reflect_random, upward, vertex, vertex_with_d};
 use crate::fresnel::Fresnel;
@@ -40,7 +40,7 @@ pub enum Estimator {
     /// The default, the one that wins at equal time (`docs/RESULTS.md`): the
     /// unidirectional walk of [`Estimator::Pt`] plus a second strategy for the last
     /// direction of every path, one reverse sample from `wo`, combined by the balance
-    /// heuristic ([`eval_mis`]).
+    /// heuristic (`eval_mis`).
     #[default]
     Mis,
     /// Unidirectional path tracing from `wi` (the paper's Algorithm 3).

@@ -58,5 +58,5 @@ pub fn albedo_quadrature(brdf: &dyn Bsdf, wi: Vec3, n: usize, rng: &mut Stream) 
         let w = grid.point(cell, 0.5, 0.5);
         s += (brdf.eval(wi, w, rng) * w.z).as_dvec3() * dw;
     }
-    s.as_vec3()
+    Rgb::from_vec3(s.as_vec3())
 }

@@ -108,15 +108,15 @@ impl Accumulator {
         let total_mean = (self.sum.x + self.sum.y + self.sum.z) / 3.0;
         Estimate {
             samples: self.n,
-            rgb: m.as_vec3(),
-            rgb_stderr: Vec3::new(
+            rgb: Rgb::from_vec3(m.as_vec3()),
+            rgb_stderr: Rgb::new(
                 se(self.sum.x, self.sum_sq.x) as f32,
                 se(self.sum.y, self.sum_sq.y) as f32,
                 se(self.sum.z, self.sum_sq.z) as f32,
             ),
             value: total_mean / n,
             stderr: se(total_mean, self.sum_mean_sq),
-            order_rgb: self.order_sum.iter().map(|s| (*s / n).as_vec3()).collect(),
+            order_rgb: self.order_sum.iter().map(|s| Rgb::from_vec3((*s / n).as_vec3())).collect(),
             order_value: self.order_sum.iter().map(|s| (s.x + s.y + s.z) / 3.0 / n).collect(),
             order_stderr: self
                 .order_sum
