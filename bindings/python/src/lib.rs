@@ -243,7 +243,7 @@ impl Bsdf {
     ) -> (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>) {
         let wi = wi.as_array();
         let bsdf = self.inner.as_ref();
-        let m = multibounce::testing::albedo_mode(bsdf);
+        let m = multibounce::estimate::albedo_mode(bsdf);
         let rows: Vec<(Rgb, Rgb)> = py.detach(|| {
             (0..wi.nrows())
                 .into_par_iter()

@@ -4,8 +4,8 @@
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use multibounce::Bsdf;
+use multibounce::estimate::{Accumulator, Estimate, albedo_into, eval_into};
 use multibounce::sampling::stream;
-use multibounce::testing::{Accumulator, Estimate, albedo_into, eval_into};
 use rayon::prelude::*;
 
 const CHUNK: u64 = 16_384;
@@ -58,7 +58,7 @@ pub fn albedo_split(
             let mut rng = stream(seed, i);
             let mut acc = [Accumulator::new(orders), Accumulator::new(orders), Accumulator::new(orders)];
             let [a, b, c] = &mut acc;
-            multibounce::testing::statistics::albedo_split_into(brdf, wi, n, &mut rng, [a, b, c]);
+            multibounce::estimate::albedo_split_into(brdf, wi, n, &mut rng, [a, b, c]);
             progress.inc(n);
             acc
         })

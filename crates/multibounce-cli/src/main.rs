@@ -157,7 +157,7 @@ fn albedo(a: AlbedoArgs) -> Result<(), String> {
     let wi = multibounce::direction_deg(a.theta, a.phi);
     let orders = a.material.max_bounces as usize;
     let bar = estimate::progress(a.samples * models.len() as u64, "albedo");
-    let results: Vec<[multibounce::testing::Estimate; 3]> =
+    let results: Vec<[multibounce::estimate::Estimate; 3]> =
         models.iter().map(|m| estimate::albedo_split(m.as_ref(), wi, a.samples, orders, a.seed, &bar)).collect();
     bar.finish_and_clear();
     for (m, [e, r, t]) in models.iter().zip(&results) {
@@ -245,7 +245,7 @@ fn print_table(
     m: &MaterialArgs,
     title: &str,
     models: &[Box<dyn multibounce::Bsdf>],
-    results: &[multibounce::testing::Estimate],
+    results: &[multibounce::estimate::Estimate],
     samples: u64,
 ) {
     let alpha_y = m.alpha_y.map(|a| format!(" x {a}")).unwrap_or_default();

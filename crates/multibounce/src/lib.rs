@@ -32,6 +32,7 @@
 
 pub mod bsdf;
 pub mod error;
+pub mod estimate;
 pub mod fresnel;
 pub mod layered;
 pub mod materials;
@@ -41,6 +42,7 @@ pub mod sampling;
 pub mod segment;
 pub mod spectrum;
 pub mod tables;
+#[doc(hidden)]
 pub mod testing;
 
 pub use bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};

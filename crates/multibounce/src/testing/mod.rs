@@ -1,22 +1,16 @@
-//! Statistical harnesses shared by the tests and the CLI: Monte Carlo accumulators with
-//! standard errors, albedo and eval estimates split by bounce count, quadratures, the
-//! chi-square tests of sampling, and the independent depth Monte Carlo of the segment term.
+//! Test harnesses of this workspace's tests and fuzzers: the chi-square tests of sampling,
+//! quadratures, the independent depth Monte Carlo of the segment term, and the fuzz body of
+//! the BRDF API. Hidden from the documentation: not part of the library's API (the
+//! estimators the command line and the Python package use are [`crate::estimate`]).
 //!
 //! These allocate (histograms, per-order tables) and are not part of any per-sample path.
-//!
-//! | module | what |
-//! |--------|------|
-//! | [`statistics`] | accumulators, albedo and eval estimates per bounce order |
-//! | [`chi_square`] | the sampling tests |
-//! | [`quadrature`] | the segment term's depth Monte Carlo, albedo by quadrature |
 
 pub mod chi_square;
 pub mod quadrature;
-pub mod statistics;
 
+pub use crate::estimate::*;
 pub use chi_square::*;
 pub use quadrature::*;
-pub use statistics::*;
 
 use crate::spectrum::Rgb;
 use glam::Vec3;

@@ -1,5 +1,7 @@
-//! Monte Carlo accumulators with standard errors, and albedo and eval estimates split by
-//! bounce count (by `sample()` and by `eval()`).
+//! Monte Carlo estimates of a BSDF: accumulators with standard errors, and the directional
+//! albedo and eval split by bounce count (by `sample()` and by `eval()`), as the command
+//! line's `albedo`, `eval` and `compare` and the Python package compute them. They
+//! allocate (per-order tables) and are not part of any per-sample path.
 
 use crate::bsdf::Bsdf;
 use crate::sampling::{Stream, uniform};
