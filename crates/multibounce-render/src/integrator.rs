@@ -20,8 +20,9 @@ use crate::light::{area_pdf, emitted, environment_pdf};
 use crate::sampler::{PathSamples, VertexSamples};
 use crate::scene::Scene;
 use glam::{DVec3, Vec3};
+use multibounce::frame::Shaded;
 use multibounce::sampling::{Stream, splitmix, stream};
-use multibounce::{Bsdf, BsdfFlags, Rgb, SampleValues};
+use multibounce::{BsdfFlags, Rgb, SampleValues, TransportMode};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -265,14 +266,13 @@ impl Clocks {
 
 /// The shading point of one path vertex.
 struct Vertex<'a> {
-    bsdf: &'a dyn Bsdf,
-    frame: Frame,
+    /// The material's BSDF in the shading frame, for the direction back along the
+    /// arriving ray.
+    shaded: Shaded<'a>,
     /// Geometric normal on the side of the shading frame.
     ng: Vec3,
     p: Vec3,
     eps: f32,
-    /// The direction back along the arriving ray, in the shading frame.
-    view: Vec3,
 }
 
 impl Vertex<'_> {
@@ -297,16 +297,17 @@ fn sample_ld(
     let n = scene.lights.len();
     let li = ((smp.light * n as f32) as usize).min(n - 1);
     let u = smp.light_u;
-    let origin = v.origin(v.frame.n);
-    let Some(ls) = scene.lights[li].sample_li(scene, origin, &v.frame, u) else {
+    let frame = &v.shaded.frame;
+    let origin = v.origin(frame.n);
+    let Some(ls) = scene.lights[li].sample_li(scene, origin, frame, u) else {
         return Rgb::ZERO;
     };
-    let l = v.frame.to_local(ls.dir);
-    let transmits = v.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
-    if !(transmits || (l.z > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
+    let cos_l = ls.dir.dot(frame.n);
+    let transmits = v.shaded.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
+    if !(transmits || (cos_l > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
-    let (f, bsdf_pdf) = clocks.bsdf(work, || v.bsdf.eval_pdf(v.view, l, bsdf_rng));
+    let (f, bsdf_pdf) = clocks.bsdf(work, || v.shaded.eval_pdf(ls.dir, TransportMode::Radiance, bsdf_rng));
     if f.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
@@ -316,7 +317,7 @@ fn sample_ld(
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
-    f * ls.li_over_pdf * (l.z.abs() * w)
+    f * ls.li_over_pdf * (cos_l.abs() * w)
 }
 
 /// One path through pixel `(x, y)`, pass `pass`: its radiance times the filter sample's
@@ -395,20 +396,20 @@ fn trace(
         if material.is_anisotropic() {
             frame = tangent_frame(scene, &hit, ns);
         }
-        let view = frame.to_local(-ray.d);
-        if !transmits && view.z <= 0.0 {
+        let shaded = Shaded::new(bsdf, frame, -ray.d);
+        if !transmits && shaded.wi_local().z <= 0.0 {
             break; // shading normal facing away: a black fringe rather than a light leak
         }
-        let v = Vertex { bsdf, frame, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()), view };
+        let v = Vertex { shaded, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()) };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
             radiance += beta * sample_ld(scene, &v, &vs, &mut bsdf_rng, &mut clocks, work);
         }
         let u = SampleValues { uc: vs.lobe, u: vs.bsdf_u };
-        let Some(bs) = clocks.bsdf(work, || bsdf.sample(view, u, &mut bsdf_rng)) else {
+        let Some(bs) = clocks.bsdf(work, || v.shaded.sample(u, TransportMode::Radiance, &mut bsdf_rng)) else {
             break;
         };
-        let dir = frame.to_world(bs.wo);
+        let dir = bs.wo;
         if !transmits && dir.dot(ng) <= 0.0 {
             break;
         }

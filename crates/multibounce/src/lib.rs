@@ -33,6 +33,7 @@
 pub mod bsdf;
 pub mod error;
 pub mod estimate;
+pub mod frame;
 pub mod fresnel;
 pub mod layered;
 pub mod materials;
