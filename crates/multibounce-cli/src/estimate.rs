@@ -56,9 +56,7 @@ pub fn albedo_split(
         .map(|i| {
             let n = CHUNK.min(samples - i * CHUNK);
             let mut rng = stream(seed, i);
-            let mut acc = [Accumulator::new(orders), Accumulator::new(orders), Accumulator::new(orders)];
-            let [a, b, c] = &mut acc;
-            multibounce::estimate::albedo_split_into(brdf, wi, n, &mut rng, [a, b, c]);
+            let acc = multibounce::estimate::albedo_split(brdf, wi, n, orders, &mut rng);
             progress.inc(n);
             acc
         })

@@ -572,4 +572,9 @@ fn directions_below_the_surface_are_for_dielectrics() {
         // From inside glass at 150 degrees (30 from the normal), most light leaves.
         assert!(t > 3.0 * get("transmission_stderr") && t > r, "{v}");
     }
+    // A conductor reflects everything: its reflection is its albedo, its transmission 0.
+    let out = multibounce(&["albedo", "--model", "cui2023", "--fresnel", "Au", "-n", "20000", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert_eq!(v["reflection"], v["albedo"], "{v}");
+    assert_eq!(v["transmission"].as_f64(), Some(0.0), "{v}");
 }

@@ -145,21 +145,31 @@ pub fn albedo_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, ac
     }
 }
 
-/// [`albedo_into`] that also splits the albedo by where the sampled direction leaves:
-/// `reflected` gets the samples on `wi`'s side, `transmitted` those on the other (each
-/// sample counted as zero in the other), so that their means add up to `total`'s.
-pub fn albedo_split_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stream, acc: [&mut Accumulator; 3]) {
+/// The directional albedo of `samples` samples with its split by where the sampled
+/// direction leaves: `[total, reflected, transmitted]`, `reflected` the samples on `wi`'s
+/// side, `transmitted` those on the other (each sample counted as zero in the other), so
+/// that their means add up to the total's. A reflection-only BSDF is sampled once into the
+/// total, which is also its reflection (the same stream use and sums as [`albedo_into`]).
+#[must_use]
+pub fn albedo_split(brdf: &dyn Bsdf, wi: Vec3, samples: u64, orders: usize, rng: &mut Stream) -> [Accumulator; 3] {
+    let mut total = Accumulator::new(orders);
+    let mut transmitted = Accumulator::new(orders);
+    if !brdf.flags().contains(crate::bsdf::BsdfFlags::TRANSMISSION) {
+        albedo_into(brdf, wi, samples, rng, &mut total);
+        transmitted.n = total.n;
+        return [total.clone(), total, transmitted];
+    }
+    let mut reflected = Accumulator::new(orders);
     let mode = albedo_mode(brdf);
-    let [total, reflected, transmitted] = acc;
     for _ in 0..samples {
         let u = crate::bsdf::SampleValues::draw(rng);
         match brdf.sample_with(wi, u, mode, rng) {
             Some(s) => {
                 total.add_single_order(s.weight, s.bounces);
                 let (hit, miss) = if (s.wo.z > 0.0) == (wi.z > 0.0) {
-                    (&mut *reflected, &mut *transmitted)
+                    (&mut reflected, &mut transmitted)
                 } else {
-                    (&mut *transmitted, &mut *reflected)
+                    (&mut transmitted, &mut reflected)
                 };
                 hit.add_single_order(s.weight, s.bounces);
                 miss.add_zero();
@@ -171,6 +181,7 @@ pub fn albedo_split_into(brdf: &dyn Bsdf, wi: Vec3, samples: u64, rng: &mut Stre
             }
         }
     }
+    [total, reflected, transmitted]
 }
 
 /// The transport mode in which an albedo is the energy share: importance for a
