@@ -71,3 +71,19 @@ fn the_pbrt_loader_accepts_exactly_the_registrys_pairs() {
         }
     }
 }
+
+/// The README's model table lists exactly the registry's models, in its order.
+#[test]
+fn the_readme_lists_the_registrys_models() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let table = readme.split("## Models").nth(1).unwrap();
+    let names: Vec<&str> = table
+        .lines()
+        .skip_while(|l| !l.starts_with("| name"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| l.split('`').nth(1))
+        .collect();
+    let registry: Vec<&str> = ModelKind::ALL.iter().map(|k| k.name()).collect();
+    assert_eq!(names, registry);
+}
