@@ -10,6 +10,7 @@ mod efficiency;
 mod estimate;
 mod figure;
 mod lobe;
+mod merge;
 mod plot;
 mod render;
 mod report;
@@ -41,6 +42,10 @@ struct Cli {
 enum Command {
     /// Render a scene (built-in or pbrt-v4) with the models: PNG + EXR by default.
     Render(Box<render::RenderArgs>),
+    /// Merges parts of one render (`render --passes A..B --state PART`, rendered on any
+    /// machines) into its image: the parts must share scene, settings and seed and cover
+    /// disjoint passes; parts covering 0..N give the bits of one N spp render.
+    Merge(merge::MergeArgs),
     /// MSE, RMSE and relative MSE between two images (EXR/PFM), and a false-colour map.
     Diff(diff::DiffArgs),
     /// Directional albedo by each model's own sample() (mean weight), split by bounce count.
@@ -136,6 +141,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Render(a) => render::run(*a),
+        Command::Merge(a) => merge::run(a),
         Command::Diff(a) => diff::diff(a),
         Command::Albedo(a) => albedo(a),
         Command::Eval(a) => eval(a),

@@ -87,6 +87,12 @@ pub struct RenderArgs {
     /// Continue a saved render state up to --spp passes (same settings and seed).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Render only the passes A..B (pass indices A to B - 1, each one sample per pixel)
+    /// as a part of a larger render, for --state PART: parts of disjoint ranges rendered
+    /// on any machines merge (`multibounce merge`) into the bits of one render of their
+    /// passes. No image is written unless --out is given.
+    #[arg(long, value_parser = parse_pass_range, conflicts_with_all = ["spp", "time"])]
+    pub passes: Option<(u32, u32)>,
     /// Do not render: list what of the --scene file is ignored or approximated, once
     /// each, with the first line it appears on and how often.
     #[arg(long)]
@@ -136,6 +142,14 @@ fn parse_filter(s: &str) -> Result<FilterKind, String> {
 
 fn parse_pixel_sampler(s: &str) -> Result<PixelSampler, String> {
     s.parse()
+}
+
+/// Parses `A..B`: the passes `A` to `B - 1`, `A < B <= 1000000`.
+pub fn parse_pass_range(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("malformed pass range '{s}': expected A..B with 0 <= A < B <= 1000000, e.g. 0..64");
+    let (a, b) = s.trim().split_once("..").ok_or_else(bad)?;
+    let (a, b): (u32, u32) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+    if a < b && b <= 1_000_000 { Ok((a, b)) } else { Err(bad()) }
 }
 
 /// The error text `run` returns after an interrupted render was saved (exit status 130).
@@ -271,7 +285,7 @@ fn output_paths(a: &RenderArgs, filename: Option<&str>) -> Vec<PathBuf> {
 /// Checks that every path can be written: a known image format (for images), an
 /// existing folder, and a file can be created there. Runs before rendering, so that no
 /// render is thrown away for a typo in `--out`.
-fn check_writable<'a>(paths: impl Iterator<Item = &'a PathBuf>) -> Result<(), String> {
+pub(crate) fn check_writable<'a>(paths: impl Iterator<Item = &'a PathBuf>) -> Result<(), String> {
     for p in paths {
         if p.extension().is_some_and(|e| e != "mbstate") {
             image_io::Format::of(p)?;
@@ -290,6 +304,7 @@ fn render_one(
     acc: &mut multibounce_render::Accumulation,
 ) -> Result<Stats, String> {
     let spp = match (a.spp, a.time) {
+        _ if a.passes.is_some() => a.passes.map_or(1, |(first, end)| end - first),
         (Some(n), _) => u32::try_from(n)
             .ok()
             .filter(|n| *n <= 1_000_000)
@@ -384,7 +399,19 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     // Every scene is loaded, and every output checked, before any rendering.
     let scenes =
         models.iter().enumerate().map(|(i, m)| load_scene(&a, *m, i > 0)).collect::<Result<Vec<Scene>, String>>()?;
-    let outs = output_paths(&a, scenes[0].filename.as_deref());
+    // A part writes its state, and an image only where --out asks for one.
+    let outs = if a.passes.is_some() && a.out.is_empty() {
+        if a.state.is_none() {
+            return Err(
+                "--passes renders a part of a render: give --state PART to keep it (and --out for an image of \
+                        its passes alone)"
+                    .into(),
+            );
+        }
+        Vec::new()
+    } else {
+        output_paths(&a, scenes[0].filename.as_deref())
+    };
     if a.out.is_empty() {
         check_writable(outs.iter())?;
     }
@@ -403,10 +430,20 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         labels.clone()
     };
     let descriptions: Vec<String> = models.iter().zip(&scenes).map(|(m, s)| description(&a, s, *m)).collect();
+    let first_pass = a.passes.map_or(0, |(first, _)| first);
     let mut accs = match &a.resume {
         Some(path) => crate::state::load(path, &descriptions)?,
-        None => scenes.iter().map(|s| multibounce_render::Accumulation::new(s.width, s.height)).collect(),
+        None => scenes
+            .iter()
+            .map(|s| multibounce_render::Accumulation::starting_at(s.width, s.height, first_pass))
+            .collect(),
     };
+    if let Some(acc) = accs.iter().find(|acc| acc.first_pass != first_pass) {
+        return Err(format!(
+            "the saved state starts at pass {}, not {first_pass}: resume a part with the --passes it was started with",
+            acc.first_pass
+        ));
+    }
     let mut all_stats = Vec::new();
     for ((scene, label), acc) in scenes.iter().zip(&labels).zip(&mut accs) {
         if stop.load(Ordering::SeqCst) {
@@ -419,7 +456,12 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
     let images: Vec<Image> =
         accs.iter().map(|acc| Image { width: acc.width, height: acc.height, pixels: acc.image() }).collect();
     let state_path = a.state.clone().or_else(|| partial.then(|| outs[0].with_extension("mbstate")));
-    let saved: Vec<(String, multibounce_render::Accumulation)> = descriptions.into_iter().zip(accs).collect();
+    let saved: Vec<crate::state::Saved> = descriptions
+        .into_iter()
+        .zip(captions.iter().cloned())
+        .zip(accs)
+        .map(|((description, caption), acc)| crate::state::Saved { description, caption, acc })
+        .collect();
     if let Some(path) = &state_path {
         crate::state::save(path, &saved)?;
     }
@@ -442,7 +484,11 @@ pub fn run(a: RenderArgs) -> Result<(), String> {
         }
     }
     crate::stats::print(&all_stats);
-    let written = outs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    let mut written = outs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    if let (Some((first, end)), Some(state)) = (a.passes, &state_path) {
+        let part = format!("the part {} (passes {first}..{end})", state.display());
+        written = if written.is_empty() { part } else { format!("{written} and {part}") };
+    }
     if partial {
         eprintln!("interrupted: wrote the PARTIAL image ({spp} spp) to {written}");
         if let Some(p) = &state_path {
@@ -464,7 +510,7 @@ fn is_scene_file(scene: &str) -> bool {
 
 /// Writes the images side by side: a PNG of several panels carries their labels (plain
 /// when no font can be loaded, with a warning); EXR and PFM hold the pixels only.
-fn write_image(
+pub(crate) fn write_image(
     out: &Path,
     images: &[Image],
     labels: &[String],

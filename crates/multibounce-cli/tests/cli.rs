@@ -578,3 +578,47 @@ fn directions_below_the_surface_are_for_dielectrics() {
     assert_eq!(v["reflection"], v["albedo"], "{v}");
     assert_eq!(v["transmission"].as_f64(), Some(0.0), "{v}");
 }
+
+/// Parts of one render, rendered separately (`render --passes A..B --state PART`), merge
+/// into the bits of the uninterrupted render, in any order; overlapping parts, parts of
+/// other settings and a part without a state are refused with messages that say why.
+#[test]
+fn parts_merge_into_the_bits_of_one_render() {
+    let dir = temp_dir("parts");
+    let p = |name: &str| dir.join(name).display().to_string();
+    let common = ["render", "--scene", "spheres", "--model", "cui2023", "--resolution", "40x30", "--seed", "9"];
+    let run = |extra: &[&str]| {
+        let out = multibounce(&common.iter().copied().chain(extra.iter().copied()).collect::<Vec<_>>());
+        assert!(out.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    run(&["--spp", "7", "--out", &p("full.pfm")]);
+    run(&["--passes", "3..7", "--state", &p("b.mbstate")]);
+    run(&["--passes", "0..1", "--state", &p("a1.mbstate")]);
+    run(&["--passes", "1..3", "--state", &p("a2.mbstate")]);
+    let merge = |parts: &[&str], out: &str| {
+        let args: Vec<&str> = ["merge"].into_iter().chain(parts.iter().copied()).chain(["--out", out]).collect();
+        multibounce(&args)
+    };
+    let (b, a1, a2) = (p("b.mbstate"), p("a1.mbstate"), p("a2.mbstate"));
+    let out = merge(&[&b, &a2, &a1], &p("merged.pfm"));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("one 7 spp render"));
+    let full = std::fs::read(p("full.pfm")).unwrap();
+    assert_eq!(std::fs::read(p("merged.pfm")).unwrap(), full, "the merged parts differ from the one render");
+    // Overlapping passes, another seed, a missing state.
+    run(&["--passes", "2..4", "--state", &p("overlap.mbstate")]);
+    let out = merge(&[&a2, &p("overlap.mbstate")], &p("x.pfm"));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("overlaps"), "{}", String::from_utf8_lossy(&out.stderr));
+    let other = ["render", "--scene", "spheres", "--model", "cui2023", "--resolution", "40x30", "--seed", "10"];
+    let out =
+        multibounce(&other.iter().copied().chain(["--passes", "7..8", "--state", &p("c.mbstate")]).collect::<Vec<_>>());
+    assert!(out.status.success());
+    let out = merge(&[&b, &p("c.mbstate")], &p("x.pfm"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.code() == Some(2) && err.contains("different renders") && err.contains("seed=10"), "{err}");
+    let out = multibounce(&common.iter().copied().chain(["--passes", "0..2"]).collect::<Vec<_>>());
+    assert!(out.status.code() == Some(2) && String::from_utf8_lossy(&out.stderr).contains("--state"));
+    let out = multibounce(&common.iter().copied().chain(["--passes", "4..2", "--state", &p("y")]).collect::<Vec<_>>());
+    assert!(out.status.code() == Some(2) && String::from_utf8_lossy(&out.stderr).contains("A..B"));
+}

@@ -38,15 +38,53 @@ pub struct RenderSettings {
     pub max_depth: u32,
 }
 
-/// Running per-pixel sums: enough to resume a render or to report noise.
+/// An exact sum of `f32` samples: fixed point in an `i128` with a resolution of `2^-32`
+/// (a sample is truncated towards zero to it, the same way wherever it is added: a bias
+/// below 2.4e-10 per sample), so that integer addition makes the sum independent of the
+/// order of its terms: sums of disjoint pass ranges rendered anywhere merge into the bits
+/// of one uninterrupted render. A sample is exact from `2^-32` to `2^31` (larger ones are
+/// capped there); the sum wraps past `2^95`, far beyond any pixel's radiance sum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ExactSum(pub i128);
+
+impl ExactSum {
+    /// Adds the finite sample `v`, truncated towards zero to `2^-32` (one float-to-`i64`
+    /// conversion; scaling by a power of two is exact).
+    #[inline]
+    pub fn add(&mut self, v: f32) {
+        self.0 = self.0.wrapping_add(i128::from((v * TWO_32) as i64));
+    }
+
+    /// Adds another sum.
+    #[inline]
+    pub fn merge(&mut self, o: Self) {
+        self.0 = self.0.wrapping_add(o.0);
+    }
+
+    /// The sum, rounded to the nearest `f64`.
+    #[must_use]
+    #[inline]
+    pub fn value(self) -> f64 {
+        self.0 as f64 / f64::from(TWO_32)
+    }
+}
+
+const TWO_32: f32 = 4_294_967_296.0;
+
+/// Running per-pixel sums: enough to resume a render, to merge it with renders of other
+/// passes, or to report noise.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Accumulation {
     pub width: u32,
     pub height: u32,
-    /// Passes (samples per pixel) accumulated.
+    /// The first pass index (0 unless this is a part of a render, `render --passes`).
+    pub first_pass: u32,
+    /// Passes (samples per pixel) accumulated: pass indices `first_pass..first_pass + passes`.
     pub passes: u32,
-    pub sum: Vec<DVec3>,
-    /// Sum of squared luminance, per pixel.
+    /// RGB sums per pixel.
+    pub sum: Vec<[ExactSum; 3]>,
+    /// Sum of squared luminance, per pixel (for noise estimates only: an `f64` sum, whose
+    /// last bits depend on the order of a merge).
     pub sum_sq: Vec<f64>,
 }
 
@@ -55,14 +93,45 @@ impl Accumulation {
     #[must_use]
     pub fn new(width: u32, height: u32) -> Self {
         let n = (width * height) as usize;
-        Self { width, height, passes: 0, sum: vec![DVec3::ZERO; n], sum_sq: vec![0.0; n] }
+        Self { width, height, first_pass: 0, passes: 0, sum: vec![[ExactSum::default(); 3]; n], sum_sq: vec![0.0; n] }
+    }
+
+    /// An empty accumulation of the passes from `first_pass` on.
+    #[must_use]
+    pub fn starting_at(width: u32, height: u32, first_pass: u32) -> Self {
+        Self { first_pass, ..Self::new(width, height) }
+    }
+
+    /// Adds the sums of `other` (the same size; its passes disjoint from these, which the
+    /// caller checks): exact, so the result does not depend on the order of the merges.
+    /// The passes add; `first_pass` becomes the smaller.
+    pub fn merge(&mut self, other: &Self) {
+        debug_assert!(self.width == other.width && self.height == other.height);
+        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
+            for k in 0..3 {
+                a[k].merge(b[k]);
+            }
+        }
+        for (a, b) in self.sum_sq.iter_mut().zip(&other.sum_sq) {
+            *a += *b;
+        }
+        self.first_pass = self.first_pass.min(other.first_pass);
+        self.passes += other.passes;
+    }
+
+    /// The RGB sum of pixel `i`.
+    #[must_use]
+    #[inline]
+    fn pixel_sum(&self, i: usize) -> DVec3 {
+        let [r, g, b] = self.sum[i];
+        DVec3::new(r.value(), g.value(), b.value())
     }
 
     /// The mean image.
     #[must_use]
     pub fn image(&self) -> Vec<Rgb> {
         let inv = 1.0 / self.passes.max(1) as f64;
-        self.sum.iter().map(|s| Rgb::from_vec3((*s * inv).as_vec3())).collect()
+        (0..self.sum.len()).map(|i| Rgb::from_vec3((self.pixel_sum(i) * inv).as_vec3())).collect()
     }
 
     /// Variance of each pixel's mean luminance, for independent passes (Sobol' passes are
@@ -70,12 +139,10 @@ impl Accumulation {
     #[must_use]
     pub fn variance(&self) -> Vec<f64> {
         let n = self.passes.max(1) as f64;
-        self.sum
-            .iter()
-            .zip(&self.sum_sq)
-            .map(|(s, q)| {
-                let m = luminance(Rgb::from_vec3(s.as_vec3())) as f64 / n;
-                ((q / n - m * m).max(0.0)) / (n - 1.0).max(1.0)
+        (0..self.sum.len())
+            .map(|i| {
+                let m = luminance(Rgb::from_vec3(self.pixel_sum(i).as_vec3())) as f64 / n;
+                ((self.sum_sq[i] / n - m * m).max(0.0)) / (n - 1.0).max(1.0)
             })
             .collect()
     }
@@ -134,7 +201,7 @@ pub fn render_into(
             partial = true;
             break;
         }
-        let pass = acc.passes;
+        let pass = acc.first_pass + acc.passes;
         acc.sum.par_chunks_mut(width).zip(acc.sum_sq.par_chunks_mut(width)).enumerate().for_each(
             |(y, (row, row_sq))| {
                 let mut work = Work { clock_nanos: clock, ..Work::default() };
@@ -142,7 +209,10 @@ pub fn render_into(
                     let pixel = (y * width + x) as u64;
                     let l = sample_pixel(scene, settings, pixel, x as u32, y as u32, pass, &mut work);
                     let l = if l.is_finite() { l } else { Rgb::ZERO };
-                    row[x] += l.as_dvec3();
+                    let [r, g, b] = &mut row[x];
+                    r.add(l.x);
+                    g.add(l.y);
+                    b.add(l.z);
                     let lum = luminance(l) as f64;
                     row_sq[x] += lum * lum;
                 }
@@ -458,5 +528,36 @@ mod tests {
                 assert!(seen.insert(first), "pixel {pixel} depth {depth} repeats a stream");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod exact_sum_tests {
+    use super::ExactSum;
+
+    /// The conversion is the truncation of `v 2^32` towards zero: against the
+    /// float-to-integer conversion for values over the whole exact range, both signs; and
+    /// the sum of a list is the sum of the list reversed, bit for bit.
+    #[test]
+    fn exact_sums_truncate_as_the_conversion_and_do_not_depend_on_order() {
+        let mut values = vec![0.0f32, -0.0, 1.0, -1.0, 0.5, 3.0e-10, 5.4e-10, 1e-25, 2.0f32.powi(30), -7.25e8];
+        let mut x = 0.123_456_7f64;
+        for _ in 0..4000 {
+            x = (x * 9301.0 + 49297.0) % 233_280.0;
+            let v = (x / 233_280.0 - 0.3) * 10f64.powi((x as i32 % 19) - 10);
+            values.push(v as f32);
+        }
+        for &v in &values {
+            let mut s = ExactSum::default();
+            s.add(v);
+            assert_eq!(s.0, (f64::from(v) * 4_294_967_296.0) as i128, "{v}");
+        }
+        let (mut a, mut b) = (ExactSum::default(), ExactSum::default());
+        values.iter().for_each(|&v| a.add(v));
+        values.iter().rev().for_each(|&v| b.add(v));
+        assert_eq!(a, b);
+        // And it is the sum: the f64 sum of these differs from it by rounding only.
+        let f: f64 = values.iter().map(|&v| f64::from(v)).sum();
+        assert!((a.value() - f).abs() <= 1e-9 * f.abs().max(1.0), "{} {f}", a.value());
     }
 }

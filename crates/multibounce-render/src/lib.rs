@@ -22,6 +22,6 @@ pub mod traversal;
 mod wide;
 
 pub use filter::{Filter, FilterKind};
-pub use integrator::{Accumulation, RenderSettings, Stats, luminance, render, render_into};
+pub use integrator::{Accumulation, ExactSum, RenderSettings, Stats, luminance, render, render_into};
 pub use sampler::PixelSampler;
 pub use scene::{Camera, Conductor, Environment, Light, Material, Object, Scene};
