@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 venv="${MULTIBOUNCE_VENV:-.venv-python}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -m pip install --quiet --upgrade "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "mitsuba==3.9.*"
+"$venv/bin/python" -m pip install --quiet --upgrade "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "mitsuba==3.9.*" "distributed>=2024.1"
 out="$(mktemp -d)"
 "$venv/bin/maturin" build --release --locked --manifest-path bindings/python/Cargo.toml --out "$out/wheels" --quiet
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$out"/wheels/*.whl

@@ -271,18 +271,9 @@ impl Bsdf {
     }
 }
 
-/// Renders a built-in scene or a pbrt-v4 file; returns the linear RGB image `(H, W, 3)`.
-#[pyfunction]
-#[pyo3(signature = (scene, spp=None, model=None, resolution=None, seed=1, max_depth=None))]
-fn render<'py>(
-    py: Python<'py>,
-    scene: &str,
-    spp: Option<u32>,
-    model: Option<&str>,
-    resolution: Option<(u32, u32)>,
-    seed: u64,
-    max_depth: Option<u32>,
-) -> PyResult<Bound<'py, PyArray3<f32>>> {
+/// The scene of `render` and `render_part`: a built-in scene or a pbrt-v4 file, the model
+/// and resolution overrides applied.
+fn scene_for(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -> PyResult<multibounce_render::Scene> {
     use multibounce_render::builtin::{self, ModelChoice};
     let kind: Option<ModelKind> = model.map(str::parse).transpose().map_err(value_error)?;
     let mut s = if scene.ends_with(".pbrt") || std::path::Path::new(scene).is_file() {
@@ -311,6 +302,22 @@ fn render<'py>(
         }
         (s.width, s.height) = (w, h);
     }
+    Ok(s)
+}
+
+/// Renders a built-in scene or a pbrt-v4 file; returns the linear RGB image `(H, W, 3)`.
+#[pyfunction]
+#[pyo3(signature = (scene, spp=None, model=None, resolution=None, seed=1, max_depth=None))]
+fn render<'py>(
+    py: Python<'py>,
+    scene: &str,
+    spp: Option<u32>,
+    model: Option<&str>,
+    resolution: Option<(u32, u32)>,
+    seed: u64,
+    max_depth: Option<u32>,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let s = scene_for(scene, model, resolution)?;
     let spp = spp.unwrap_or(s.spp).clamp(1, 1_000_000);
     let settings = multibounce_render::RenderSettings {
         spp,
@@ -323,6 +330,105 @@ fn render<'py>(
     let img: Vec<f32> = acc.image().into_iter().flat_map(|c| c.to_array()).collect();
     let arr = Array3::from_shape_vec((h, w, 3), img).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     Ok(arr.into_pyarray(py))
+}
+
+/// Magic of a part's bytes.
+const PART_MAGIC: &[u8; 8] = b"MBPART01";
+
+/// Renders the passes `first..end` of a render (the same scene, model, resolution, seed
+/// and depth make the same passes anywhere) and returns their exact sums as bytes, for
+/// `merge_parts`.
+#[pyfunction]
+#[pyo3(signature = (scene, first, end, model=None, resolution=None, seed=1, max_depth=None))]
+#[allow(clippy::too_many_arguments)]
+fn render_part<'py>(
+    py: Python<'py>,
+    scene: &str,
+    first: u32,
+    end: u32,
+    model: Option<&str>,
+    resolution: Option<(u32, u32)>,
+    seed: u64,
+    max_depth: Option<u32>,
+) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    if !(first < end && end <= 1_000_000) {
+        return Err(value_error(format!("passes {first}..{end}: expected first < end <= 1000000")));
+    }
+    let s = scene_for(scene, model, resolution)?;
+    let max_depth = max_depth.unwrap_or(s.max_depth).min(1000);
+    let settings = multibounce_render::RenderSettings { spp: end - first, time: None, seed, max_depth };
+    let mut acc = multibounce_render::Accumulation::starting_at(s.width, s.height, first);
+    py.detach(|| multibounce_render::render_into(&s, &settings, &mut acc, &|_| {}, &AtomicBool::new(false)));
+    let description = format!("scene={scene} model={model:?} resolution={}x{} seed={seed} max_depth={max_depth}", s.width, s.height);
+    let mut b = Vec::with_capacity(64 + description.len() + acc.sum.len() * 48);
+    b.extend_from_slice(PART_MAGIC);
+    for v in [acc.width, acc.height, acc.first_pass, acc.passes, description.len() as u32] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b.extend_from_slice(description.as_bytes());
+    for px in &acc.sum {
+        for c in px {
+            b.extend_from_slice(&c.0.to_le_bytes());
+        }
+    }
+    Ok(pyo3::types::PyBytes::new(py, &b))
+}
+
+/// One part read back: its description, size, passes and sums.
+fn read_part(b: &[u8]) -> Result<(String, multibounce_render::Accumulation), String> {
+    let bad = |why: &str| format!("not a part of a multibounce render: {why}");
+    if b.len() < 28 || &b[..8] != PART_MAGIC {
+        return Err(bad("no header"));
+    }
+    let u = |o: usize| u32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
+    let (w, h, first, passes, n) = (u(8), u(12), u(16), u(20), u(24) as usize);
+    let text = b.get(28..28 + n).ok_or_else(|| bad("truncated"))?;
+    let pixels = (w as usize).checked_mul(h as usize).filter(|&p| p <= 1 << 28).ok_or_else(|| bad("size"))?;
+    let data = b.get(28 + n..).filter(|d| d.len() == pixels * 48).ok_or_else(|| bad("the sums do not match the size"))?;
+    let mut acc = multibounce_render::Accumulation::starting_at(w, h, first);
+    acc.passes = passes;
+    for (px, c) in acc.sum.iter_mut().zip(data.chunks_exact(48)) {
+        for (k, v) in px.iter_mut().enumerate() {
+            let mut x = [0u8; 16];
+            x.copy_from_slice(&c[16 * k..16 * k + 16]);
+            *v = multibounce_render::ExactSum(i128::from_le_bytes(x));
+        }
+    }
+    Ok((String::from_utf8_lossy(text).into_owned(), acc))
+}
+
+/// Merges parts (`render_part`) of one render into its image `(H, W, 3)` and the passes
+/// they hold: the same render settings and disjoint passes, or a `ValueError` naming what
+/// differs. Exact sums: the order of the parts does not change a bit, and parts covering
+/// passes `0..N` give the image of `render(..., spp=N)`.
+#[pyfunction]
+fn merge_parts<'py>(py: Python<'py>, parts: Vec<Vec<u8>>) -> PyResult<(Bound<'py, PyArray3<f32>>, u32)> {
+    let mut read = parts.iter().enumerate().map(|(i, b)| read_part(b).map_err(|e| value_error(format!("part {i}: {e}"))));
+    let (description, mut merged) = read.next().ok_or_else(|| value_error("no parts to merge"))??;
+    let mut ranges = vec![(merged.first_pass, merged.first_pass + merged.passes)];
+    for (i, part) in read.enumerate() {
+        let (d, acc) = part?;
+        if d != description || (acc.width, acc.height) != (merged.width, merged.height) {
+            return Err(value_error(format!("part {} is of another render:\n  {description}\n  {d}", i + 1)));
+        }
+        let r = (acc.first_pass, acc.first_pass + acc.passes);
+        if let Some(o) = ranges.iter().find(|o| o.0 < r.1 && r.0 < o.1) {
+            return Err(value_error(format!("part {} (passes {}..{}) overlaps passes {}..{}", i + 1, r.0, r.1, o.0, o.1)));
+        }
+        ranges.push(r);
+        merged.merge(&acc);
+    }
+    let (w, h) = (merged.width as usize, merged.height as usize);
+    let img: Vec<f32> = merged.image().into_iter().flat_map(|c| c.to_array()).collect();
+    let arr = Array3::from_shape_vec((h, w, 3), img).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok((arr.into_pyarray(py), merged.passes))
+}
+
+/// The samples per pixel a scene renders by default.
+#[pyfunction]
+#[pyo3(signature = (scene, model=None, resolution=None))]
+fn scene_spp(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -> PyResult<u32> {
+    Ok(scene_for(scene, model, resolution)?.spp.clamp(1, 1_000_000))
 }
 
 /// Names of the models, the default first.
@@ -340,6 +446,9 @@ fn dielectric_models() -> Vec<&'static str> {
 #[pymodule]
 fn _multibounce(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dielectric_models, m)?)?;
+    m.add_function(wrap_pyfunction!(render_part, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_parts, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_spp, m)?)?;
     m.add_class::<Bsdf>()?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(models, m)?)?;

@@ -22,7 +22,7 @@ import numpy as np
 from . import _multibounce
 from ._multibounce import dielectric_models, models
 
-__all__ = ["Bsdf", "direction", "render", "models", "dielectric_models", "__version__"]
+__all__ = ["Bsdf", "direction", "render", "render_part", "merge_parts", "models", "dielectric_models", "__version__"]
 __version__ = _multibounce.__version__
 
 
@@ -171,7 +171,53 @@ def _seeds(seed, rows):
     return 0, seeds
 
 
-def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_depth=None):
+def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_depth=None, client=None,
+           passes_per_task=None, progress=None):
     """Renders a built-in scene (spheres, furnace, paper, mis, glass) or a pbrt-v4 file with
-    multibounce's path tracer; returns the linear RGB image, shape (height, width, 3)."""
-    return _multibounce.render(str(scene), spp, model, resolution, int(seed), max_depth)
+    multibounce's path tracer; returns the linear RGB image, shape (height, width, 3).
+
+    client: a dask.distributed Client. The passes (one sample per pixel each) are split into
+    tasks of passes_per_task passes (default: four tasks per worker), rendered on the
+    cluster's workers and merged. The pixel sums are exact, so the image is bit-identical to
+    the one-process render of the same seed, whatever the split, the order the tasks finish
+    in, or a worker lost mid-run (the cluster reruns its task). progress(done, total) is
+    called as tasks complete. A scene file must be readable at the same path on the workers.
+    """
+    if client is None:
+        return _multibounce.render(str(scene), spp, model, resolution, int(seed), max_depth)
+    from distributed import as_completed
+
+    spp = int(spp) if spp is not None else _multibounce.scene_spp(str(scene), model, resolution)
+    if not 1 <= spp <= 1_000_000:
+        raise ValueError(f"spp {spp}: expected 1..=1000000")
+    if passes_per_task is None:
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        passes_per_task = max(1, -(-spp // (4 * workers)))
+    step = int(passes_per_task)
+    if step < 1:
+        raise ValueError(f"passes_per_task {passes_per_task}: expected at least 1")
+    ranges = [(a, min(a + step, spp)) for a in range(0, spp, step)]
+    futures = [
+        client.submit(_multibounce.render_part, str(scene), a, b, model, resolution, int(seed), max_depth, pure=True,
+                      key=f"multibounce-part-{scene}-{model}-{resolution}-{seed}-{max_depth}-{a}-{b}")
+        for a, b in ranges
+    ]
+    parts = {}
+    for done, future in enumerate(as_completed(futures), 1):
+        parts[future.key] = future.result()
+        if progress is not None:
+            progress(done, len(futures))
+    image, _ = _multibounce.merge_parts([parts[f.key] for f in futures])
+    return image
+
+
+def render_part(scene, first, end, model=None, resolution=None, seed=1, max_depth=None):
+    """The exact pixel sums of passes first..end of a render, as bytes (for merge_parts):
+    what one task of render(client=...) computes, for any other scheduler."""
+    return _multibounce.render_part(str(scene), int(first), int(end), model, resolution, int(seed), max_depth)
+
+
+def merge_parts(parts):
+    """Merges parts (render_part) of one render into its image (H, W, 3) and the number of
+    passes they hold; a ValueError names a part of another render or overlapping passes."""
+    return _multibounce.merge_parts([bytes(p) for p in parts])

@@ -1,4 +1,4 @@
-from typing import Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -9,6 +9,7 @@ ArrayLike = npt.ArrayLike
 Fresnel = Union[str, Tuple[ArrayLike, ArrayLike], Tuple[str, ArrayLike]]
 
 def models() -> list[str]: ...
+def dielectric_models() -> list[str]: ...
 def direction(theta_deg: ArrayLike, phi_deg: ArrayLike) -> npt.NDArray[np.float32]: ...
 
 class Bsdf:
@@ -43,4 +44,17 @@ def render(
     resolution: Optional[Tuple[int, int]] = None,
     seed: int = 1,
     max_depth: Optional[int] = None,
+    client: Optional[Any] = None,
+    passes_per_task: Optional[int] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
 ) -> npt.NDArray[np.float32]: ...
+def render_part(
+    scene: str,
+    first: int,
+    end: int,
+    model: Optional[str] = None,
+    resolution: Optional[Tuple[int, int]] = None,
+    seed: int = 1,
+    max_depth: Optional[int] = None,
+) -> bytes: ...
+def merge_parts(parts: Sequence[bytes]) -> Tuple[npt.NDArray[np.float32], int]: ...
