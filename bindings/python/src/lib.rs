@@ -431,6 +431,122 @@ fn scene_spp(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -
     Ok(scene_for(scene, model, resolution)?.spp.clamp(1, 1_000_000))
 }
 
+/// The table set `tables` computes: its resolution (`quick` or the default, the walk
+/// counts times `effort`) and its families.
+fn table_set(quick: bool, effort: f64, families: &[String]) -> PyResult<(multibounce::tables::Resolution, Vec<multibounce::tables::Job>)> {
+    use multibounce::tables::{Families, Resolution, jobs};
+    if !(1e-3..=1e3).contains(&effort) {
+        return Err(value_error(format!("effort {effort}: expected a factor in [0.001, 1000]")));
+    }
+    if let Some(f) = families.iter().find(|f| !["conductor", "dielectric", "lobe"].contains(&f.as_str())) {
+        return Err(value_error(format!("unknown table family '{f}': expected conductor, dielectric or lobe")));
+    }
+    let mut res = if quick { Resolution::quick() } else { Resolution::default() };
+    let scale = |w: u64| ((w as f64 * effort).round() as u64).max(16);
+    res.walks = scale(res.walks);
+    res.dielectric_walks = scale(res.dielectric_walks);
+    res.lobe_walks = scale(res.lobe_walks);
+    res.validate().map_err(value_error)?;
+    let has = |f: &str| families.iter().any(|x| x == f);
+    let set = Families { conductor: has("conductor"), dielectric: has("dielectric"), lobe: has("lobe") };
+    let all = jobs(&res, set);
+    Ok((res, all))
+}
+
+/// The number of jobs (table entries computed together) of a table set.
+#[pyfunction]
+fn table_job_count(quick: bool, effort: f64, families: Vec<String>) -> PyResult<usize> {
+    Ok(table_set(quick, effort, &families)?.1.len())
+}
+
+/// Runs the jobs `first..end` of a table set (each job on its own stream: the same results
+/// anywhere); returns them as bytes for `table_assemble`.
+#[pyfunction]
+fn table_jobs<'py>(
+    py: Python<'py>,
+    quick: bool,
+    effort: f64,
+    families: Vec<String>,
+    first: usize,
+    end: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    let (res, all) = table_set(quick, effort, &families)?;
+    if !(first < end && end <= all.len()) {
+        return Err(value_error(format!("jobs {first}..{end}: expected first < end <= {}", all.len())));
+    }
+    let results: Vec<multibounce::tables::JobResult> =
+        py.detach(|| all[first..end].par_iter().map(|job| multibounce::tables::run_job(*job, &res, seed)).collect());
+    let mut b = Vec::new();
+    for v in [first as u64, end as u64] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    for r in &results {
+        for v in [r.values.len() as u64, r.lost, r.walks] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for x in r.values.iter().chain(&r.stderr) {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    Ok(pyo3::types::PyBytes::new(py, &b))
+}
+
+/// Reads the results of `table_jobs`.
+fn read_jobs(b: &[u8]) -> Option<(usize, Vec<multibounce::tables::JobResult>)> {
+    let u = |o: usize| b.get(o..o + 8).map(|s| u64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
+    let (first, end) = (u(0)? as usize, u(8)? as usize);
+    let mut o = 16;
+    let mut out = Vec::new();
+    for _ in first..end {
+        let (n, lost, walks) = (u(o)? as usize, u(o + 8)?, u(o + 16)?);
+        o += 24;
+        let f = |k: usize| b.get(k..k + 4).map(|s| f32::from_le_bytes(s.try_into().unwrap_or([0; 4])));
+        let values = (0..n).map(|i| f(o + 4 * i)).collect::<Option<Vec<f32>>>()?;
+        let stderr = (0..n).map(|i| f(o + 4 * (n + i))).collect::<Option<Vec<f32>>>()?;
+        o += 8 * n;
+        out.push(multibounce::tables::JobResult { values, stderr, lost, walks });
+    }
+    (o == b.len()).then_some((first, out))
+}
+
+/// Assembles the results of `table_jobs` covering every job of the set once into its
+/// tables: `[(name, shape, values, stderr)]`, the same whatever the split.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn table_assemble<'py>(
+    py: Python<'py>,
+    quick: bool,
+    effort: f64,
+    families: Vec<String>,
+    parts: Vec<Vec<u8>>,
+) -> PyResult<Vec<(String, Vec<usize>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)>> {
+    let (res, all) = table_set(quick, effort, &families)?;
+    let mut slots: Vec<Option<multibounce::tables::JobResult>> = vec![None; all.len()];
+    for (i, part) in parts.iter().enumerate() {
+        let (first, results) = read_jobs(part).ok_or_else(|| value_error(format!("part {i}: not table results")))?;
+        for (k, r) in results.into_iter().enumerate() {
+            let slot = slots.get_mut(first + k).ok_or_else(|| value_error(format!("part {i}: jobs past the set")))?;
+            if slot.replace(r).is_some() {
+                return Err(value_error(format!("part {i}: job {} is in two parts", first + k)));
+            }
+        }
+    }
+    let results = slots
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| r.ok_or_else(|| value_error(format!("job {k} is in no part"))))
+        .collect::<PyResult<Vec<_>>>()?;
+    let tables = multibounce::tables::assemble(&res, &all, &results);
+    Ok(tables
+        .into_iter()
+        .map(|t| {
+            let shape = t.shape();
+            (t.name, shape, Array1::from(t.values).into_pyarray(py), Array1::from(t.stderr).into_pyarray(py))
+        })
+        .collect())
+}
+
 /// Names of the models, the default first.
 #[pyfunction]
 fn models() -> Vec<&'static str> {
@@ -449,6 +565,9 @@ fn _multibounce(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_part, m)?)?;
     m.add_function(wrap_pyfunction!(merge_parts, m)?)?;
     m.add_function(wrap_pyfunction!(scene_spp, m)?)?;
+    m.add_function(wrap_pyfunction!(table_job_count, m)?)?;
+    m.add_function(wrap_pyfunction!(table_jobs, m)?)?;
+    m.add_function(wrap_pyfunction!(table_assemble, m)?)?;
     m.add_class::<Bsdf>()?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(models, m)?)?;

@@ -1,6 +1,6 @@
-"""Renders on a Dask cluster (distributed.LocalCluster, two worker processes) equal the
-one-process render bit for bit: whatever the split into tasks, and when a worker process
-dies mid-run (the cluster reruns its tasks). Parts of other renders are refused."""
+"""Renders and tables on a Dask cluster (distributed.LocalCluster, two worker processes)
+equal the one-process ones bit for bit: whatever the split into tasks, and when a worker
+process dies mid-run (the cluster reruns its tasks). Parts of other renders are refused."""
 
 import os
 
@@ -65,3 +65,19 @@ def test_parts_of_other_renders_and_overlapping_parts_are_refused():
     assert np.array_equal(image, mb.render("spheres", spp=4, model="single", resolution=(16, 12), seed=1))
     with pytest.raises(ValueError, match="not a part"):
         mb.merge_parts([b"garbage"])
+
+
+def test_cluster_tables_equal_the_one_process_tables_bit_for_bit(client):
+    families = ("conductor", "lobe")
+    local = mb.tables(families, quick=True, effort=0.05, seed=4)
+    assert "albedo_ggx" in local or any(k.startswith("albedo") for k in local)
+    seen = []
+    cluster = mb.tables(families, quick=True, effort=0.05, seed=4, client=client, jobs_per_task=5,
+                        progress=lambda d, t: seen.append(t))
+    assert sorted(cluster) == sorted(local) and seen
+    for name, (values, stderr) in local.items():
+        assert values.shape == cluster[name][0].shape
+        assert np.array_equal(values, cluster[name][0]) and np.array_equal(stderr, cluster[name][1]), name
+    with pytest.raises(ValueError, match="family"):
+        mb.tables(("metal",), quick=True)
+

@@ -22,7 +22,7 @@ import numpy as np
 from . import _multibounce
 from ._multibounce import dielectric_models, models
 
-__all__ = ["Bsdf", "direction", "render", "render_part", "merge_parts", "models", "dielectric_models", "__version__"]
+__all__ = ["Bsdf", "direction", "render", "render_part", "merge_parts", "tables", "models", "dielectric_models", "__version__"]
 __version__ = _multibounce.__version__
 
 
@@ -209,6 +209,46 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
             progress(done, len(futures))
     image, _ = _multibounce.merge_parts([parts[f.key] for f in futures])
     return image
+
+
+def tables(families=("conductor", "dielectric", "lobe"), quick=False, effort=1.0, seed=1, client=None,
+           jobs_per_task=None, progress=None):
+    """The ground-truth tables of the exact model (as `multibounce tables --export`):
+    a dict of name -> (values, stderr), numpy arrays shaped by the table's axes then its
+    channels. quick: the small test set; effort multiplies every walk count.
+
+    client: a dask.distributed Client. The jobs (each with its own random stream) are split
+    into tasks of jobs_per_task jobs (default: four tasks per worker) on the cluster's
+    workers; the tables are bit-identical to the one-process ones. progress(done, total) is
+    called as tasks complete."""
+    fam = [str(f) for f in families]
+    n = _multibounce.table_job_count(bool(quick), float(effort), fam)
+    if client is None:
+        parts = [_multibounce.table_jobs(bool(quick), float(effort), fam, 0, n, int(seed))]
+    else:
+        from distributed import as_completed
+
+        if jobs_per_task is None:
+            workers = max(1, len(client.scheduler_info().get("workers", {})))
+            jobs_per_task = max(1, -(-n // (4 * workers)))
+        step = int(jobs_per_task)
+        if step < 1:
+            raise ValueError(f"jobs_per_task {jobs_per_task}: expected at least 1")
+        futures = [
+            client.submit(_multibounce.table_jobs, bool(quick), float(effort), fam, a, min(a + step, n), int(seed),
+                          pure=True, key=f"multibounce-tables-{quick}-{effort}-{'+'.join(fam)}-{seed}-{a}-{step}")
+            for a in range(0, n, step)
+        ]
+        done = {}
+        for k, future in enumerate(as_completed(futures), 1):
+            done[future.key] = future.result()
+            if progress is not None:
+                progress(k, len(futures))
+        parts = [done[f.key] for f in futures]
+    out = {}
+    for name, shape, values, stderr in _multibounce.table_assemble(bool(quick), float(effort), fam, parts):
+        out[name] = (values.reshape(shape), stderr.reshape(shape))
+    return out
 
 
 def render_part(scene, first, end, model=None, resolution=None, seed=1, max_depth=None):

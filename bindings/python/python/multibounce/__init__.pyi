@@ -58,3 +58,12 @@ def render_part(
     max_depth: Optional[int] = None,
 ) -> bytes: ...
 def merge_parts(parts: Sequence[bytes]) -> Tuple[npt.NDArray[np.float32], int]: ...
+def tables(
+    families: Sequence[str] = ("conductor", "dielectric", "lobe"),
+    quick: bool = False,
+    effort: float = 1.0,
+    seed: int = 1,
+    client: Optional[Any] = None,
+    jobs_per_task: Optional[int] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> dict[str, Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]: ...
