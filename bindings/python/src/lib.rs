@@ -333,11 +333,68 @@ fn render<'py>(
 }
 
 /// Magic of a part's bytes.
-const PART_MAGIC: &[u8; 8] = b"MBPART01";
+const PART_MAGIC: &[u8; 8] = b"MBPART02";
+
+/// A part of a render: its settings, the pass ranges it holds, and its exact sums.
+struct Part {
+    description: String,
+    ranges: Vec<(u32, u32)>,
+    acc: multibounce_render::Accumulation,
+}
+
+impl Part {
+    fn to_bytes(&self) -> Vec<u8> {
+        let acc = &self.acc;
+        let mut b = Vec::with_capacity(64 + self.description.len() + 8 * self.ranges.len() + acc.sum.len() * 48);
+        b.extend_from_slice(PART_MAGIC);
+        for v in [acc.width, acc.height, self.ranges.len() as u32, self.description.len() as u32] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        for (first, end) in &self.ranges {
+            b.extend_from_slice(&first.to_le_bytes());
+            b.extend_from_slice(&end.to_le_bytes());
+        }
+        b.extend_from_slice(self.description.as_bytes());
+        for px in &acc.sum {
+            for c in px {
+                b.extend_from_slice(&c.0.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    fn from_bytes(b: &[u8]) -> Result<Self, String> {
+        let bad = |why: &str| format!("not a part of a multibounce render: {why}");
+        if b.len() < 24 || &b[..8] != PART_MAGIC {
+            return Err(bad("no header"));
+        }
+        let u = |o: usize| b.get(o..o + 4).map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]])).ok_or_else(|| bad("truncated"));
+        let (w, h, n_ranges, n_text) = (u(8)?, u(12)?, u(16)? as usize, u(20)? as usize);
+        if n_ranges > 1 << 20 {
+            return Err(bad("too many pass ranges"));
+        }
+        let ranges = (0..n_ranges).map(|k| Ok((u(24 + 8 * k)?, u(28 + 8 * k)?))).collect::<Result<Vec<_>, String>>()?;
+        let o = 24 + 8 * n_ranges;
+        let text = b.get(o..o + n_text).ok_or_else(|| bad("truncated"))?;
+        let pixels = (w as usize).checked_mul(h as usize).filter(|&p| p <= 1 << 28).ok_or_else(|| bad("size"))?;
+        let data = b.get(o + n_text..).filter(|d| d.len() == pixels * 48).ok_or_else(|| bad("the sums do not match the size"))?;
+        let first = ranges.iter().map(|r| r.0).min().unwrap_or(0);
+        let mut acc = multibounce_render::Accumulation::starting_at(w, h, first);
+        acc.passes = ranges.iter().map(|(a, b)| b.saturating_sub(*a)).sum();
+        for (px, c) in acc.sum.iter_mut().zip(data.chunks_exact(48)) {
+            for (k, v) in px.iter_mut().enumerate() {
+                let mut x = [0u8; 16];
+                x.copy_from_slice(&c[16 * k..16 * k + 16]);
+                *v = multibounce_render::ExactSum(i128::from_le_bytes(x));
+            }
+        }
+        Ok(Self { description: String::from_utf8_lossy(text).into_owned(), ranges, acc })
+    }
+}
 
 /// Renders the passes `first..end` of a render (the same scene, model, resolution, seed
 /// and depth make the same passes anywhere) and returns their exact sums as bytes, for
-/// `merge_parts`.
+/// `combine_parts` and `merge_parts`.
 #[pyfunction]
 #[pyo3(signature = (scene, first, end, model=None, resolution=None, seed=1, max_depth=None))]
 #[allow(clippy::too_many_arguments)]
@@ -359,69 +416,54 @@ fn render_part<'py>(
     let settings = multibounce_render::RenderSettings { spp: end - first, time: None, seed, max_depth };
     let mut acc = multibounce_render::Accumulation::starting_at(s.width, s.height, first);
     py.detach(|| multibounce_render::render_into(&s, &settings, &mut acc, &|_| {}, &AtomicBool::new(false)));
-    let description = format!("scene={scene} model={model:?} resolution={}x{} seed={seed} max_depth={max_depth}", s.width, s.height);
-    let mut b = Vec::with_capacity(64 + description.len() + acc.sum.len() * 48);
-    b.extend_from_slice(PART_MAGIC);
-    for v in [acc.width, acc.height, acc.first_pass, acc.passes, description.len() as u32] {
-        b.extend_from_slice(&v.to_le_bytes());
-    }
-    b.extend_from_slice(description.as_bytes());
-    for px in &acc.sum {
-        for c in px {
-            b.extend_from_slice(&c.0.to_le_bytes());
-        }
-    }
-    Ok(pyo3::types::PyBytes::new(py, &b))
+    let description =
+        format!("scene={scene} model={model:?} resolution={}x{} seed={seed} max_depth={max_depth}", s.width, s.height);
+    let part = Part { description, ranges: vec![(first, end)], acc };
+    Ok(pyo3::types::PyBytes::new(py, &part.to_bytes()))
 }
 
-/// One part read back: its description, size, passes and sums.
-fn read_part(b: &[u8]) -> Result<(String, multibounce_render::Accumulation), String> {
-    let bad = |why: &str| format!("not a part of a multibounce render: {why}");
-    if b.len() < 28 || &b[..8] != PART_MAGIC {
-        return Err(bad("no header"));
-    }
-    let u = |o: usize| u32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
-    let (w, h, first, passes, n) = (u(8), u(12), u(16), u(20), u(24) as usize);
-    let text = b.get(28..28 + n).ok_or_else(|| bad("truncated"))?;
-    let pixels = (w as usize).checked_mul(h as usize).filter(|&p| p <= 1 << 28).ok_or_else(|| bad("size"))?;
-    let data = b.get(28 + n..).filter(|d| d.len() == pixels * 48).ok_or_else(|| bad("the sums do not match the size"))?;
-    let mut acc = multibounce_render::Accumulation::starting_at(w, h, first);
-    acc.passes = passes;
-    for (px, c) in acc.sum.iter_mut().zip(data.chunks_exact(48)) {
-        for (k, v) in px.iter_mut().enumerate() {
-            let mut x = [0u8; 16];
-            x.copy_from_slice(&c[16 * k..16 * k + 16]);
-            *v = multibounce_render::ExactSum(i128::from_le_bytes(x));
+/// Parts of one render combined: the same settings and disjoint passes, or an error
+/// naming the part that differs.
+fn combine(parts: &[Vec<u8>]) -> Result<Part, String> {
+    let mut read = parts.iter().enumerate().map(|(i, b)| Part::from_bytes(b).map_err(|e| format!("part {i}: {e}")));
+    let mut merged = read.next().ok_or("no parts to merge")??;
+    for (i, part) in read.enumerate() {
+        let part = part?;
+        if part.description != merged.description || (part.acc.width, part.acc.height) != (merged.acc.width, merged.acc.height) {
+            return Err(format!("part {} is of another render:\n  {}\n  {}", i + 1, merged.description, part.description));
         }
+        for r in &part.ranges {
+            if let Some(o) = merged.ranges.iter().find(|o| o.0 < r.1 && r.0 < o.1) {
+                return Err(format!("part {} (passes {}..{}) overlaps passes {}..{}", i + 1, r.0, r.1, o.0, o.1));
+            }
+        }
+        merged.ranges.extend(part.ranges);
+        merged.acc.merge(&part.acc);
     }
-    Ok((String::from_utf8_lossy(text).into_owned(), acc))
+    merged.ranges.sort_unstable();
+    Ok(merged)
 }
 
-/// Merges parts (`render_part`) of one render into its image `(H, W, 3)` and the passes
-/// they hold: the same render settings and disjoint passes, or a `ValueError` naming what
-/// differs. Exact sums: the order of the parts does not change a bit, and parts covering
-/// passes `0..N` give the image of `render(..., spp=N)`.
+/// Combines parts of one render into one part (what a cluster reduces in a tree, so that
+/// no one machine holds every part): exact, so the grouping does not change a bit.
+#[pyfunction]
+fn combine_parts<'py>(py: Python<'py>, parts: Vec<Vec<u8>>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    let merged = py.detach(|| combine(&parts)).map_err(value_error)?;
+    Ok(pyo3::types::PyBytes::new(py, &merged.to_bytes()))
+}
+
+/// Merges parts (`render_part`, `combine_parts`) of one render into its image `(H, W, 3)`
+/// and the passes they hold: the same render settings and disjoint passes, or a
+/// `ValueError` naming what differs. Exact sums: the order of the parts does not change a
+/// bit, and parts covering passes `0..N` give the image of `render(..., spp=N)`.
 #[pyfunction]
 fn merge_parts<'py>(py: Python<'py>, parts: Vec<Vec<u8>>) -> PyResult<(Bound<'py, PyArray3<f32>>, u32)> {
-    let mut read = parts.iter().enumerate().map(|(i, b)| read_part(b).map_err(|e| value_error(format!("part {i}: {e}"))));
-    let (description, mut merged) = read.next().ok_or_else(|| value_error("no parts to merge"))??;
-    let mut ranges = vec![(merged.first_pass, merged.first_pass + merged.passes)];
-    for (i, part) in read.enumerate() {
-        let (d, acc) = part?;
-        if d != description || (acc.width, acc.height) != (merged.width, merged.height) {
-            return Err(value_error(format!("part {} is of another render:\n  {description}\n  {d}", i + 1)));
-        }
-        let r = (acc.first_pass, acc.first_pass + acc.passes);
-        if let Some(o) = ranges.iter().find(|o| o.0 < r.1 && r.0 < o.1) {
-            return Err(value_error(format!("part {} (passes {}..{}) overlaps passes {}..{}", i + 1, r.0, r.1, o.0, o.1)));
-        }
-        ranges.push(r);
-        merged.merge(&acc);
-    }
-    let (w, h) = (merged.width as usize, merged.height as usize);
-    let img: Vec<f32> = merged.image().into_iter().flat_map(|c| c.to_array()).collect();
+    let merged = py.detach(|| combine(&parts)).map_err(value_error)?;
+    let acc = &merged.acc;
+    let (w, h) = (acc.width as usize, acc.height as usize);
+    let img: Vec<f32> = acc.image().into_iter().flat_map(|c| c.to_array()).collect();
     let arr = Array3::from_shape_vec((h, w, 3), img).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    Ok((arr.into_pyarray(py), merged.passes))
+    Ok((arr.into_pyarray(py), acc.passes))
 }
 
 /// The samples per pixel a scene renders by default.
@@ -564,6 +606,7 @@ fn _multibounce(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dielectric_models, m)?)?;
     m.add_function(wrap_pyfunction!(render_part, m)?)?;
     m.add_function(wrap_pyfunction!(merge_parts, m)?)?;
+    m.add_function(wrap_pyfunction!(combine_parts, m)?)?;
     m.add_function(wrap_pyfunction!(scene_spp, m)?)?;
     m.add_function(wrap_pyfunction!(table_job_count, m)?)?;
     m.add_function(wrap_pyfunction!(table_jobs, m)?)?;

@@ -202,13 +202,22 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
                       key=f"multibounce-part-{scene}-{model}-{resolution}-{seed}-{max_depth}-{a}-{b}")
         for a, b in ranges
     ]
-    parts = {}
-    for done, future in enumerate(as_completed(futures), 1):
-        parts[future.key] = future.result()
+    # Parts are combined on the workers as they complete, in groups (a tree: no machine
+    # holds every part; exact sums, so the grouping does not change a bit).
+    pending, done, total = [], 0, len(futures)
+    for future in as_completed(futures):
+        done += 1
         if progress is not None:
-            progress(done, len(futures))
-    image, _ = _multibounce.merge_parts([parts[f.key] for f in futures])
+            progress(done, total)
+        pending.append(future)
+        if len(pending) == _GROUP:
+            pending = [client.submit(_multibounce.combine_parts, pending, pure=True)]
+    image, _ = _multibounce.merge_parts(client.gather(pending))
     return image
+
+
+# Parts combined per reduction task.
+_GROUP = 8
 
 
 def tables(families=("conductor", "dielectric", "lobe"), quick=False, effort=1.0, seed=1, client=None,
