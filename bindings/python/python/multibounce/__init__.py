@@ -190,12 +190,7 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
     spp = int(spp) if spp is not None else _multibounce.scene_spp(str(scene), model, resolution)
     if not 1 <= spp <= 1_000_000:
         raise ValueError(f"spp {spp}: expected 1..=1000000")
-    if passes_per_task is None:
-        workers = max(1, len(client.scheduler_info().get("workers", {})))
-        passes_per_task = max(1, -(-spp // (4 * workers)))
-    step = int(passes_per_task)
-    if step < 1:
-        raise ValueError(f"passes_per_task {passes_per_task}: expected at least 1")
+    step = _task_size(client, spp, passes_per_task, "passes_per_task")
     ranges = [(a, min(a + step, spp)) for a in range(0, spp, step)]
     futures = [
         client.submit(_multibounce.render_part, str(scene), a, b, model, resolution, int(seed), max_depth, pure=True,
@@ -220,6 +215,16 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
 _GROUP = 8
 
 
+def _task_size(client, n, size, name):
+    """Items (passes, jobs) per task: `size`, or four tasks per worker of the cluster."""
+    if size is None:
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        return max(1, -(-n // (4 * workers)))
+    if int(size) < 1:
+        raise ValueError(f"{name} {size}: expected at least 1")
+    return int(size)
+
+
 def tables(families=("conductor", "dielectric", "lobe"), quick=False, effort=1.0, seed=1, client=None,
            jobs_per_task=None, progress=None):
     """The ground-truth tables of the exact model (as `multibounce tables --export`):
@@ -237,12 +242,7 @@ def tables(families=("conductor", "dielectric", "lobe"), quick=False, effort=1.0
     else:
         from distributed import as_completed
 
-        if jobs_per_task is None:
-            workers = max(1, len(client.scheduler_info().get("workers", {})))
-            jobs_per_task = max(1, -(-n // (4 * workers)))
-        step = int(jobs_per_task)
-        if step < 1:
-            raise ValueError(f"jobs_per_task {jobs_per_task}: expected at least 1")
+        step = _task_size(client, n, jobs_per_task, "jobs_per_task")
         futures = [
             client.submit(_multibounce.table_jobs, bool(quick), float(effort), fam, a, min(a + step, n), int(seed),
                           pure=True, key=f"multibounce-tables-{quick}-{effort}-{'+'.join(fam)}-{seed}-{a}-{step}")
