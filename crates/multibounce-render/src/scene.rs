@@ -479,12 +479,8 @@ impl Scene {
     /// instanced one.
     #[must_use]
     pub fn uv(&self, hit: &Hit) -> glam::Vec2 {
-        let uv = self.uvs.get(hit.prim as usize).and_then(Option::as_ref);
-        let local = match self.instances.get(hit.instance as usize) {
-            Some(inst) => Hit { p: inst.object_from_world.transform_point3(hit.p), ..*hit },
-            None => *hit,
-        };
-        crate::texture::surface_uv(&self.primitives[hit.prim as usize], &local, uv)
+        let (local, _) = self.in_object_space(hit);
+        crate::texture::surface_uv(&self.primitives[hit.prim as usize], &local, self.uv_of(hit))
     }
 
     /// The surface's `dp/du` at a hit, in world space (the instance's transform applied to
@@ -492,13 +488,22 @@ impl Scene {
     /// ([`crate::geometry::Frame::from_normal_tangent`]).
     #[must_use]
     pub fn dpdu(&self, hit: &Hit) -> Vec3 {
-        let uv = self.uvs.get(hit.prim as usize).and_then(Option::as_ref);
+        let (local, inst) = self.in_object_space(hit);
+        let dpdu = self.primitives[hit.prim as usize].dpdu(&local, self.uv_of(hit));
+        inst.map_or(dpdu, |i| i.world_from_object.transform_vector3(dpdu))
+    }
+
+    /// The mesh `uv` of a hit's primitive, if it has any.
+    fn uv_of(&self, hit: &Hit) -> Option<&[glam::Vec2; 3]> {
+        self.uvs.get(hit.prim as usize).and_then(Option::as_ref)
+    }
+
+    /// A hit with its point in its primitive's own space (a prototype's, for an instanced
+    /// one), and the instance.
+    fn in_object_space(&self, hit: &Hit) -> (Hit, Option<&Instance>) {
         match self.instances.get(hit.instance as usize) {
-            Some(inst) => {
-                let local = Hit { p: inst.object_from_world.transform_point3(hit.p), ..*hit };
-                inst.world_from_object.transform_vector3(self.primitives[hit.prim as usize].dpdu(&local, uv))
-            }
-            None => self.primitives[hit.prim as usize].dpdu(hit, uv),
+            Some(inst) => (Hit { p: inst.object_from_world.transform_point3(hit.p), ..*hit }, Some(inst)),
+            None => (*hit, None),
         }
     }
 

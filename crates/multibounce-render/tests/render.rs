@@ -300,23 +300,15 @@ fn coated_spheres_over_lossless_bases_vanish_in_a_white_furnace() {
 }
 
 /// The principal axis (degrees in [0, 180), from world +x) and the ratio of the principal
-/// spreads of a rendered highlight on the plane z = 0: the luminance-weighted covariance
-/// of the points where the pixel centres' camera rays meet the plane.
-fn highlight_axis(text: &str) -> (f64, f64) {
-    let loaded = pbrt::parse(text, "t.pbrt", Path::new(".")).unwrap();
-    assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
-    let mut scene = loaded.scene;
-    scene.sampler = PixelSampler::Independent;
-    let settings = RenderSettings { spp: 4, time: None, seed: 5, max_depth: 1 };
-    let (acc, _) = render(&scene, &settings, &|_| {}, &AtomicBool::new(false));
-    let img = acc.image();
+/// spreads of a highlight on the plane z = 0: the covariance of the points where the pixel
+/// centres' camera rays meet the plane, each weighted by `weight(pixel index, point)`.
+fn highlight_axis(scene: &Scene, weight: impl Fn(usize, Vec3) -> f64) -> (f64, f64) {
     let (mut s, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
     for j in 0..scene.height {
         for i in 0..scene.width {
             let ray = scene.camera.ray(scene.width, scene.height, i as f32 + 0.5, j as f32 + 0.5);
-            let t = -ray.o.z / ray.d.z;
-            let p = ray.o + t * ray.d;
-            let w = f64::from(multibounce_render::luminance(img[(j * scene.width + i) as usize]));
+            let p = ray.o + (-ray.o.z / ray.d.z) * ray.d;
+            let w = weight((j * scene.width + i) as usize, p);
             let (x, y) = (f64::from(p.x), f64::from(p.y));
             s += w;
             sx += w * x;
@@ -353,10 +345,43 @@ fn anisotropic_highlight_follows_the_surface_uv_axes() {
             "LookAt 0 0 4  0 0 0  0 1 0\nCamera \"perspective\" \"float fov\" 60\nFilm \"rgb\" \"integer xresolution\" 96 \"integer yresolution\" 96\nPixelFilter \"box\"\nWorldBegin\nLightSource \"point\" \"point3 from\" [0 0 4] \"rgb I\" [10 10 10]\nMaterial \"conductor\" \"string multibounce\" \"single\" \"float uroughness\" {ru} \"float vroughness\" {rv} \"bool remaproughness\" false\nShape \"trianglemesh\" \"point3 P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0] \"integer indices\" [0 1 2 0 2 3] \"point2 uv\" [{}]\n",
             uvs.join("  ")
         );
-        let (angle, elongation) = highlight_axis(&text);
-        let off = (angle - expected + 90.0).rem_euclid(180.0) - 90.0;
+        let loaded = pbrt::parse(&text, "t.pbrt", Path::new(".")).unwrap();
+        assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+        let mut scene = loaded.scene;
+        scene.sampler = PixelSampler::Independent;
+        // The closed form of the same picture: single scattering with wi = wo = the
+        // direction to the light, in the frame whose x axis is the uv's u, (c, s, 0).
+        let single = multibounce::models::Single::new(
+            multibounce::Microfacet::new(multibounce::Distribution::Ggx, ru, rv).unwrap(),
+            multibounce::Fresnel::One,
+        );
+        let closed_form = |_: usize, p: Vec3| {
+            let d = Vec3::new(0.0, 0.0, 4.0) - p;
+            let w = d.normalize();
+            let local = Vec3::new(w.x * c + w.y * s, -w.x * s + w.y * c, w.z);
+            let f = multibounce::Bsdf::eval(&single, local, local, &mut stream(0, 0)).x;
+            f64::from(f * w.z / d.length_squared())
+        };
+        let (expected_axis, _) = highlight_axis(&scene, closed_form);
+        assert!((expected_axis - expected).abs() < 2.0, "closed form {expected_axis} for {expected}");
+        // The rendered axis against it, within 5 standard errors (from four independent
+        // renders) plus 0.05 degrees for pixel averages against pixel centres.
+        let runs: Vec<(f64, f64)> = (5..9u64)
+            .map(|seed| {
+                let settings = RenderSettings { spp: 4, time: None, seed, max_depth: 1 };
+                let img = render(&scene, &settings, &|_| {}, &AtomicBool::new(false)).0.image();
+                highlight_axis(&scene, |i, _| f64::from(multibounce_render::luminance(img[i])))
+            })
+            .collect();
+        let offs: Vec<f64> = runs.iter().map(|(a, _)| (a - expected_axis + 90.0).rem_euclid(180.0) - 90.0).collect();
+        let mean = offs.iter().sum::<f64>() / 4.0;
+        let se = (offs.iter().map(|o| (o - mean).powi(2)).sum::<f64>() / 3.0 / 4.0).sqrt();
+        let elongation = runs[0].1;
         assert!(elongation > 2.0, "({ru}, {rv}): the highlight is not elongated ({elongation})");
-        assert!(off.abs() < 2.0, "({ru}, {rv}): highlight axis at {angle} degrees, expected {expected}");
+        assert!(
+            mean.abs() < 5.0 * se + 0.05,
+            "({ru}, {rv}): axis {mean:+.3} degrees off the closed form's {expected_axis:.3} (standard error {se:.4})"
+        );
     }
 }
 
