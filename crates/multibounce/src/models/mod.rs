@@ -261,12 +261,6 @@ impl ModelKind {
         &REGISTRY[self as usize]
     }
 
-    /// The options this model takes, by their command-line names.
-    #[must_use]
-    pub fn option_names(self) -> &'static str {
-        self.info().options
-    }
-
     /// The model a scene renders a rough dielectric with when `self` is asked for and
     /// the glass would otherwise render with `current` ([`Glass`]).
     #[must_use]
@@ -300,7 +294,7 @@ impl std::fmt::Display for ModelKind {
 
 /// Options beyond the shared parameters; `None` (or `false`) means *not given*: the
 /// model's default. Giving an option to a model that does not take it is an error
-/// ([`ModelKind::option_names`] lists what each takes).
+/// (the registry's [`ModelInfo::options`] lists what each takes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Options {
     /// Eval estimator of `cui2023`, `bitterli2022` and `wang2022` (default `mis`).
