@@ -62,10 +62,20 @@ pub struct SmoothDielectric {
 
 /// Unpolarised Fresnel reflectance of a dielectric interface for incidence cosine
 /// `cos_i > 0` and relative index `eta_rel = eta_i / eta_t`; 1 under total internal
-/// reflection. Returns `(R, cos_t)`.
+/// reflection. Returns `(R, cos_t)`. Computed in f64 ([`dielectric_fresnel_f64`]): near the
+/// critical angle `cos_t^2 = 1 - eta_rel^2 (1 - cos_i^2)` cancels, and f32 loses digits
+/// there.
 #[must_use]
 #[inline]
 pub fn dielectric_fresnel(cos_i: f32, eta_rel: f32) -> (f32, f32) {
+    let (r, cos_t) = dielectric_fresnel_f64(f64::from(cos_i), f64::from(eta_rel));
+    (r as f32, cos_t as f32)
+}
+
+/// [`dielectric_fresnel`] in f64.
+#[must_use]
+#[inline]
+pub fn dielectric_fresnel_f64(cos_i: f64, eta_rel: f64) -> (f64, f64) {
     let sin2_t = eta_rel * eta_rel * (1.0 - cos_i * cos_i).max(0.0);
     if sin2_t >= 1.0 {
         return (1.0, 0.0);

@@ -446,71 +446,49 @@ fn the_walks_first_two_orders_match_an_independent_depth_monte_carlo() {
     }
 }
 
-/// The position-free estimator (`cui2023` with a dielectric Fresnel: the walk's directions,
-/// heights integrated on a grid) agrees with the walk per order, in reflection and
-/// transmission, from outside and from inside, within 5 sigma plus a floor of 1e-3 of the
-/// same order's value (the quadrature's bound is 2.5e-4 of order 1, checked against the
-/// closed form in `position_free_dielectric_single_scattering_is_the_closed_form`) and
-/// 1e-7 absolute (orders whose values vanish).
+/// The position-free estimator (`cui2023` with a dielectric Fresnel: order 1 in closed
+/// form, the heights of later collisions integrated on a grid) agrees with the walk per
+/// order over a grid of indices, roughnesses and direction pairs that includes grazing
+/// ones (89 and 89.5 degrees, on both sides, reflection and transmission), within 5 sigma
+/// plus a floor of 1e-2 of the walk's multiple scattering in that order (the grid's
+/// quadrature error, measured against 1024 cells along the same directions: at most 1.4 %
+/// of the multiple scattering with 64 cells) and 1e-7 absolute. With the previous 32-cell
+/// grid and no closed-form order 1, order 1 alone missed by 2-47 % at these points.
 #[test]
 fn position_free_dielectric_agrees_with_the_walk_per_order() {
-    let cases = [
-        (ggx(0.6), 1.5f32, dir(40.0, 0.0), dir(30.0, 180.0)),
-        (ggx(0.6), 1.5, dir(40.0, 0.0), dir(150.0, 180.0)),
-        (ggx(0.3), 1.5, dir(60.0, 0.0), dir(160.0, 90.0)),
-        (ggx(1.0), 1.5, dir(140.0, 0.0), dir(20.0, 180.0)),
-        (ggx(1.0), 1.5, dir(140.0, 0.0), dir(130.0, 90.0)),
-        (Microfacet::isotropic(Distribution::Beckmann, 0.8).unwrap(), 1.33, dir(20.0, 0.0), dir(170.0, 0.0)),
+    let surfaces = [ggx(0.1), ggx(1.0), ggx(2.0), Microfacet::isotropic(Distribution::Beckmann, 1.0).unwrap()];
+    let pairs = [
+        (dir(89.5, 0.0), dir(89.5, 180.0)),  // reflection outside, both grazing
+        (dir(89.0, 0.0), dir(100.0, 180.0)), // entering, grazing
+        (dir(170.0, 0.0), dir(89.5, 0.0)),   // leaving to grazing
+        (dir(100.0, 0.0), dir(95.0, 180.0)), // reflection inside, grazing
+        (dir(60.0, 0.0), dir(89.0, 90.0)),
+        (dir(40.0, 0.0), dir(150.0, 180.0)),
     ];
-    for (i, (mf, eta, wi, wo)) in cases.into_iter().enumerate() {
-        let pf = model(ModelKind::Cui2023, mf, eta, 10);
-        let walk = model(ModelKind::Heitz2016, mf, eta, 10);
-        let n = 400_000;
-        let x = multibounce::testing::eval_mean(pf.as_ref(), wi, wo, n, 5, &mut stream(900 + i as u64, 0));
-        let y = multibounce::testing::eval_mean(walk.as_ref(), wi, wo, n, 5, &mut stream(950 + i as u64, 0));
-        for k in 0..5 {
-            let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
-            let floor = 1e-3 * y.order_value[k].abs() + 1e-7;
-            common::assert_close(
-                &format!("case {i} order {}", k + 1),
-                x.order_value[k],
-                y.order_value[k],
-                sigma,
-                floor,
-            );
-        }
-    }
-}
-
-/// The position-free estimator's first order is deterministic (the first collision's height
-/// distribution and the escape are both on the grid) and equals Walter's closed form
-/// (`single`, whose masking is the exact height integral) within the bound the docs
-/// state, 2.5e-4, over roughness, both sides, reflection and refraction. The error is the
-/// quadrature's (uniform height within a cell), deterministic, and falls as `1 / N^2`:
-/// with 16 cells this check fails (9.5e-4).
-#[test]
-fn position_free_dielectric_single_scattering_is_the_closed_form() {
-    let mut worst = 0.0f64;
-    for alpha in [0.05f32, 0.3, 1.0, 2.0] {
-        for (wi, wo) in [
-            (dir(40.0, 0.0), dir(30.0, 180.0)),
-            (dir(40.0, 0.0), -dir(30.0, 0.0)),
-            (-dir(40.0, 0.0), dir(20.0, 0.0)),
-            (-dir(40.0, 0.0), -dir(50.0, 90.0)),
-            (dir(80.0, 0.0), -dir(10.0, 0.0)),
-        ] {
-            let pf = model(ModelKind::Cui2023, ggx(alpha), 1.5, 10);
-            let single = model(ModelKind::Single, ggx(alpha), 1.5, 1);
-            let mut orders = [multibounce::Rgb::ZERO; 1];
-            pf.eval_orders(wi, wo, &mut stream(1, 0), &mut orders);
-            let (a, b) = (f64::from(orders[0].x), f64::from(single.eval(wi, wo, &mut stream(1, 0)).x));
-            if b > 1e-6 {
-                worst = worst.max((a - b).abs() / b);
+    let mut case = 0u64;
+    for mf in surfaces {
+        for eta in GRID_ETAS {
+            for (wi, wo) in pairs {
+                case += 1;
+                let pf = model(ModelKind::Cui2023, mf, eta, 10);
+                let walk = model(ModelKind::Heitz2016, mf, eta, 10);
+                let n = 40_000;
+                let x = multibounce::testing::eval_mean(pf.as_ref(), wi, wo, n, 5, &mut stream(900 + case, 0));
+                let y = multibounce::testing::eval_mean(walk.as_ref(), wi, wo, n, 5, &mut stream(5000 + case, 0));
+                for k in 0..5 {
+                    let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
+                    let floor = 1e-2 * y.order_value[k].abs() + 1e-7;
+                    common::assert_close(
+                        &format!("{mf:?} eta {eta} {wi} to {wo}: order {}", k + 1),
+                        x.order_value[k],
+                        y.order_value[k],
+                        sigma,
+                        floor,
+                    );
+                }
             }
         }
     }
-    assert!(worst < 2.5e-4, "worst relative error of order 1: {worst}");
-    assert!(worst > 0.0, "compared nothing");
 }
 
 /// Every sample carries the relative index across it (pbrt-v4's `BSDFSample::eta`): 1 for
@@ -569,4 +547,164 @@ fn samples_carry_the_relative_index_the_radiance_weight_is_scaled_by() {
             );
         }
     }
+}
+
+/// Walter et al. 2007 with the walk's masking (reflection `1 / (1 + Lambda_i + Lambda_o)`,
+/// transmission `B(1 + Lambda_i, 1 + Lambda_o)`), importance transport, written in f64 for
+/// the tests from the formulas (docs/MODEL.md section 6b), from the f32 directions.
+struct Walter64 {
+    ggx: bool,
+    alpha: f64,
+    eta: f64,
+}
+
+impl Walter64 {
+    fn lambda(&self, w: glam::DVec3) -> f64 {
+        let t2 = (w.x * w.x + w.y * w.y) / (w.z * w.z);
+        if self.ggx {
+            0.5 * ((1.0 + self.alpha * self.alpha * t2).sqrt() - 1.0)
+        } else {
+            let a = 1.0 / (self.alpha * t2.sqrt());
+            0.5 * (libm::erf(a) - 1.0) + (-a * a).exp() / (2.0 * a * std::f64::consts::PI.sqrt())
+        }
+    }
+
+    fn d(&self, h: glam::DVec3) -> f64 {
+        let (c2, a2) = (h.z * h.z, self.alpha * self.alpha);
+        let t2 = (1.0 - c2) / c2;
+        let pi = std::f64::consts::PI;
+        if self.ggx {
+            1.0 / (pi * a2 * c2 * c2 * (1.0 + t2 / a2).powi(2))
+        } else {
+            (-t2 / a2).exp() / (pi * a2 * c2 * c2)
+        }
+    }
+
+    fn fresnel(cos_i: f64, eta_rel: f64) -> f64 {
+        let s2 = eta_rel * eta_rel * (1.0 - cos_i * cos_i);
+        if s2 >= 1.0 {
+            return 1.0;
+        }
+        let ct = (1.0 - s2).sqrt();
+        let rs = (eta_rel * cos_i - ct) / (eta_rel * cos_i + ct);
+        let rp = (cos_i - eta_rel * ct) / (cos_i + eta_rel * ct);
+        0.5 * (rs * rs + rp * rp)
+    }
+
+    fn beta(a: f64, b: f64) -> f64 {
+        (libm::lgamma(a) + libm::lgamma(b) - libm::lgamma(a + b)).exp()
+    }
+
+    fn f(&self, wi: Vec3, wo: Vec3) -> f64 {
+        let (s, e) = if wi.z > 0.0 { (1.0, self.eta) } else { (-1.0, 1.0 / self.eta) };
+        let (a, b) = (s * wi.as_dvec3(), s * wo.as_dvec3());
+        if b.z > 0.0 {
+            let h = (a + b).normalize();
+            let g = 1.0 / (1.0 + self.lambda(a) + self.lambda(b));
+            Self::fresnel(a.dot(h), 1.0 / e) * self.d(h) * g / (4.0 * a.z * b.z)
+        } else {
+            let mut h = -(a + e * b).normalize();
+            if h.z < 0.0 {
+                h = -h;
+            }
+            let (ah, bh) = (a.dot(h), b.dot(h));
+            if ah <= 0.0 || bh >= 0.0 {
+                return 0.0;
+            }
+            let t = 1.0 - Self::fresnel(ah, 1.0 / e);
+            let g = Self::beta(1.0 + self.lambda(a), 1.0 + self.lambda(-b));
+            t * self.d(h) * g * ah * -bh * e * e / (a.z * -b.z * (ah + e * bh).powi(2))
+        }
+    }
+}
+
+/// Incident and exit directions over the whole sphere: both sides, reflection and
+/// transmission, up to 89.5 degrees from the normal on either side.
+fn sphere_grid() -> Vec<(Vec3, Vec3)> {
+    let thetas = [0.0f32, 30.0, 60.0, 80.0, 88.0, 89.5];
+    let mut pairs = Vec::new();
+    for &ti in &thetas {
+        for &to in &thetas {
+            for po in [0.0f32, 90.0, 180.0] {
+                for (si, so) in [(1.0f32, 1.0f32), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                    let (wi, wo) = (dir(ti, 0.0), dir(to, po));
+                    pairs.push((Vec3::new(wi.x, wi.y, si * wi.z), Vec3::new(wo.x, wo.y, so * wo.z)));
+                }
+            }
+        }
+    }
+    pairs
+}
+
+const GRID_ETAS: [f32; 5] = [1.0 / 2.4, 1.0 / 1.5, 1.33, 1.5, 2.4];
+const GRID_ALPHAS: [f32; 5] = [0.05, 0.1, 0.3, 1.0, 2.0];
+
+/// The worst relative error of `value(wi, wo)` against `Walter64` over the sphere grid,
+/// every index and roughness, GGX and Beckmann, separately for reflection and
+/// transmission; values below 1e-25 (f32 underflow) are skipped.
+fn worst_against_f64(value: impl Fn(Microfacet, f32, Vec3, Vec3) -> f32) -> (f64, f64, usize) {
+    let (mut worst_r, mut worst_t, mut compared) = (0.0f64, 0.0f64, 0);
+    for ggx_d in [true, false] {
+        for alpha in GRID_ALPHAS {
+            let d = if ggx_d { Distribution::Ggx } else { Distribution::Beckmann };
+            let mf = Microfacet::isotropic(d, alpha).unwrap();
+            for eta in GRID_ETAS {
+                let reference = Walter64 { ggx: ggx_d, alpha: f64::from(alpha), eta: f64::from(eta) };
+                for (wi, wo) in sphere_grid() {
+                    let r = reference.f(wi, wo);
+                    if !(r > 1e-25) {
+                        continue;
+                    }
+                    let err = (f64::from(value(mf, eta, wi, wo)) - r).abs() / r;
+                    compared += 1;
+                    if (wi.z > 0.0) == (wo.z > 0.0) {
+                        worst_r = worst_r.max(err);
+                    } else {
+                        worst_t = worst_t.max(err);
+                    }
+                }
+            }
+        }
+    }
+    (worst_r, worst_t, compared)
+}
+
+/// `single`'s transmission (and reflection) within 1e-5 relative of an f64 evaluation over
+/// the whole sphere, grazing directions and the critical angle of every index included:
+/// the refracted cosine and the generalized half vector are computed without
+/// cancellation (in f32, transmission out of the denser medium near the critical angle
+/// lost three digits: 2.4e-3 at GGX 0.1, eta 2.4, 150 to (85, 135)).
+#[test]
+fn single_dielectric_is_within_1e5_of_an_f64_evaluation_over_the_sphere() {
+    let (r, t, n) = worst_against_f64(|mf, eta, wi, wo| {
+        let m = model(ModelKind::Single, mf, eta, 1);
+        m.eval_with(wi, wo, TransportMode::Importance, &mut stream(1, 0), &mut []).x
+    });
+    assert!(n > 10_000, "compared {n} pairs");
+    println!("single against f64 over {n} pairs: reflection {r:.2e}, transmission {t:.2e}");
+    assert!(t < 1e-5, "transmission: worst relative error {t}");
+    assert!(r < 1e-5, "reflection: worst relative error {r}");
+    // The point, where f32 lost three digits.
+    let (wi, wo) = (dir(150.0, 0.0), dir(85.0, 135.0));
+    let reference = Walter64 { ggx: true, alpha: 0.1, eta: 2.4 }.f(wi, wo);
+    let m = model(ModelKind::Single, ggx(0.1), 2.4, 1);
+    let v = f64::from(m.eval_with(wi, wo, TransportMode::Importance, &mut stream(1, 0), &mut []).x);
+    assert!((v - reference).abs() < 1e-5 * reference, "{v} vs {reference}");
+}
+
+/// The position-free estimator's first order is Walter's closed form (the walk's
+/// masking), within 1e-4 relative of the f64 evaluation over the whole sphere of
+/// directions, grazing ones included (a height grid alone erred by 12-25 % within a
+/// degree of grazing).
+#[test]
+fn position_free_dielectric_order_one_is_exact_over_the_sphere() {
+    let (r, t, n) = worst_against_f64(|mf, eta, wi, wo| {
+        let m = model(ModelKind::Cui2023, mf, eta, 10);
+        let mut orders = [multibounce::Rgb::ZERO; 1];
+        m.eval_with(wi, wo, TransportMode::Importance, &mut stream(1, 0), &mut orders);
+        orders[0].x
+    });
+    assert!(n > 10_000, "compared {n} pairs");
+    println!("cui2023 order 1 against f64 over {n} pairs: reflection {r:.2e}, transmission {t:.2e}");
+    assert!(r.max(t) < 1e-4, "order 1: worst relative error {r} (reflection), {t} (transmission)");
 }

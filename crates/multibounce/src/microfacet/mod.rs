@@ -105,6 +105,27 @@ impl Microfacet {
         self.d_half(m, 1.0)
     }
 
+    /// [`Microfacet::d`] in f64 for a normalized f64 `m`: where `m` is computed in f64 (the
+    /// dielectrics' generalized half vector), the f32 rounding of `m` alone would cost
+    /// Beckmann's tails their last digits (its exponent `tan^2 / alpha^2` amplifies the
+    /// relative error of `m` by itself).
+    #[must_use]
+    pub fn d_f64(&self, m: glam::DVec3) -> f64 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        let (ax, ay) = (f64::from(self.alpha_x), f64::from(self.alpha_y));
+        let (x, y, z2) = (m.x / ax, m.y / ay, m.z * m.z);
+        let pi = std::f64::consts::PI;
+        match self.distribution {
+            Distribution::Ggx => {
+                let t = x * x + y * y + z2;
+                1.0 / (pi * ax * ay * t * t)
+            }
+            Distribution::Beckmann => (-(x * x + y * y) / z2).exp() / (pi * ax * ay * z2 * z2),
+        }
+    }
+
     /// `D(h / |h|)` for an unnormalised `h` and its squared length `hh = h.h > 0` (the half
     /// vector `wo - d` as it comes): no square root or division to normalise it first. Zero
     /// for `h.z <= 0`.

@@ -23,7 +23,7 @@
 
 use crate::bsdf::LocalModel;
 use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
-use crate::materials::dielectric_fresnel;
+use crate::materials::{dielectric_fresnel, dielectric_fresnel_f64};
 use crate::microfacet::Microfacet;
 use crate::models::heitz2016::flight;
 use crate::sampling::{Stream, exponential, uniform};
@@ -43,14 +43,39 @@ fn side_of(wi: Vec3, eta: f32) -> (f32, f32) {
     if wi.z > 0.0 { (1.0, eta) } else { (-1.0, 1.0 / eta) }
 }
 
-/// The generalized half vector of a refraction from `a` (above, index 1) to `b` (below,
-/// index `e`), facing up: `-(a + e b)` normalized. `None` unless the microfacet faces both.
+/// The index of the other side relative to `wi`'s, in f64 (`1 / eta` rounded to f32 moves
+/// the generalized half vector, which Beckmann's tails amplify past 1e-5).
 #[inline]
-fn refraction_half(a: Vec3, b: Vec3, e: f32) -> Option<Vec3> {
-    let h = -(a + e * b);
-    let h = if h.z < 0.0 { -h } else { h };
-    let h = h.normalize();
-    (h.is_finite() && h.z > 0.0 && a.dot(h) > 0.0 && b.dot(h) < 0.0).then_some(h)
+fn index_of(wi: Vec3, eta: f32) -> f64 {
+    if wi.z > 0.0 { f64::from(eta) } else { 1.0 / f64::from(eta) }
+}
+
+/// The terms of a refraction from `a` (above, index 1, pointing away) to `b` (below, index
+/// `e`), in f64 from the f32 directions: the generalized half vector `h = -(a + e b)`
+/// normalized (facing up), `a.h`, `b.h`, the Fresnel transmittance at `a.h` and the
+/// Jacobian `dm / db = e^2 |b.h| / (a.h + e b.h)^2`, whose denominator is `|a + e b|^2`
+/// (no cancellation near the critical angle, where `a.h + e b.h` is a difference of nearly
+/// equal terms). `None` unless the microfacet faces both.
+#[derive(Clone, Copy, Debug)]
+struct Refraction {
+    h: glam::DVec3,
+    ah: f64,
+    transmittance: f64,
+    jacobian: f64,
+}
+
+#[inline]
+fn refraction(a: Vec3, b: Vec3, e64: f64) -> Option<Refraction> {
+    let (a64, b64) = (a.as_dvec3(), b.as_dvec3());
+    let v = -(a64 + e64 * b64);
+    let len2 = v.length_squared();
+    let h = if v.z < 0.0 { -v } else { v } / len2.sqrt();
+    let (ah, bh) = (a64.dot(h), b64.dot(h));
+    if !(h.is_finite() && h.z > 0.0 && ah > 0.0 && bh < 0.0) {
+        return None;
+    }
+    let (f_r, _) = dielectric_fresnel_f64(ah.min(1.0), 1.0 / e64);
+    Some(Refraction { h, ah, transmittance: 1.0 - f_r, jacobian: e64 * e64 * -bh / len2 })
 }
 
 /// The direction refracted from `a` (above, pointing away) through the microfacet `m`
@@ -94,28 +119,28 @@ impl SingleDielectric {
 
     /// The importance BSDF and the sampling density of `b` given `a`, in `a`'s frame
     /// (`a.z > 0`, the other side of index `e`).
-    fn eval_pdf_frame(&self, a: Vec3, b: Vec3, e: f32) -> (f32, f32) {
+    fn eval_pdf_frame(&self, a: Vec3, b: Vec3, e: f64) -> (f32, f32) {
         let mf = &self.microfacet;
         if b.z > 0.0 {
-            let h = (a + b).normalize();
-            if !(h.z > 0.0) {
+            let h = (a.as_dvec3() + b.as_dvec3()).normalize();
+            let ah = a.as_dvec3().dot(h);
+            if !(h.z > 0.0 && ah > 0.0) {
                 return (0.0, 0.0);
             }
-            let (f_r, _) = dielectric_fresnel(a.dot(h).min(1.0), 1.0 / e);
-            let f = f_r * mf.d(h) * self.g_reflect(a, b) / (4.0 * a.z * b.z);
-            let pdf = f_r * mf.pdf_visible(a, h) / (4.0 * a.dot(h));
-            (f, pdf)
+            let (f_r, _) = dielectric_fresnel_f64(ah.min(1.0), 1.0 / e);
+            let d = mf.d_f64(h);
+            let f = f_r * d * f64::from(self.g_reflect(a, b)) / (4.0 * f64::from(a.z) * f64::from(b.z));
+            let pdf = f_r * d / (4.0 * f64::from(mf.projected_area(a)));
+            (f as f32, pdf as f32)
         } else {
-            let Some(h) = refraction_half(a, b, e) else { return (0.0, 0.0) };
-            let (ah, bh) = (a.dot(h), b.dot(h));
-            let (f_r, _) = dielectric_fresnel(ah.min(1.0), 1.0 / e);
-            let t = 1.0 - f_r;
-            let denom = (ah + e * bh) * (ah + e * bh);
-            // dm / db: |b.h| e^2 / (a.h + e b.h)^2.
-            let jacobian = e * e * bh.abs() / denom;
-            let f = t * mf.d(h) * self.g_transmit(a, -b) * ah * jacobian / (a.z * b.z.abs());
-            let pdf = t * mf.pdf_visible(a, h) * jacobian;
-            (f, pdf)
+            let Some(Refraction { h, ah, transmittance: t, jacobian }) = refraction(a, b, e) else {
+                return (0.0, 0.0);
+            };
+            let d = mf.d_f64(h);
+            let f = t * d * f64::from(self.g_transmit(a, -b)) * ah * jacobian / (f64::from(a.z) * f64::from(b.z.abs()));
+            // The visible-normal density (a.h) D(h) / sigma(a).
+            let pdf = t * ah * d / f64::from(mf.projected_area(a)) * jacobian;
+            (f as f32, pdf as f32)
         }
     }
 
@@ -136,7 +161,7 @@ impl SingleDielectric {
                 }
                 let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), 1.0 / e);
                 let branch = |b: Vec3, p: f32| {
-                    let (f, pdf) = self.eval_pdf_frame(a, b, e);
+                    let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
                     if pdf > 0.0 { f64::from(f * b.z.abs() / pdf * p) } else { 0.0 }
                 };
                 let b_r = (2.0 * am * m - a).normalize();
@@ -157,7 +182,7 @@ impl SingleDielectric {
     fn eval_pdf_world(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> (f32, f32) {
         let (s, e) = side_of(wi, self.eta);
         let (a, b) = (s * wi, s * wo);
-        let (f, pdf) = self.eval_pdf_frame(a, b, e);
+        let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
         let scale = if b.z < 0.0 && mode == TransportMode::Radiance { 1.0 / (e * e) } else { 1.0 };
         (f * scale, pdf)
     }
@@ -197,7 +222,7 @@ impl LocalModel for SingleDielectric {
         if (lobe == BsdfFlags::REFLECTION) != (b.z > 0.0) {
             return None; // reflected below the horizon or refracted back up: masked
         }
-        let (f, pdf) = self.eval_pdf_frame(a, b, e);
+        let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
         if !(pdf > 0.0) {
             return None;
         }
@@ -256,16 +281,13 @@ fn phase_towards(mf: &Microfacet, w: &Walk, wo: Vec3) -> Option<Exit> {
         if !(h.z > 0.0) || i.dot(h) <= 0.0 {
             return None;
         }
-        let (f_r, _) = dielectric_fresnel(i.dot(h).min(1.0), 1.0 / w.e);
+        let (f_r, _) = dielectric_fresnel(i.dot(h).min(1.0), (1.0 / w.e) as f32);
         Some(Exit { phase: f_r * mf.d(h) / (4.0 * sigma), same_side: true, lambda: mf.lambda(b) })
     } else {
         // Refraction into the other side, then escape from its depth.
-        let h = refraction_half(i, b, w.e)?;
-        let (ih, bh) = (i.dot(h), b.dot(h));
-        let (f_r, _) = dielectric_fresnel(ih.min(1.0), 1.0 / w.e);
-        let jacobian = w.e * w.e * bh.abs() / ((ih + w.e * bh) * (ih + w.e * bh));
-        let phase = (1.0 - f_r) * ih * mf.d(h) / sigma * jacobian;
-        Some(Exit { phase, same_side: false, lambda: mf.lambda(-b) })
+        let Refraction { h, ah, transmittance, jacobian } = refraction(i, b, w.e)?;
+        let phase = transmittance * ah * mf.d_f64(h) / f64::from(sigma) * jacobian;
+        Some(Exit { phase: phase as f32, same_side: false, lambda: mf.lambda(-b) })
     }
 }
 
@@ -281,7 +303,7 @@ struct Walk {
     /// World = `flip` x frame.
     flip: f32,
     /// Index of the other side relative to the current one.
-    e: f32,
+    e: f64,
     /// Travel direction, in the frame.
     d: Vec3,
     /// Optical depth on the current side.
@@ -291,10 +313,10 @@ struct Walk {
 impl Heitz2016Dielectric {
     /// The walk's first collision from `wi`.
     fn start(&self, wi: Vec3, rng: &mut Stream) -> Walk {
-        let (flip, e) = side_of(wi, self.eta);
+        let (flip, _) = side_of(wi, self.eta);
         let d = -(flip * wi);
         let t = exponential(rng, -self.microfacet.lambda(d));
-        Walk { flip, e, d, t }
+        Walk { flip, e: index_of(wi, self.eta), d, t }
     }
 
     /// One collision at the walk's depth with the uniforms `(u1, u2, uc)`: reflect or
@@ -306,12 +328,12 @@ impl Heitz2016Dielectric {
         if !(c > 0.0) {
             return false;
         }
-        let (f_r, cos_t) = dielectric_fresnel(c.min(1.0), 1.0 / w.e);
+        let (f_r, cos_t) = dielectric_fresnel(c.min(1.0), (1.0 / w.e) as f32);
         if uc < f_r {
             w.d = (w.d + 2.0 * c * m).normalize();
         } else {
             // The refracted travel direction, then the other side's frame.
-            let t_dir = refract(i, m, w.e, cos_t);
+            let t_dir = refract(i, m, w.e as f32, cos_t);
             w.d = -t_dir;
             w.flip = -w.flip;
             w.e = 1.0 / w.e;
@@ -416,63 +438,95 @@ impl LocalModel for Heitz2016Dielectric {
 }
 
 /// Cells of [`PositionFreeDielectric`]'s height grid.
-pub const HEIGHT_CELLS: usize = 32;
+pub const HEIGHT_CELLS: usize = 64;
+
+/// The default grid's shape ([`grid_boundary`]): `sin^2`, quadratic near both ends.
+const GRADING: f64 = -1.0;
+
+/// Boundary `j` of `n` cells in `w`: symmetric (`g_j = 1 - g_{n-j}`), `g_0 = 0`, `g_n = 1`.
+/// With `x = 2 j / n` in `[0, 1]` on the lower half: `grading < 0` gives the default
+/// `sin^2(pi x / 4)` (`(1 - cos(pi j / n)) / 2`, quadratic near the ends); `grading = K > 0`
+/// gives `(exp(K x) - 1) / (2 (exp(K) - 1))` (geometric near the ends); 0 a uniform grid.
+/// Measured against 1024 cells along the same directions (the ignored test
+/// `grid_experiment`), the orders from 2 on err by at most 5.0 % of the multiple
+/// scattering at 32 `sin^2` cells and 1.4 % at 64 (at 89.5 degrees, alpha 2, eta 1/2.4; the
+/// error falls as `1 / N^2`); the geometric grids do no better at equal `N`.
+#[must_use]
+pub fn grid_boundary(j: usize, n: usize, grading: f64) -> f64 {
+    let half = |j: usize| {
+        let x = 2.0 * j as f64 / n as f64;
+        if grading < 0.0 {
+            let s = (std::f64::consts::FRAC_PI_4 * x).sin();
+            s * s
+        } else if grading > 0.0 {
+            0.5 * (grading * x).exp_m1() / grading.exp_m1()
+        } else {
+            0.5 * x
+        }
+    };
+    if 2 * j <= n { half(j) } else { 1.0 - half(n - j) }
+}
+
+/// One cell `[lo, hi]` of the height grid in `w` and the logarithms of its ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Cell {
+    lo: f64,
+    hi: f64,
+    ln_lo: f64,
+    ln_hi: f64,
+}
 
 /// A position-free estimator for rough dielectrics (docs/MODEL.md section 6b, "heights
 /// integrated numerically"): the walk's directions (visible-normal reflection or
 /// refraction, exactly as [`Heitz2016Dielectric`] samples them, independent of depth), and
 /// instead of sampled depths the distribution of the current collision's height carried
-/// on a grid and propagated deterministically.
+/// on a grid and propagated deterministically. Order 1 is the closed form
+/// ([`SingleDielectric`], whose masking is the walk's): exact at every angle.
 ///
 /// Heights are read as `w = exp(-t)` in the current side's optical depth `t`, that is
 /// `w = C1(h)` outside and `w = 1 - C1(h)` inside, so that a refraction, which keeps the
-/// height, maps cell `i` of one side to cell `N - 1 - i` of the other when the grid is
-/// symmetric (`g_j = (1 - cos(pi j / N)) / 2`, clustered at both ends). In `w` a flight of
-/// rate `r` into the surface moves `w0` to `w1 < w0` with density `r w1^(r-1) / w0^r`; a
-/// flight of rate `l` out of it escapes with probability `w0^l` and otherwise stops at
-/// `w1 > w0` with density `l w0^l w1^(-l-1)`; the escape towards `wo` from `w` is `w^L`.
-/// Within a cell the height is taken as uniform, so that every transition between cells
-/// has a closed form and one step costs O(N) with prefix sums (a Volterra kernel that
-/// separates). The result is unbiased up to that quadrature (measured against the walk
-/// per order: `docs/RESULTS.md`); with `N = 32` cells the single-scattering part is within
-/// 2.4e-4 of its closed form (the error falls as `1 / N^2`: 9.5e-4 at 16 cells, 6e-5 at
-/// 64).
+/// height, maps cell `i` of one side to cell `N - 1 - i` of the other on a symmetric grid
+/// ([`grid_boundary`]: geometric near both ends, where the heights of grazing directions
+/// crowd). In `w` a flight of rate `r` into the surface moves `w0` to `w1 < w0` with
+/// density `r w1^(r-1) / w0^r`; a flight of rate `l` out of it escapes with probability
+/// `w0^l` and otherwise stops at `w1 > w0` with density `l w0^l w1^(-l-1)`; the escape
+/// towards `wo` from `w` is `w^L`. Within a cell the height is taken as uniform, so that
+/// every transition between cells has a closed form and one step costs O(N) with prefix
+/// sums (a Volterra kernel that separates). Orders from 2 on are unbiased up to that
+/// quadrature (measured against the walk per order: `docs/RESULTS.md`, and tested).
 ///
 /// The walk's directions go on while the path's surviving probability (the grid's total
 /// mass) is not negligible: a roulette continues with probability `max(mass, 0.05)` and
 /// rescales the masses by it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PositionFreeDielectric {
+pub struct PositionFreeDielectric<const N: usize = HEIGHT_CELLS> {
     pub microfacet: Microfacet,
     pub eta: f32,
     pub max_bounces: u32,
-    /// Cell boundaries `g_0 = 0 .. g_N = 1` and their logarithms.
-    grid: Box<[f64; HEIGHT_CELLS + 1]>,
-    ln_grid: Box<[f64; HEIGHT_CELLS + 1]>,
+    cells: Box<[Cell; N]>,
 }
 
 /// Masses of the current collision's height over the cells of its side's `w`.
-type Masses = [f64; HEIGHT_CELLS];
+type Masses<const N: usize> = [f64; N];
 
 impl PositionFreeDielectric {
-    /// The estimator with the symmetric grid.
+    /// The estimator with the default grid.
     #[must_use]
     pub fn new(microfacet: Microfacet, eta: f32, max_bounces: u32) -> Self {
-        let n = HEIGHT_CELLS;
-        let mut grid = Box::new([0.0; HEIGHT_CELLS + 1]);
-        let mut ln_grid = Box::new([f64::NEG_INFINITY; HEIGHT_CELLS + 1]);
-        for j in 1..=n {
-            // (1 - cos x) / 2 = sin^2(x / 2): exact near 0, and symmetric.
-            let s = (std::f64::consts::FRAC_PI_2 * j as f64 / n as f64).sin();
-            grid[j] = if j == n { 1.0 } else { s * s };
-            ln_grid[j] = grid[j].ln();
-        }
-        // Exact symmetry g_j = 1 - g_{N-j}: a refraction reverses the cells.
-        for j in n / 2 + 1..n {
-            grid[j] = 1.0 - grid[n - j];
-            ln_grid[j] = grid[j].ln();
-        }
-        Self { microfacet, eta, max_bounces, grid, ln_grid }
+        Self::with_grid(microfacet, eta, max_bounces, GRADING)
+    }
+}
+
+impl<const N: usize> PositionFreeDielectric<N> {
+    /// The estimator with `N` cells graded by `grading` ([`grid_boundary`]).
+    #[must_use]
+    pub fn with_grid(microfacet: Microfacet, eta: f32, max_bounces: u32, grading: f64) -> Self {
+        let g = |j: usize| grid_boundary(j, N, grading);
+        let cells = Box::new(std::array::from_fn(|j| {
+            let (lo, hi) = (g(j), g(j + 1));
+            Cell { lo, hi, ln_lo: lo.ln(), ln_hi: hi.ln() }
+        }));
+        Self { microfacet, eta, max_bounces, cells }
     }
 
     /// The walk with the same microsurface (its direction sampling).
@@ -480,57 +534,52 @@ impl PositionFreeDielectric {
         Heitz2016Dielectric { microfacet: self.microfacet, eta: self.eta, max_bounces: self.max_bounces }
     }
 
-    /// `(g_j / g_{j+1})^rate` for every cell (0 for the bottom one when `rate > 0`).
+    /// `(lo_j / hi_j)^rate` for every cell (0 for the bottom one when `rate > 0`).
     #[inline]
-    fn ratios(&self, rate: f64, out: &mut Masses) {
-        for (j, o) in out.iter_mut().enumerate() {
-            *o = if j == 0 { 0.0 } else { (rate * (self.ln_grid[j] - self.ln_grid[j + 1])).exp() };
-        }
-    }
-
-    /// `g_j^x` for every cell boundary (`0^0 = 1`, `g_N = 1`).
-    #[inline]
-    fn powers(&self, x: f64) -> [f64; HEIGHT_CELLS + 1] {
-        std::array::from_fn(|j| match j {
-            0 if x != 0.0 => 0.0,
-            0 | HEIGHT_CELLS => 1.0,
-            _ => (x * self.ln_grid[j]).exp(),
+    fn ratios(&self, rate: f64) -> Masses<N> {
+        std::array::from_fn(|j| {
+            let c = &self.cells[j];
+            if j == 0 { 0.0 } else { (rate * (c.ln_lo - c.ln_hi)).exp() }
         })
     }
 
-    /// The first collision's height from a flight of rate `r` starting at the top: cell
-    /// `j` holds `g_{j+1}^r - g_j^r`.
-    fn first(&self, r: f64) -> Masses {
+    /// `hi_j^x` for every cell (`hi_{N-1} = 1`); `lo_j^x` is `hi_{j-1}^x` and `0^x`.
+    #[inline]
+    fn powers(&self, x: f64) -> Masses<N> {
+        std::array::from_fn(|j| if j == N - 1 { 1.0 } else { (x * self.cells[j].ln_hi).exp() })
+    }
+
+    /// The first collision's height from a flight of rate `r > 0` starting at the top:
+    /// cell `j` holds `hi_j^r - lo_j^r`.
+    fn first(&self, r: f64) -> Masses<N> {
         let p = self.powers(r);
-        std::array::from_fn(|j| p[j + 1] - p[j])
+        std::array::from_fn(|j| p[j] - if j == 0 { 0.0 } else { p[j - 1] })
     }
 
     /// A flight of rate `r >= 1` into the surface (`w` decreasing).
-    fn down(&self, m: &mut Masses, r: f64) {
-        let g = &self.grid;
-        let mut rho = [0.0; HEIGHT_CELLS];
-        self.ratios(r, &mut rho);
-        // A_j = E[(g_j / w)^r] for w uniform in cell j = [a, b]:
-        // (a - rho b) / ((r - 1)(b - a)) = a (1 - (a / b)^(r - 1)) / ((r - 1)(b - a)),
-        // with expm1 where r is near 1 (the difference cancels there).
+    fn down(&self, m: &mut Masses<N>, r: f64) {
+        let rho = self.ratios(r);
+        // A_j = E[(lo / w)^r] for w uniform in cell j = [lo, hi]:
+        // lo (1 - (lo / hi)^(r - 1)) / ((r - 1)(hi - lo)), with expm1 where r is near 1
+        // (the difference cancels there).
         let stay = |j: usize| -> f64 {
             if j == 0 {
                 return 0.0;
             }
-            let (a, b) = (g[j], g[j + 1]);
+            let c = &self.cells[j];
             let x = r - 1.0;
             let frac = if x > 1e-2 {
-                (1.0 - rho[j] * b / a) / x
+                (1.0 - rho[j] * c.hi / c.lo) / x
             } else if x > 1e-12 {
-                -(x * (self.ln_grid[j] - self.ln_grid[j + 1])).exp_m1() / x
+                -(x * (c.ln_lo - c.ln_hi)).exp_m1() / x
             } else {
-                self.ln_grid[j + 1] - self.ln_grid[j]
+                c.ln_hi - c.ln_lo
             };
-            a * frac / (b - a)
+            c.lo * frac / (c.hi - c.lo)
         };
         // S_j = sum over higher cells of what leaves them, scaled to cell j's top.
         let mut s = 0.0;
-        for j in (0..HEIGHT_CELLS).rev() {
+        for j in (0..N).rev() {
             let leaves = stay(j);
             let mj = m[j];
             m[j] = (1.0 - rho[j]) * s + mj * (1.0 - leaves);
@@ -540,19 +589,17 @@ impl PositionFreeDielectric {
 
     /// A flight of rate `l >= 0` out of the surface (`w` increasing); what escapes is
     /// removed.
-    fn up(&self, m: &mut Masses, l: f64) {
+    fn up(&self, m: &mut Masses<N>, l: f64) {
         if !(l > 0.0) {
             m.fill(0.0); // straight up: nothing to hit
             return;
         }
-        let g = &self.grid;
-        let mut sigma = [0.0; HEIGHT_CELLS];
-        self.ratios(l, &mut sigma);
-        // B_j = E[(w / g_{j+1})^l] for w uniform in cell j: (b - a sigma) / ((l + 1)(b - a)).
+        let sigma = self.ratios(l);
+        // B_j = E[(w / hi)^l] for w uniform in cell j: (hi - lo sigma) / ((l + 1)(hi - lo)).
         let mut t = 0.0;
-        for j in 0..HEIGHT_CELLS {
-            let (a, b) = (g[j], g[j + 1]);
-            let reach = (b - a * sigma[j]) / ((l + 1.0) * (b - a));
+        for j in 0..N {
+            let c = &self.cells[j];
+            let reach = (c.hi - c.lo * sigma[j]) / ((l + 1.0) * (c.hi - c.lo));
             let mj = m[j];
             m[j] = (1.0 - sigma[j]) * t + mj * (1.0 - reach);
             t = t * sigma[j] + mj * reach;
@@ -562,52 +609,36 @@ impl PositionFreeDielectric {
     /// `E_j[w^L]` for `w` uniform in each cell: the escape probability towards a direction
     /// of Lambda `L` from a collision in cell `j` of the exit side. The exit direction is
     /// `wo` seen from its own side whatever the collision, so one table serves a whole eval.
-    fn escape_table(&self, lambda: f64) -> Masses {
-        let (g, p) = (&self.grid, self.powers(lambda));
-        std::array::from_fn(|j| (g[j + 1] * p[j + 1] - g[j] * p[j]) / ((lambda + 1.0) * (g[j + 1] - g[j])))
-    }
-}
-
-impl LocalModel for PositionFreeDielectric {
-    fn name(&self) -> &'static str {
-        "cui2023"
+    fn escape_table(&self, lambda: f64) -> Masses<N> {
+        let p = self.powers(lambda);
+        std::array::from_fn(|j| {
+            let c = &self.cells[j];
+            let below = if j == 0 { 0.0 } else { c.lo * p[j - 1] };
+            (c.hi * p[j] - below) / ((lambda + 1.0) * (c.hi - c.lo))
+        })
     }
 
-    fn flags(&self) -> BsdfFlags {
-        DIELECTRIC_FLAGS | BsdfFlags::STOCHASTIC
-    }
-
-    fn max_bounces(&self) -> u32 {
-        self.max_bounces
-    }
-
-    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+    /// The eval, with the roulette on the grid's mass switched by `roulette` (off only in
+    /// the tests, which compare grids along the same directions).
+    fn eval_grid(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb], roulette: bool) -> Rgb {
         let walk = self.walk();
         let mf = &self.microfacet;
-        let (flip, e) = side_of(wi, self.eta);
-        let mut w = Walk { flip, e, d: -(flip * wi), t: 0.0 };
-        let mut m = self.first(f64::from(-mf.lambda(w.d)));
+        let (flip, _) = side_of(wi, self.eta);
+        let mut w = Walk { flip, e: index_of(wi, self.eta), d: -(flip * wi), t: 0.0 };
         let inv_cos = 1.0 / wo.z.abs();
         let scale = walk.radiance_scale(wi, wo, mode);
-        let mut f = 0.0f64;
+        // Order 1 in closed form (the walk's masking is single's correlated one).
+        let single = SingleDielectric { microfacet: *mf, eta: self.eta, correlated: true };
+        let f1 = single.eval_pdf_world(wi, wo, mode).0;
+        let mut f = if f1.is_finite() { f64::from(f1) } else { 0.0 };
+        add_order(orders, 1, Rgb::splat(f as f32));
+        if self.max_bounces < 2 {
+            return Rgb::splat(f as f32);
+        }
+        let mut m = self.first(f64::from(-mf.lambda(w.d)));
         // Lambda of wo seen from its own side, the exit of every connection.
         let escape = self.escape_table(f64::from(mf.lambda_unsigned(wo)));
-        for k in 1..=self.max_bounces {
-            if let Some(x) = phase_towards(mf, &w, wo) {
-                let reach: f64 = if x.same_side {
-                    m.iter().zip(&escape).map(|(a, b)| a * b).sum()
-                } else {
-                    m.iter().rev().zip(&escape).map(|(a, b)| a * b).sum()
-                };
-                let c = (f64::from(x.phase) * reach * f64::from(inv_cos * scale)) as f32;
-                if c.is_finite() {
-                    f += f64::from(c);
-                    add_order(orders, k, Rgb::splat(c));
-                }
-            }
-            if k == self.max_bounces {
-                break;
-            }
+        for k in 2..=self.max_bounces {
             let side = w.flip;
             if !walk.scatter(&mut w, uniform(rng), uniform(rng), uniform(rng)) {
                 break;
@@ -623,13 +654,48 @@ impl LocalModel for PositionFreeDielectric {
             }
             // Roulette on the probability that the walk is still going.
             let mass: f64 = m.iter().sum();
-            let q = mass.clamp(0.05, 1.0);
-            if !(mass > 0.0) || f64::from(uniform(rng)) >= q {
+            if !(mass > 0.0) {
                 break;
             }
-            m.iter_mut().for_each(|x| *x /= q);
+            if roulette {
+                let q = mass.clamp(0.05, 1.0);
+                if f64::from(uniform(rng)) >= q {
+                    break;
+                }
+                m.iter_mut().for_each(|x| *x /= q);
+            }
+            if let Some(x) = phase_towards(mf, &w, wo) {
+                let reach: f64 = if x.same_side {
+                    m.iter().zip(&escape).map(|(a, b)| a * b).sum()
+                } else {
+                    m.iter().rev().zip(&escape).map(|(a, b)| a * b).sum()
+                };
+                let c = (f64::from(x.phase) * reach * f64::from(inv_cos * scale)) as f32;
+                if c.is_finite() {
+                    f += f64::from(c);
+                    add_order(orders, k, Rgb::splat(c));
+                }
+            }
         }
         Rgb::splat(f as f32)
+    }
+}
+
+impl<const N: usize> LocalModel for PositionFreeDielectric<N> {
+    fn name(&self) -> &'static str {
+        "cui2023"
+    }
+
+    fn flags(&self) -> BsdfFlags {
+        DIELECTRIC_FLAGS | BsdfFlags::STOCHASTIC
+    }
+
+    fn max_bounces(&self) -> u32 {
+        self.max_bounces
+    }
+
+    fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+        self.eval_grid(wi, wo, mode, rng, orders, true)
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
@@ -638,5 +704,54 @@ impl LocalModel for PositionFreeDielectric {
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
         self.walk().mis_pdf(wi, wo)
+    }
+}
+
+#[cfg(test)]
+mod grid_experiment {
+    use super::*;
+    use crate::Distribution;
+
+    fn run<const N: usize>(pf: &PositionFreeDielectric<N>, wi: Vec3, wo: Vec3, n: usize) -> Vec<f64> {
+        let mut sums = vec![0.0f64; 4];
+        for s in 0..n {
+            let mut rng = crate::sampling::stream(7, s as u64);
+            let mut orders = [Rgb::ZERO; 4];
+            pf.eval_grid(wi, wo, TransportMode::Importance, &mut rng, &mut orders, false);
+            for k in 0..4 {
+                sums[k] += f64::from(orders[k].x);
+            }
+        }
+        sums.iter().map(|v| v / n as f64).collect()
+    }
+
+    #[test]
+    #[ignore]
+    fn grid_error() {
+        let cases = [(80.0, 0.0, 80.0, 180.0), (89.0, 0.0, 100.0, 180.0), (89.5, 0.0, 89.5, 180.0), (60.0, 0.0, 89.0, 90.0), (40.0, 0.0, 130.0, 180.0), (89.0,0.0,150.0,0.0), (100.0, 0.0, 95.0, 180.0), (170.0, 0.0, 89.5, 0.0), (10.0, 0.0, 170.0, 0.0)];
+        let grids: [(&str, f64); 6] = [("sin2", -1.0), ("K2", 2.0), ("K3", 3.0), ("K4", 4.0), ("K5", 5.0), ("lin", 0.0)];
+        let mut worst = vec![0.0f64; 2 * grids.len()];
+        for (d, alpha) in [(Distribution::Ggx, 1.0f32), (Distribution::Ggx, 2.0), (Distribution::Ggx, 0.1), (Distribution::Beckmann, 1.0), (Distribution::Ggx, 0.3)] {
+            let mf = Microfacet::new(d, alpha, alpha).unwrap();
+            for eta in [1.5f32, 1.0 / 2.4, 2.4] {
+                for &(ti, pi, to, po) in &cases {
+                    let (wi, wo) = (crate::direction_deg(ti, pi), crate::direction_deg(to, po));
+                    let reference = run(&PositionFreeDielectric::<1024>::with_grid(mf, eta, 4, 10.0), wi, wo, 3000);
+                    let total: f64 = reference[1..].iter().sum();
+                    if !(total > 0.0) { continue; }
+                    let err = |v: &[f64]| -> f64 { (1..4).map(|k| (v[k] - reference[k]).abs()).sum::<f64>() / total };
+                    let mut line = format!("{d:?} a{alpha} eta{eta:.3} {ti}/{to}: ms {total:.3e}");
+                    for (g, &(name, k)) in grids.iter().enumerate() {
+                        let e32 = err(&run(&PositionFreeDielectric::<32>::with_grid(mf, eta, 4, k), wi, wo, 3000));
+                        let e64 = err(&run(&PositionFreeDielectric::<64>::with_grid(mf, eta, 4, k), wi, wo, 3000));
+                        worst[2 * g] = worst[2 * g].max(e32);
+                        worst[2 * g + 1] = worst[2 * g + 1].max(e64);
+                        line += &format!(" | {name} {e32:.4} {e64:.4}");
+                    }
+                    println!("{line}");
+                }
+            }
+        }
+        println!("worst (32, 64): {:?}", grids.iter().enumerate().map(|(g, (n, _))| (n, worst[2 * g], worst[2 * g + 1])).collect::<Vec<_>>());
     }
 }
