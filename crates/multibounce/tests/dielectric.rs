@@ -708,3 +708,67 @@ fn position_free_dielectric_order_one_is_exact_over_the_sphere() {
     println!("cui2023 order 1 against f64 over {n} pairs: reflection {r:.2e}, transmission {t:.2e}");
     assert!(r.max(t) < 1e-4, "order 1: worst relative error {r} (reflection), {t} (transmission)");
 }
+
+/// `tabulated` dielectrics keep their energy claim over the whole grid: reflection plus
+/// transmission (the walk's total, 1: nothing is absorbed) within 1 % plus 5 sigma, for
+/// light from either side at up to 89.5 degrees, every index, roughness 0.05 to 2, GGX
+/// and Beckmann (by the model's own samples; before, Beckmann alpha 1 from inside at
+/// normal incidence gave 0.966, GGX at 85 degrees 1.016, alpha 2 0.75-0.85).
+#[test]
+fn tabulated_dielectric_energy_is_one_within_a_percent_over_the_grid() {
+    let mut worst = 0.0f64;
+    let mut case = 0u64;
+    for d in [Distribution::Ggx, Distribution::Beckmann] {
+        for alpha in GRID_ALPHAS {
+            let mf = Microfacet::isotropic(d, alpha).unwrap();
+            for eta in GRID_ETAS {
+                let m = model(ModelKind::Tabulated, mf, eta, 10);
+                for theta in [0.0f32, 30.0, 60.0, 80.0, 88.0, 89.5] {
+                    for wi in [dir(theta, 0.0), -dir(theta, 0.0)] {
+                        case += 1;
+                        let [total, _, _] =
+                            multibounce::estimate::albedo_split(m.as_ref(), wi, 20_000, 1, &mut stream(7000 + case, 0));
+                        let e = total.estimate();
+                        worst = worst.max((e.value - 1.0).abs());
+                        common::assert_close(&format!("{d:?} {alpha} eta {eta} from {wi}"), e.value, 1.0, e.stderr, 1e-2);
+                    }
+                }
+            }
+        }
+    }
+    println!("tabulated dielectric: worst |R + T - 1| = {worst:.4} over {case} directions");
+}
+
+/// Where single scattering's lobe vanishes or nearly does, `tabulated` puts the walk's
+/// energy where the walk does: its reflection and its transmission each agree with the
+/// walk's within 1 % (absolute, of the light) plus 5 sigma (roughness within the table,
+/// alpha <= 1; past it the split is the table's at alpha 1).
+#[test]
+fn tabulated_dielectric_lobes_carry_the_walks_energy() {
+    let cases = [
+        (Distribution::Beckmann, 1.0f32, 1.0 / 1.5, 0.0f32),
+        (Distribution::Beckmann, 1.0, 1.0 / 1.5, 85.0),
+        (Distribution::Ggx, 1.0, 1.5, 85.0),
+        (Distribution::Ggx, 0.2, 1.0 / 1.5, 0.0),
+        (Distribution::Ggx, 0.05, 1.0 / 2.4, 89.5),
+        (Distribution::Ggx, 0.3, 1.5, 150.0),
+    ];
+    for (i, (d, alpha, eta, theta)) in cases.into_iter().enumerate() {
+        let mf = Microfacet::isotropic(d, alpha).unwrap();
+        let wi = dir(theta, 0.0);
+        let tab = model(ModelKind::Tabulated, mf, eta, 64);
+        let walk = model(ModelKind::Heitz2016, mf, eta, 64);
+        let [_, tr, tt] = multibounce::estimate::albedo_split(tab.as_ref(), wi, 100_000, 1, &mut stream(8100 + i as u64, 0));
+        let [_, wr, wt] = multibounce::estimate::albedo_split(walk.as_ref(), wi, 100_000, 1, &mut stream(8200 + i as u64, 0));
+        for (what, a, b) in [("reflection", tr, wr), ("transmission", tt, wt)] {
+            let (a, b) = (a.estimate(), b.estimate());
+            common::assert_close(
+                &format!("{d:?} {alpha} eta {eta} at {theta}: {what}"),
+                a.value,
+                b.value,
+                a.stderr.hypot(b.stderr),
+                1e-2,
+            );
+        }
+    }
+}

@@ -300,61 +300,121 @@ impl DielectricData {
 
 /// Points in `mu` of a dielectric model's scale curves, and the quadrature per point.
 const SCALE_POINTS: usize = 64;
-const SCALE_QUADRATURE: usize = 24;
+const SCALE_QUADRATURE: usize = 48;
+
+/// How one lobe (reflection or transmission) of [`TabulatedDielectric`] carries the
+/// energy multiple scattering adds for light from one direction: `scale` times the
+/// single-scattering lobe plus a cosine lobe of energy `diffuse` in the same hemisphere.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct LobeShare {
+    scale: f32,
+    diffuse: f32,
+}
+
+impl LobeShare {
+    /// The split of the missing energy `m = total - single` of a lobe whose
+    /// single-scattering energy is `e`: the fraction `m / (m + e)` of it (the share of the
+    /// lobe's total that multiple scattering carries) goes to the cosine lobe, the rest
+    /// scales single scattering. Where single scattering's lobe vanishes (`e -> 0`, a
+    /// transmission past the critical angle) all of it goes to the cosine lobe, so the
+    /// walk's energy is not lost; where `m` is small the lobe keeps single scattering's
+    /// shape. The energy is `e (1 + m / (m + e)) + m^2 / (m + e) = e + m` for any `e`, and a
+    /// relative error `eps` in the quadrature's `e` costs at most `eps min(e, m)`.
+    fn split(e: f32, m: f32) -> Self {
+        let m = m.max(0.0);
+        if !(m + e > 0.0) {
+            return Self { scale: 1.0, diffuse: 0.0 };
+        }
+        Self { scale: 1.0 + m / (m + e), diffuse: m * m / (m + e) }
+    }
+
+    fn lerp(a: Self, b: Self, t: f32) -> Self {
+        Self { scale: a.scale * (1.0 - t) + b.scale * t, diffuse: a.diffuse * (1.0 - t) + b.diffuse * t }
+    }
+}
 
 /// `tabulated` for a rough dielectric: [`SingleDielectric`]'s reflection and refraction
-/// lobes, each scaled by the walk's `total / single` energy of that lobe for the light's
-/// side, roughness, cosine and index (Turquin-style per lobe): the energy multiple
-/// scattering adds, with single scattering's lobe shapes. Reflection plus transmission is
-/// 1 up to the tables' error (about 4e-3) for light arriving from any direction: the
-/// scale is that of the direction the light comes from, `wo` in radiance transport (`wi`
-/// looks towards the viewer) and `wi` in importance transport (the adjoint). Not
-/// reciprocal.
+/// lobes plus, per lobe, the energy the walk adds (the tables' `total - single` for the
+/// light's side, roughness, cosine and index), shared between a scaled single-scattering
+/// lobe and a cosine lobe in the same hemisphere ([`LobeShare::split`]). Reflection plus
+/// transmission is 1 up to the tables' error (about 4e-3) for light arriving from any
+/// direction, each lobe carrying the walk's share: the split is that of the direction the
+/// light comes from, `wo` in radiance transport (`wi` looks towards the viewer) and `wi`
+/// in importance transport (the adjoint). Not reciprocal.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TabulatedDielectric {
     single: SingleDielectric,
-    /// Per side (0: light from outside, 1: from inside), per `mu` node, the scales of
+    /// Per side (0: light from outside, 1: from inside), per `mu` node, the shares of
     /// reflection and transmission.
-    scale: [Vec<[f32; 2]>; 2],
+    shares: [Vec<[LobeShare; 2]>; 2],
 }
 
 impl TabulatedDielectric {
     /// The model for a microsurface and the relative index `eta` (inside over outside).
-    /// Builds the scales on a 64-point grid in `mu` per side, from the exact
-    /// single-scattering energies of each lobe (a midpoint rule, about 75 000 normals:
-    /// milliseconds) and the table's missing energy `total - single` (smooth in `mu`,
-    /// where the ratio `total / single` is not).
+    /// Builds the shares on 64 points uniform in `sqrt(mu)` per side, from the single-scattering
+    /// energies of each lobe (a midpoint rule, about 300 000 normals: milliseconds) and the
+    /// table's missing energy `total - single` (smooth in `mu`, where the ratio
+    /// `total / single` is not).
     #[must_use]
     pub fn new(microfacet: Microfacet, eta: f32) -> Self {
         let data = dielectric_data(microfacet.distribution());
         let (ax, ay) = microfacet.alpha();
         let r = (ax * ay).sqrt().sqrt();
         let single = SingleDielectric { microfacet, eta, correlated: true };
-        let side = |below: bool| -> Vec<[f32; 2]> {
+        let side = |below: bool| -> Vec<[LobeShare; 2]> {
             let e = if below { 1.0 / eta } else { eta };
             (0..SCALE_POINTS)
                 .map(|k| {
-                    let mu = (k as f32 / (SCALE_POINTS - 1) as f32).max(1e-4);
+                    // Nodes uniform in sqrt(mu): dense at grazing, where the lobes'
+                    // energies change fastest.
+                    let x = k as f32 / (SCALE_POINTS - 1) as f32;
+                    let mu = (x * x).max(1e-5);
                     let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if below { -mu } else { mu });
                     let (rs, ts) = single.lobe_energies(wi, SCALE_QUADRATURE);
+                    // Nothing is absorbed: the walk's total is 1, so multiple scattering
+                    // adds `1 - rs - ts`; the table says how it splits between the lobes
+                    // (at its nearest roughness past alpha 1, the table's end).
                     let [trs, trt, tts, ttt] = data.at(e, r, mu);
-                    let scale = |exact: f32, missing: f32| {
-                        if exact > 1e-4 { 1.0 + missing.max(0.0) / exact } else { 1.0 }
-                    };
-                    [scale(rs, trt - trs), scale(ts, ttt - tts)]
+                    let (mr, mt) = ((trt - trs).max(0.0), (ttt - tts).max(0.0));
+                    let missing = (1.0 - rs - ts).max(0.0);
+                    let to_r = if mr + mt > 0.0 { mr / (mr + mt) } else { 0.5 };
+                    [LobeShare::split(rs, missing * to_r), LobeShare::split(ts, missing * (1.0 - to_r))]
                 })
                 .collect()
         };
-        Self { single, scale: [side(false), side(true)] }
+        Self { single, shares: [side(false), side(true)] }
     }
 
-    /// The scale of the lobe that takes light arriving along `light` into `other`'s
-    /// hemisphere.
-    fn scale(&self, light: Vec3, other: Vec3) -> f32 {
-        let table = &self.scale[usize::from(light.z < 0.0)];
-        let (k, t) = locate(light.z.abs(), table.len());
-        let lobe = usize::from((light.z > 0.0) != (other.z > 0.0));
-        table[k][lobe] * (1.0 - t) + table[k + 1][lobe] * t
+    /// The shares of both lobes for light arriving along `light`.
+    fn shares(&self, light: Vec3) -> [LobeShare; 2] {
+        let table = &self.shares[usize::from(light.z < 0.0)];
+        let (k, t) = locate(light.z.abs().sqrt(), table.len());
+        [0, 1].map(|lobe| LobeShare::lerp(table[k][lobe], table[k + 1][lobe], t))
+    }
+
+    /// The lobe (0: reflection, 1: transmission) that takes light along `light` to `other`.
+    fn lobe(light: Vec3, other: Vec3) -> usize {
+        usize::from((light.z > 0.0) != (other.z > 0.0))
+    }
+
+    /// The probability of sampling the cosine lobes from `wi` (their energy with `wi`'s
+    /// own shares: the total is about 1, nothing being absorbed), kept in [0.05, 0.9]
+    /// where they carry anything, and the share of reflection among them.
+    fn diffuse_probability(&self, wi: Vec3) -> (f32, f32) {
+        let [r, t] = self.shares(wi);
+        let d = r.diffuse + t.diffuse;
+        if !(d > 1e-6) {
+            return (0.0, 0.5);
+        }
+        (d.clamp(0.05, 0.9), r.diffuse / d)
+    }
+
+    /// The density of the mixture `sample` draws from.
+    fn mixture_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+        let (p, p_r) = self.diffuse_probability(wi);
+        let single = self.single.pdf_local(wi, wo, TransportMode::Radiance);
+        let hemisphere = if (wi.z > 0.0) == (wo.z > 0.0) { p_r } else { 1.0 - p_r };
+        (1.0 - p) * single + p * hemisphere * wo.z.abs() * std::f32::consts::FRAC_1_PI
     }
 }
 
@@ -370,25 +430,51 @@ impl LocalModel for TabulatedDielectric {
     }
 
     fn flags(&self) -> BsdfFlags {
-        LocalModel::flags(&self.single) // no RECIPROCAL: neither is single (refraction) nor the scale
+        LocalModel::flags(&self.single) | BsdfFlags::DIFFUSE // no RECIPROCAL: neither is single (refraction) nor the split
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let (light, other) = light_side(wi, wo, mode);
-        let f = self.single.eval_local(wi, wo, mode, rng, &mut []) * self.scale(light, other);
+        let share = self.shares(light)[Self::lobe(light, other)];
+        let single = self.single.eval_local(wi, wo, mode, rng, &mut []) * share.scale;
+        let f = single + Rgb::splat(share.diffuse * std::f32::consts::FRAC_1_PI);
         add_order(orders, 1, f);
         f
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        let mut s = self.single.sample_local(wi, u, mode, rng)?;
-        let (light, other) = light_side(wi, s.wo, mode);
-        s.weight *= self.scale(light, other);
+        let (p, p_r) = self.diffuse_probability(wi);
+        let (wo, mut s) = if u.uc < p {
+            // A cosine lobe: reflection or transmission, then a cosine-weighted direction.
+            let v = u.uc / p;
+            let reflect = v < p_r;
+            let local = crate::sampling::cosine_hemisphere(u.u[0], u.u[1]);
+            let side = if (wi.z > 0.0) == reflect { 1.0 } else { -1.0 };
+            let wo = Vec3::new(local.x, local.y, side * local.z);
+            let (lobe, eta) = if reflect {
+                (BsdfFlags::REFLECTION, 1.0)
+            } else {
+                (BsdfFlags::TRANSMISSION, if wi.z > 0.0 { self.single.eta } else { 1.0 / self.single.eta })
+            };
+            let s = BsdfSample { wo, weight: Rgb::ZERO, pdf: 0.0, pdf_is_density: true, lobe: lobe | BsdfFlags::DIFFUSE, bounces: 1, eta };
+            (wo, s)
+        } else {
+            let v = SampleValues { uc: (u.uc - p) / (1.0 - p), u: u.u };
+            let s = self.single.sample_local(wi, v, mode, rng)?;
+            (s.wo, s)
+        };
+        let pdf = self.mixture_pdf(wi, wo);
+        let f = self.eval_local(wi, wo, mode, rng, &mut []);
+        if !(pdf > 0.0) || !(wo.z.abs() > 0.0) {
+            return None;
+        }
+        s.weight = f * (wo.z.abs() / pdf);
+        s.pdf = pdf;
         Some(s)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        self.single.pdf_local(wi, wo, TransportMode::Radiance)
+        self.mixture_pdf(wi, wo)
     }
 }
 
