@@ -74,7 +74,7 @@ fn the_walk_conserves_energy_and_single_loses_some() {
             (r + t - 1.0).abs() < 5.0 * se + 2e-3,
             "walk alpha {alpha} theta {theta} eta {eta}: R {r} + T {t} (se {se})"
         );
-        // The position-free estimator too, within its quadrature error (2.4e-4).
+        // The position-free estimator too (order 1 exact, later orders on its grid).
         let pf = model(ModelKind::Cui2023, ggx(alpha), eta, 256);
         let (r, t, se) = albedo_by_eval(pf.as_ref(), wi, 100_000, 50 + k as u64);
         assert!(
@@ -730,7 +730,13 @@ fn tabulated_dielectric_energy_is_one_within_a_percent_over_the_grid() {
                             multibounce::estimate::albedo_split(m.as_ref(), wi, 20_000, 1, &mut stream(7000 + case, 0));
                         let e = total.estimate();
                         worst = worst.max((e.value - 1.0).abs());
-                        common::assert_close(&format!("{d:?} {alpha} eta {eta} from {wi}"), e.value, 1.0, e.stderr, 1e-2);
+                        common::assert_close(
+                            &format!("{d:?} {alpha} eta {eta} from {wi}"),
+                            e.value,
+                            1.0,
+                            e.stderr,
+                            1e-2,
+                        );
                     }
                 }
             }
@@ -758,8 +764,10 @@ fn tabulated_dielectric_lobes_carry_the_walks_energy() {
         let wi = dir(theta, 0.0);
         let tab = model(ModelKind::Tabulated, mf, eta, 64);
         let walk = model(ModelKind::Heitz2016, mf, eta, 64);
-        let [_, tr, tt] = multibounce::estimate::albedo_split(tab.as_ref(), wi, 100_000, 1, &mut stream(8100 + i as u64, 0));
-        let [_, wr, wt] = multibounce::estimate::albedo_split(walk.as_ref(), wi, 100_000, 1, &mut stream(8200 + i as u64, 0));
+        let [_, tr, tt] =
+            multibounce::estimate::albedo_split(tab.as_ref(), wi, 100_000, 1, &mut stream(8100 + i as u64, 0));
+        let [_, wr, wt] =
+            multibounce::estimate::albedo_split(walk.as_ref(), wi, 100_000, 1, &mut stream(8200 + i as u64, 0));
         for (what, a, b) in [("reflection", tr, wr), ("transmission", tt, wt)] {
             let (a, b) = (a.estimate(), b.estimate());
             common::assert_close(

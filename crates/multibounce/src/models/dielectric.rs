@@ -620,7 +620,15 @@ impl<const N: usize> PositionFreeDielectric<N> {
 
     /// The eval, with the roulette on the grid's mass switched by `roulette` (off only in
     /// the tests, which compare grids along the same directions).
-    fn eval_grid(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb], roulette: bool) -> Rgb {
+    fn eval_grid(
+        &self,
+        wi: Vec3,
+        wo: Vec3,
+        mode: TransportMode,
+        rng: &mut Stream,
+        orders: &mut [Rgb],
+        roulette: bool,
+    ) -> Rgb {
         let walk = self.walk();
         let mf = &self.microfacet;
         let (flip, _) = side_of(wi, self.eta);
@@ -707,38 +715,59 @@ impl<const N: usize> LocalModel for PositionFreeDielectric<N> {
     }
 }
 
+/// The measurement behind [`grid_boundary`]'s figures (ignored: it takes minutes): the
+/// orders 2-4 of grids of 32 and 64 cells in each shape against 1024 cells along the same
+/// directions (the same stream, the mass roulette off), as a share of the multiple
+/// scattering. `cargo test --release -p multibounce --lib grid_error -- --ignored --nocapture`.
 #[cfg(test)]
 mod grid_experiment {
     use super::*;
     use crate::Distribution;
 
-    fn run<const N: usize>(pf: &PositionFreeDielectric<N>, wi: Vec3, wo: Vec3, n: usize) -> Vec<f64> {
-        let mut sums = vec![0.0f64; 4];
+    fn run<const N: usize>(pf: &PositionFreeDielectric<N>, wi: Vec3, wo: Vec3, n: usize) -> [f64; 4] {
+        let mut sums = [0.0f64; 4];
         for s in 0..n {
             let mut rng = crate::sampling::stream(7, s as u64);
             let mut orders = [Rgb::ZERO; 4];
             pf.eval_grid(wi, wo, TransportMode::Importance, &mut rng, &mut orders, false);
-            for k in 0..4 {
-                sums[k] += f64::from(orders[k].x);
-            }
+            sums.iter_mut().zip(&orders).for_each(|(a, o)| *a += f64::from(o.x));
         }
-        sums.iter().map(|v| v / n as f64).collect()
+        sums.map(|v| v / n as f64)
     }
 
     #[test]
     #[ignore]
     fn grid_error() {
-        let cases = [(80.0, 0.0, 80.0, 180.0), (89.0, 0.0, 100.0, 180.0), (89.5, 0.0, 89.5, 180.0), (60.0, 0.0, 89.0, 90.0), (40.0, 0.0, 130.0, 180.0), (89.0,0.0,150.0,0.0), (100.0, 0.0, 95.0, 180.0), (170.0, 0.0, 89.5, 0.0), (10.0, 0.0, 170.0, 0.0)];
-        let grids: [(&str, f64); 6] = [("sin2", -1.0), ("K2", 2.0), ("K3", 3.0), ("K4", 4.0), ("K5", 5.0), ("lin", 0.0)];
+        let cases = [
+            (80.0, 0.0, 80.0, 180.0),
+            (89.0, 0.0, 100.0, 180.0),
+            (89.5, 0.0, 89.5, 180.0),
+            (60.0, 0.0, 89.0, 90.0),
+            (40.0, 0.0, 130.0, 180.0),
+            (89.0, 0.0, 150.0, 0.0),
+            (100.0, 0.0, 95.0, 180.0),
+            (170.0, 0.0, 89.5, 0.0),
+            (10.0, 0.0, 170.0, 0.0),
+        ];
+        let grids: [(&str, f64); 6] =
+            [("sin2", -1.0), ("K2", 2.0), ("K3", 3.0), ("K4", 4.0), ("K5", 5.0), ("lin", 0.0)];
         let mut worst = vec![0.0f64; 2 * grids.len()];
-        for (d, alpha) in [(Distribution::Ggx, 1.0f32), (Distribution::Ggx, 2.0), (Distribution::Ggx, 0.1), (Distribution::Beckmann, 1.0), (Distribution::Ggx, 0.3)] {
+        for (d, alpha) in [
+            (Distribution::Ggx, 1.0f32),
+            (Distribution::Ggx, 2.0),
+            (Distribution::Ggx, 0.1),
+            (Distribution::Beckmann, 1.0),
+            (Distribution::Ggx, 0.3),
+        ] {
             let mf = Microfacet::new(d, alpha, alpha).unwrap();
             for eta in [1.5f32, 1.0 / 2.4, 2.4] {
                 for &(ti, pi, to, po) in &cases {
                     let (wi, wo) = (crate::direction_deg(ti, pi), crate::direction_deg(to, po));
                     let reference = run(&PositionFreeDielectric::<1024>::with_grid(mf, eta, 4, 10.0), wi, wo, 3000);
                     let total: f64 = reference[1..].iter().sum();
-                    if !(total > 0.0) { continue; }
+                    if !(total > 0.0) {
+                        continue;
+                    }
                     let err = |v: &[f64]| -> f64 { (1..4).map(|k| (v[k] - reference[k]).abs()).sum::<f64>() / total };
                     let mut line = format!("{d:?} a{alpha} eta{eta:.3} {ti}/{to}: ms {total:.3e}");
                     for (g, &(name, k)) in grids.iter().enumerate() {
@@ -752,6 +781,9 @@ mod grid_experiment {
                 }
             }
         }
-        println!("worst (32, 64): {:?}", grids.iter().enumerate().map(|(g, (n, _))| (n, worst[2 * g], worst[2 * g + 1])).collect::<Vec<_>>());
+        println!(
+            "worst (32, 64): {:?}",
+            grids.iter().enumerate().map(|(g, (n, _))| (n, worst[2 * g], worst[2 * g + 1])).collect::<Vec<_>>()
+        );
     }
 }

@@ -456,7 +456,15 @@ impl LocalModel for TabulatedDielectric {
             } else {
                 (BsdfFlags::TRANSMISSION, if wi.z > 0.0 { self.single.eta } else { 1.0 / self.single.eta })
             };
-            let s = BsdfSample { wo, weight: Rgb::ZERO, pdf: 0.0, pdf_is_density: true, lobe: lobe | BsdfFlags::DIFFUSE, bounces: 1, eta };
+            let s = BsdfSample {
+                wo,
+                weight: Rgb::ZERO,
+                pdf: 0.0,
+                pdf_is_density: true,
+                lobe: lobe | BsdfFlags::DIFFUSE,
+                bounces: 1,
+                eta,
+            };
             (wo, s)
         } else {
             let v = SampleValues { uc: (u.uc - p) / (1.0 - p), u: u.u };
