@@ -743,7 +743,7 @@ fn dielectric_estimator_section(a: &ReportArgs, z: &Sizes, md: &mut String) -> R
         .collect();
     let _ = writeln!(
         md,
-        "\nGeometric mean efficiency against the walk by roughness (rows with known variances): {}. Rough dielectrics in scenes keep the walk by default; a scene file can name `\"string multibounce\" \"cui2023\"` on a `dielectric`.\n",
+        "\nGeometric mean efficiency against the walk by roughness (rows with known variances): {}. Rough dielectrics in scenes keep the walk by default; a scene file can name `\"string multibounce\" \"cui2023\"` on a `dielectric`.\n\nWhat limits it (the ignored tests `rao_blackwell_bound`, `roulette_efficiency` and `grid_error` in `crates/multibounce/src/models/dielectric.rs`, same cases, GGX, eta 1.5):\n\n- *What integrating the heights can remove at most.* Along the walk's own directions with no roulette the estimate is `E[walk | directions]`; its variance is 0.01-0.25 of the walk's at alpha 0.1-1 in reflection outside and transmission leaving, but 0.24-1.08 entering and 0.55-1.5 reflecting inside (there the directions' variance dominates, which no height integration touches; the values above 1 are the rare events of low roughness). The roulette on the grid's mass first undid most of the gain (continuing with probability equal to the mass: 0.25-1.1 of the walk's variance); it now starts below a mass of 0.1.\n- *What it costs.* It follows the walk's directions past the point where the walk would have escaped (2.0-3.2 directions per eval against the walk's 1.0-2.2 collisions) and each step is O(N) work over the cells (64 exponentials, four at a time with `wide`, and two sequential recurrences over the cells: 75 % of its time in a profile, the direction sampling 13 %): 5-8x the walk's time per eval.\n- *Cheaper grids lose exactness first.* 32 cells: efficiency 1.47x, 0.63x, 0.72x at alpha 0.1, 0.3, 1 (the same cases, one interleaved run), but the multiple scattering off by up to 5 % at 89.5 degrees; 16 cells: 1.72x, 0.89x, 1.04x, and about 4x that error (the `1 / N^2` law). No grid size wins in every group at the accuracy the tests hold it to; winning at alpha >= 0.2 needs the heights integrated without a grid (route (b) of docs/MODEL.md section 6b, a series in powers of `C1` with closed-form segments, not tried).\n",
         summary.join(", ")
     );
 
@@ -821,4 +821,24 @@ fn cost_section(z: &Sizes, seed: u64, md: &mut String) -> Result<(), String> {
     md.push_str("\nGoal: `single` eval at most 40 ns, `cui2023` eval at most 2.5x `single`'s, a Beckmann eval within 1.5x of the same GGX eval.\n");
 
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regenerates only the position-free dielectric section of `docs/RESULTS.md` (the
+    /// full report takes hours on 2 cores), into `target/dielectric_estimator.md`:
+    /// `cargo test --release -p multibounce-cli dielectric_estimator_panel -- --ignored`.
+    #[test]
+    #[ignore]
+    fn dielectric_estimator_panel() {
+        let a = ReportArgs { quick: false, out: PathBuf::from("unused"), budget: None, seed: 1 };
+        let z = Sizes { resolution: (0, 0), reference_spp: 0, budget: 0.0, repeats: 0, samples: 100_000, timed: 0 };
+        let mut md = String::new();
+        dielectric_estimator_section(&a, &z, &mut md).unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/dielectric_estimator.md");
+        std::fs::write(&path, &md).unwrap();
+        println!("{md}");
+    }
 }

@@ -440,6 +440,14 @@ impl LocalModel for Heitz2016Dielectric {
 /// Cells of [`PositionFreeDielectric`]'s height grid.
 pub const HEIGHT_CELLS: usize = 64;
 
+/// The mass below which [`PositionFreeDielectric`]'s roulette starts ending paths. With
+/// 1 (continue with the mass itself, as before) the roulette's own variance undid most of
+/// what integrating the heights removes: the variance against the walk's rose from
+/// 0.01-0.55 without a roulette to 0.25-1.1 (GGX, eta 1.5, alpha 0.1-1); 0.1 keeps
+/// 0.1-0.9 of the walk's variance for about 1.2x the time of 1 (the ignored test
+/// `roulette_efficiency`).
+const ROULETTE_THRESHOLD: f64 = 0.1;
+
 /// The default grid's shape ([`grid_boundary`]): `sin^2`, quadratic near both ends.
 const GRADING: f64 = -1.0;
 
@@ -467,13 +475,32 @@ pub fn grid_boundary(j: usize, n: usize, grading: f64) -> f64 {
     if 2 * j <= n { half(j) } else { 1.0 - half(n - j) }
 }
 
-/// One cell `[lo, hi]` of the height grid in `w` and the logarithms of its ends.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Cell {
-    lo: f64,
-    hi: f64,
-    ln_lo: f64,
-    ln_hi: f64,
+/// The height grid in `w`, by cell `j = [lo_j, hi_j]`, as the constants the steps use
+/// (struct of arrays, so that the per-cell loops vectorize).
+#[derive(Clone, Debug, PartialEq)]
+struct Grid<const N: usize> {
+    /// `ln(lo_j / hi_j) <= 0` (a large negative number for the bottom cell, `lo_0 = 0`).
+    ln_ratio: [f64; N],
+    /// `ln hi_j` (0 for the top cell).
+    ln_hi: [f64; N],
+    /// `lo_j / (hi_j - lo_j)` and `hi_j / (hi_j - lo_j)`.
+    lo_width: [f64; N],
+    hi_width: [f64; N],
+    /// `hi_j / lo_j` (unused for the bottom cell).
+    hi_lo: [f64; N],
+}
+
+/// `exp(x)` of every element, four at a time (`wide`'s polynomial, within 2 ulp; inputs
+/// below -708 give 0, which is what the grid wants of its vanishing ratios). Measured: a
+/// position-free step spent most of its time in scalar `exp` calls.
+#[inline]
+fn exp_all<const N: usize>(x: [f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for (o, c) in out.chunks_exact_mut(4).zip(x.chunks_exact(4)) {
+        let v = wide::f64x4::from([c[0], c[1], c[2], c[3]]).exp();
+        o.copy_from_slice(&v.to_array());
+    }
+    out
 }
 
 /// A position-free estimator for rough dielectrics (docs/MODEL.md section 6b, "heights
@@ -486,8 +513,8 @@ struct Cell {
 /// Heights are read as `w = exp(-t)` in the current side's optical depth `t`, that is
 /// `w = C1(h)` outside and `w = 1 - C1(h)` inside, so that a refraction, which keeps the
 /// height, maps cell `i` of one side to cell `N - 1 - i` of the other on a symmetric grid
-/// ([`grid_boundary`]: geometric near both ends, where the heights of grazing directions
-/// crowd). In `w` a flight of rate `r` into the surface moves `w0` to `w1 < w0` with
+/// ([`grid_boundary`]: `sin^2`, dense near both ends, where the heights of grazing
+/// directions crowd). In `w` a flight of rate `r` into the surface moves `w0` to `w1 < w0` with
 /// density `r w1^(r-1) / w0^r`; a flight of rate `l` out of it escapes with probability
 /// `w0^l` and otherwise stops at `w1 > w0` with density `l w0^l w1^(-l-1)`; the escape
 /// towards `wo` from `w` is `w^L`. Within a cell the height is taken as uniform, so that
@@ -496,14 +523,14 @@ struct Cell {
 /// quadrature (measured against the walk per order: `docs/RESULTS.md`, and tested).
 ///
 /// The walk's directions go on while the path's surviving probability (the grid's total
-/// mass) is not negligible: a roulette continues with probability `max(mass, 0.05)` and
-/// rescales the masses by it.
+/// mass) is not negligible: below a mass of 0.1 a roulette continues with probability
+/// `max(mass / 0.1, 0.05)` and rescales the masses by it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PositionFreeDielectric<const N: usize = HEIGHT_CELLS> {
     pub microfacet: Microfacet,
     pub eta: f32,
     pub max_bounces: u32,
-    cells: Box<[Cell; N]>,
+    grid: Box<Grid<N>>,
 }
 
 /// Masses of the current collision's height over the cells of its side's `w`.
@@ -518,15 +545,21 @@ impl PositionFreeDielectric {
 }
 
 impl<const N: usize> PositionFreeDielectric<N> {
-    /// The estimator with `N` cells graded by `grading` ([`grid_boundary`]).
+    /// The estimator with `N` cells graded by `grading` ([`grid_boundary`]); `N` is a
+    /// multiple of 4.
     #[must_use]
     pub fn with_grid(microfacet: Microfacet, eta: f32, max_bounces: u32, grading: f64) -> Self {
+        const { assert!(N.is_multiple_of(4) && N >= 4) };
         let g = |j: usize| grid_boundary(j, N, grading);
-        let cells = Box::new(std::array::from_fn(|j| {
-            let (lo, hi) = (g(j), g(j + 1));
-            Cell { lo, hi, ln_lo: lo.ln(), ln_hi: hi.ln() }
-        }));
-        Self { microfacet, eta, max_bounces, cells }
+        let (lo, hi): ([f64; N], [f64; N]) = (std::array::from_fn(g), std::array::from_fn(|j| g(j + 1)));
+        let grid = Grid {
+            ln_ratio: std::array::from_fn(|j| if j == 0 { -1e300 } else { (lo[j] / hi[j]).ln() }),
+            ln_hi: std::array::from_fn(|j| if j == N - 1 { 0.0 } else { hi[j].ln() }),
+            lo_width: std::array::from_fn(|j| lo[j] / (hi[j] - lo[j])),
+            hi_width: std::array::from_fn(|j| hi[j] / (hi[j] - lo[j])),
+            hi_lo: std::array::from_fn(|j| if j == 0 { 0.0 } else { hi[j] / lo[j] }),
+        };
+        Self { microfacet, eta, max_bounces, grid: Box::new(grid) }
     }
 
     /// The walk with the same microsurface (its direction sampling).
@@ -534,19 +567,16 @@ impl<const N: usize> PositionFreeDielectric<N> {
         Heitz2016Dielectric { microfacet: self.microfacet, eta: self.eta, max_bounces: self.max_bounces }
     }
 
-    /// `(lo_j / hi_j)^rate` for every cell (0 for the bottom one when `rate > 0`).
+    /// `(lo_j / hi_j)^rate` for every cell (0 for the bottom one, `rate > 0`).
     #[inline]
     fn ratios(&self, rate: f64) -> Masses<N> {
-        std::array::from_fn(|j| {
-            let c = &self.cells[j];
-            if j == 0 { 0.0 } else { (rate * (c.ln_lo - c.ln_hi)).exp() }
-        })
+        exp_all(self.grid.ln_ratio.map(|l| (rate * l).max(-800.0)))
     }
 
-    /// `hi_j^x` for every cell (`hi_{N-1} = 1`); `lo_j^x` is `hi_{j-1}^x` and `0^x`.
+    /// `hi_j^x` for every cell (`hi_{N-1} = 1`); `lo_j^x` is `hi_{j-1}^x` and `0^x = 0`.
     #[inline]
     fn powers(&self, x: f64) -> Masses<N> {
-        std::array::from_fn(|j| if j == N - 1 { 1.0 } else { (x * self.cells[j].ln_hi).exp() })
+        exp_all(self.grid.ln_hi.map(|l| (x * l).max(-800.0)))
     }
 
     /// The first collision's height from a flight of rate `r > 0` starting at the top:
@@ -558,51 +588,49 @@ impl<const N: usize> PositionFreeDielectric<N> {
 
     /// A flight of rate `r >= 1` into the surface (`w` decreasing).
     fn down(&self, m: &mut Masses<N>, r: f64) {
+        let g = &self.grid;
         let rho = self.ratios(r);
         // A_j = E[(lo / w)^r] for w uniform in cell j = [lo, hi]:
-        // lo (1 - (lo / hi)^(r - 1)) / ((r - 1)(hi - lo)), with expm1 where r is near 1
-        // (the difference cancels there).
-        let stay = |j: usize| -> f64 {
-            if j == 0 {
-                return 0.0;
-            }
-            let c = &self.cells[j];
-            let x = r - 1.0;
-            let frac = if x > 1e-2 {
-                (1.0 - rho[j] * c.hi / c.lo) / x
-            } else if x > 1e-12 {
-                -(x * (c.ln_lo - c.ln_hi)).exp_m1() / x
-            } else {
-                c.ln_hi - c.ln_lo
-            };
-            c.lo * frac / (c.hi - c.lo)
+        // lo (1 - (lo / hi)^(r - 1)) / ((r - 1)(hi - lo)), where (lo / hi)^(r - 1) is
+        // rho_j hi / lo; near r = 1 the difference cancels and the series of
+        // -expm1(y) / x in y = (r - 1) ln(lo / hi) (|y| < 0.02 there) takes over.
+        let x = r - 1.0;
+        let stay: Masses<N> = if x > 1e-2 {
+            let inv = 1.0 / x;
+            std::array::from_fn(|j| g.lo_width[j] * (1.0 - rho[j] * g.hi_lo[j]) * inv)
+        } else {
+            std::array::from_fn(|j| {
+                let (l, y) = (g.ln_ratio[j], x * g.ln_ratio[j]);
+                -g.lo_width[j] * l * (1.0 + y * (0.5 + y * (1.0 / 6.0 + y * (1.0 / 24.0))))
+            })
         };
         // S_j = sum over higher cells of what leaves them, scaled to cell j's top.
         let mut s = 0.0;
-        for j in (0..N).rev() {
-            let leaves = stay(j);
+        for j in (1..N).rev() {
             let mj = m[j];
-            m[j] = (1.0 - rho[j]) * s + mj * (1.0 - leaves);
-            s = s * rho[j] + mj * leaves;
+            m[j] = (1.0 - rho[j]) * s + mj * (1.0 - stay[j]);
+            s = s * rho[j] + mj * stay[j];
         }
+        m[0] += s; // the bottom cell keeps what reaches it (rho_0 = 0, A_0 = 0)
     }
 
-    /// A flight of rate `l >= 0` out of the surface (`w` increasing); what escapes is
+    /// A flight of rate `l > 0` out of the surface (`w` increasing); what escapes is
     /// removed.
     fn up(&self, m: &mut Masses<N>, l: f64) {
         if !(l > 0.0) {
             m.fill(0.0); // straight up: nothing to hit
             return;
         }
+        let g = &self.grid;
         let sigma = self.ratios(l);
         // B_j = E[(w / hi)^l] for w uniform in cell j: (hi - lo sigma) / ((l + 1)(hi - lo)).
+        let inv = 1.0 / (l + 1.0);
+        let reach: Masses<N> = std::array::from_fn(|j| (g.hi_width[j] - g.lo_width[j] * sigma[j]) * inv);
         let mut t = 0.0;
         for j in 0..N {
-            let c = &self.cells[j];
-            let reach = (c.hi - c.lo * sigma[j]) / ((l + 1.0) * (c.hi - c.lo));
             let mj = m[j];
-            m[j] = (1.0 - sigma[j]) * t + mj * (1.0 - reach);
-            t = t * sigma[j] + mj * reach;
+            m[j] = (1.0 - sigma[j]) * t + mj * (1.0 - reach[j]);
+            t = t * sigma[j] + mj * reach[j];
         }
     }
 
@@ -610,16 +638,18 @@ impl<const N: usize> PositionFreeDielectric<N> {
     /// of Lambda `L` from a collision in cell `j` of the exit side. The exit direction is
     /// `wo` seen from its own side whatever the collision, so one table serves a whole eval.
     fn escape_table(&self, lambda: f64) -> Masses<N> {
-        let p = self.powers(lambda);
+        let (g, p) = (&self.grid, self.powers(lambda));
+        let inv = 1.0 / (lambda + 1.0);
         std::array::from_fn(|j| {
-            let c = &self.cells[j];
-            let below = if j == 0 { 0.0 } else { c.lo * p[j - 1] };
-            (c.hi * p[j] - below) / ((lambda + 1.0) * (c.hi - c.lo))
+            let below = if j == 0 { 0.0 } else { g.lo_width[j] * p[j - 1] };
+            (g.hi_width[j] * p[j] - below) * inv
         })
     }
 
-    /// The eval, with the roulette on the grid's mass switched by `roulette` (off only in
-    /// the tests, which compare grids along the same directions).
+    /// The eval with the roulette on the grid's mass `m`: continue with probability
+    /// `clamp(m / threshold, 0.05, 1)` (`threshold = 0`: no roulette, only in the tests,
+    /// which compare grids along the same directions), and the number of directions it
+    /// sampled.
     fn eval_grid(
         &self,
         wi: Vec3,
@@ -627,8 +657,8 @@ impl<const N: usize> PositionFreeDielectric<N> {
         mode: TransportMode,
         rng: &mut Stream,
         orders: &mut [Rgb],
-        roulette: bool,
-    ) -> Rgb {
+        threshold: f64,
+    ) -> (Rgb, u32) {
         let walk = self.walk();
         let mf = &self.microfacet;
         let (flip, _) = side_of(wi, self.eta);
@@ -641,12 +671,14 @@ impl<const N: usize> PositionFreeDielectric<N> {
         let mut f = if f1.is_finite() { f64::from(f1) } else { 0.0 };
         add_order(orders, 1, Rgb::splat(f as f32));
         if self.max_bounces < 2 {
-            return Rgb::splat(f as f32);
+            return (Rgb::splat(f as f32), 0);
         }
         let mut m = self.first(f64::from(-mf.lambda(w.d)));
         // Lambda of wo seen from its own side, the exit of every connection.
         let escape = self.escape_table(f64::from(mf.lambda_unsigned(wo)));
+        let mut steps = 0;
         for k in 2..=self.max_bounces {
+            steps += 1;
             let side = w.flip;
             if !walk.scatter(&mut w, uniform(rng), uniform(rng), uniform(rng)) {
                 break;
@@ -665,8 +697,8 @@ impl<const N: usize> PositionFreeDielectric<N> {
             if !(mass > 0.0) {
                 break;
             }
-            if roulette {
-                let q = mass.clamp(0.05, 1.0);
+            if threshold > 0.0 {
+                let q = (mass / threshold).clamp(0.05, 1.0);
                 if f64::from(uniform(rng)) >= q {
                     break;
                 }
@@ -685,7 +717,7 @@ impl<const N: usize> PositionFreeDielectric<N> {
                 }
             }
         }
-        Rgb::splat(f as f32)
+        (Rgb::splat(f as f32), steps)
     }
 }
 
@@ -703,7 +735,7 @@ impl<const N: usize> LocalModel for PositionFreeDielectric<N> {
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        self.eval_grid(wi, wo, mode, rng, orders, true)
+        self.eval_grid(wi, wo, mode, rng, orders, ROULETTE_THRESHOLD).0
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
@@ -715,7 +747,8 @@ impl<const N: usize> LocalModel for PositionFreeDielectric<N> {
     }
 }
 
-/// The measurement behind [`grid_boundary`]'s figures (ignored: it takes minutes): the
+/// The measurements behind [`grid_boundary`]'s figures and `docs/RESULTS.md`'s bound on
+/// what integrating the heights can gain (ignored: it takes minutes): the
 /// orders 2-4 of grids of 32 and 64 cells in each shape against 1024 cells along the same
 /// directions (the same stream, the mass roulette off), as a share of the multiple
 /// scattering. `cargo test --release -p multibounce --lib grid_error -- --ignored --nocapture`.
@@ -729,7 +762,7 @@ mod grid_experiment {
         for s in 0..n {
             let mut rng = crate::sampling::stream(7, s as u64);
             let mut orders = [Rgb::ZERO; 4];
-            pf.eval_grid(wi, wo, TransportMode::Importance, &mut rng, &mut orders, false);
+            pf.eval_grid(wi, wo, TransportMode::Importance, &mut rng, &mut orders, 0.0);
             sums.iter_mut().zip(&orders).for_each(|(a, o)| *a += f64::from(o.x));
         }
         sums.map(|v| v / n as f64)
@@ -749,16 +782,15 @@ mod grid_experiment {
             (170.0, 0.0, 89.5, 0.0),
             (10.0, 0.0, 170.0, 0.0),
         ];
-        let grids: [(&str, f64); 6] =
-            [("sin2", -1.0), ("K2", 2.0), ("K3", 3.0), ("K4", 4.0), ("K5", 5.0), ("lin", 0.0)];
-        let mut worst = vec![0.0f64; 2 * grids.len()];
-        for (d, alpha) in [
+        let surfaces = [
             (Distribution::Ggx, 1.0f32),
             (Distribution::Ggx, 2.0),
             (Distribution::Ggx, 0.1),
             (Distribution::Beckmann, 1.0),
             (Distribution::Ggx, 0.3),
-        ] {
+        ];
+        let mut worst = [0.0f64; 4];
+        for (d, alpha) in surfaces {
             let mf = Microfacet::new(d, alpha, alpha).unwrap();
             for eta in [1.5f32, 1.0 / 2.4, 2.4] {
                 for &(ti, pi, to, po) in &cases {
@@ -768,22 +800,156 @@ mod grid_experiment {
                     if !(total > 0.0) {
                         continue;
                     }
-                    let err = |v: &[f64]| -> f64 { (1..4).map(|k| (v[k] - reference[k]).abs()).sum::<f64>() / total };
-                    let mut line = format!("{d:?} a{alpha} eta{eta:.3} {ti}/{to}: ms {total:.3e}");
-                    for (g, &(name, k)) in grids.iter().enumerate() {
-                        let e32 = err(&run(&PositionFreeDielectric::<32>::with_grid(mf, eta, 4, k), wi, wo, 3000));
-                        let e64 = err(&run(&PositionFreeDielectric::<64>::with_grid(mf, eta, 4, k), wi, wo, 3000));
-                        worst[2 * g] = worst[2 * g].max(e32);
-                        worst[2 * g + 1] = worst[2 * g + 1].max(e64);
-                        line += &format!(" | {name} {e32:.4} {e64:.4}");
-                    }
-                    println!("{line}");
+                    let err = |v: &[f64; 4]| (1..4).map(|k| (v[k] - reference[k]).abs()).sum::<f64>() / total;
+                    let f16 = run(&PositionFreeDielectric::<16>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
+                    let f32_ = run(&PositionFreeDielectric::<32>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
+                    let f64_ = run(&PositionFreeDielectric::<64>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
+                    let rich =
+                        |a: &[f64; 4], b: &[f64; 4]| -> [f64; 4] { std::array::from_fn(|k| (4.0 * b[k] - a[k]) / 3.0) };
+                    let e = [err(&f32_), err(&f64_), err(&rich(&f16, &f32_)), err(&rich(&f32_, &f64_))];
+                    worst.iter_mut().zip(&e).for_each(|(w, x)| *w = w.max(*x));
+                    println!(
+                        "{d:?} a{alpha} eta{eta:.3} {ti}/{to}: ms {total:.3e} | 32 {:.4} 64 {:.4} R16-32 {:.4} R32-64 {:.4}",
+                        e[0], e[1], e[2], e[3]
+                    );
                 }
             }
         }
-        println!(
-            "worst (32, 64): {:?}",
-            grids.iter().enumerate().map(|(g, (n, _))| (n, worst[2 * g], worst[2 * g + 1])).collect::<Vec<_>>()
-        );
+        println!("worst: 32 {:.4} 64 {:.4} R16-32 {:.4} R32-64 {:.4}", worst[0], worst[1], worst[2], worst[3]);
+    }
+
+    /// The variance of `E[walk | directions]` (the position-free estimate with its mass
+    /// roulette off: the heights integrated, nothing else changed) over the walk's, the
+    /// most any height integration can remove, and the directions each samples per eval
+    /// (the walk stops at its escape, a height integration goes on while mass is left).
+    #[test]
+    #[ignore]
+    fn rao_blackwell_bound() {
+        let below = |t: f32, p: f32| {
+            let v = crate::direction_deg(t, p);
+            Vec3::new(v.x, v.y, -v.z)
+        };
+        let d = crate::direction_deg;
+        let cases = [
+            ("R out", d(40.0, 0.0), d(30.0, 180.0)),
+            ("T enter", d(40.0, 0.0), below(30.0, 180.0)),
+            ("T leave", below(40.0, 0.0), d(20.0, 180.0)),
+            ("R in", below(40.0, 0.0), below(50.0, 90.0)),
+        ];
+        for alpha in [0.1f32, 0.2, 0.3, 0.6, 1.0] {
+            let mf = Microfacet::new(Distribution::Ggx, alpha, alpha).unwrap();
+            let pf = PositionFreeDielectric::new(mf, 1.5, 10);
+            let walk = pf.walk();
+            for (label, wi, wo) in cases {
+                let n = 200_000u64;
+                let moments = |f: &mut dyn FnMut(&mut Stream) -> (f64, u32)| {
+                    let (mut s1, mut s2, mut steps) = (0.0f64, 0.0f64, 0u64);
+                    for i in 0..n {
+                        let (v, k) = f(&mut crate::sampling::stream(11, i));
+                        s1 += v;
+                        s2 += v * v;
+                        steps += u64::from(k);
+                    }
+                    let m = s1 / n as f64;
+                    (m, s2 / n as f64 - m * m, steps as f64 / n as f64)
+                };
+                let mode = TransportMode::Importance;
+                let (_, v_rb, k_rb) = moments(&mut |rng| {
+                    let (f, k) = pf.eval_grid(wi, wo, mode, rng, &mut [], 0.0);
+                    (f64::from(f.x), k + 1)
+                });
+                let (_, v_pf, k_pf) = moments(&mut |rng| {
+                    let (f, k) = pf.eval_grid(wi, wo, mode, rng, &mut [], ROULETTE_THRESHOLD);
+                    (f64::from(f.x), k + 1)
+                });
+                let (_, v_walk, _) = moments(&mut |rng| (f64::from(walk.eval_local(wi, wo, mode, rng, &mut []).x), 0));
+                let (_, _, k_walk) = moments(&mut |rng| {
+                    let u = crate::bsdf::SampleValues::draw(rng);
+                    (0.0, walk.sample_local(wi, u, mode, rng).map_or(0, |s| s.bounces))
+                });
+                println!(
+                    "alpha {alpha} {label}: var(E[walk | dirs]) / var(walk) {:.3}, with the roulette {:.3}; directions per eval: walk {k_walk:.2}, integrated {k_rb:.2}, with the roulette {k_pf:.2}",
+                    v_rb / v_walk,
+                    v_pf / v_walk
+                );
+            }
+        }
+    }
+
+    /// Efficiency `1 / (variance x time)` against the walk of the roulette thresholds and
+    /// grid sizes, interleaved in chunks of 1000 evals.
+    #[test]
+    #[ignore]
+    fn roulette_efficiency() {
+        let below = |t: f32, p: f32| {
+            let v = crate::direction_deg(t, p);
+            Vec3::new(v.x, v.y, -v.z)
+        };
+        let d = crate::direction_deg;
+        let cases = [
+            ("R out", d(40.0, 0.0), d(30.0, 180.0)),
+            ("T enter", d(40.0, 0.0), below(30.0, 180.0)),
+            ("T leave", below(40.0, 0.0), d(20.0, 180.0)),
+            ("R in", below(40.0, 0.0), below(50.0, 90.0)),
+        ];
+        let thresholds = [1.0f64, 0.3, 0.1, 0.03];
+        for alpha in [0.1f32, 0.3, 1.0] {
+            let mf = Microfacet::new(Distribution::Ggx, alpha, alpha).unwrap();
+            let p64 = PositionFreeDielectric::new(mf, 1.5, 10);
+            let p32 = PositionFreeDielectric::<32>::with_grid(mf, 1.5, 10, -1.0);
+            let p16 = PositionFreeDielectric::<16>::with_grid(mf, 1.5, 10, -1.0);
+            let walk = p64.walk();
+            let mode = TransportMode::Importance;
+            let mut logs = vec![0.0f64; 3 * thresholds.len()];
+            for (label, wi, wo) in cases {
+                let variants = 1 + 3 * thresholds.len();
+                let mut acc = vec![[0.0f64; 3]; variants];
+                let mut rngs: Vec<Stream> = (0..variants).map(|v| crate::sampling::stream(21, v as u64)).collect();
+                for _ in 0..60 {
+                    for v in 0..variants {
+                        let rng = &mut rngs[v];
+                        let t = std::time::Instant::now();
+                        let (mut s1, mut s2) = (0.0, 0.0);
+                        for _ in 0..1000 {
+                            let f = if v == 0 {
+                                walk.eval_local(wi, wo, mode, rng, &mut []).x
+                            } else {
+                                let (g, th) = ((v - 1) / thresholds.len(), thresholds[(v - 1) % thresholds.len()]);
+                                match g {
+                                    0 => p64.eval_grid(wi, wo, mode, rng, &mut [], th).0.x,
+                                    1 => p32.eval_grid(wi, wo, mode, rng, &mut [], th).0.x,
+                                    _ => p16.eval_grid(wi, wo, mode, rng, &mut [], th).0.x,
+                                }
+                            };
+                            let f = f64::from(f);
+                            s1 += f;
+                            s2 += f * f;
+                        }
+                        acc[v][2] += t.elapsed().as_secs_f64();
+                        acc[v][0] += s1;
+                        acc[v][1] += s2;
+                    }
+                }
+                let n = 60_000.0;
+                let var = |a: &[f64; 3]| a[1] / n - (a[0] / n) * (a[0] / n);
+                let mut line = format!("alpha {alpha} {label}:");
+                for v in 1..variants {
+                    let eff = var(&acc[0]) * acc[0][2] / (var(&acc[v]) * acc[v][2]);
+                    logs[v - 1] += eff.ln() / cases.len() as f64;
+                    let (g, th) = ((v - 1) / thresholds.len(), thresholds[(v - 1) % thresholds.len()]);
+                    line += &format!(
+                        " N{} t{th}: {eff:.2} (v {:.2} t {:.1})",
+                        [64, 32, 16][g],
+                        var(&acc[v]) / var(&acc[0]),
+                        acc[v][2] / acc[0][2]
+                    );
+                }
+                println!("{line}");
+            }
+            println!(
+                "alpha {alpha} geometric means: {:?}",
+                logs.iter().map(|l| format!("{:.2}", l.exp())).collect::<Vec<_>>()
+            );
+        }
     }
 }

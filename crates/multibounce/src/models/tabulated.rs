@@ -336,7 +336,7 @@ impl LobeShare {
 /// `tabulated` for a rough dielectric: [`SingleDielectric`]'s reflection and refraction
 /// lobes plus, per lobe, the energy the walk adds (the tables' `total - single` for the
 /// light's side, roughness, cosine and index), shared between a scaled single-scattering
-/// lobe and a cosine lobe in the same hemisphere ([`LobeShare::split`]). Reflection plus
+/// lobe and a cosine lobe in the same hemisphere (docs/MODEL.md section 6c). Reflection plus
 /// transmission is 1 up to the tables' error (about 4e-3) for light arriving from any
 /// direction, each lobe carrying the walk's share: the split is that of the direction the
 /// light comes from, `wo` in radiance transport (`wi` looks towards the viewer) and `wi`
