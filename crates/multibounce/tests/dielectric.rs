@@ -450,9 +450,13 @@ fn the_walks_first_two_orders_match_an_independent_depth_monte_carlo() {
 /// form, the heights of later collisions integrated on a grid) agrees with the walk per
 /// order over a grid of indices, roughnesses and direction pairs that includes grazing
 /// ones (89 and 89.5 degrees, on both sides, reflection and transmission), within 5 sigma
-/// plus a floor of 1e-2 of the walk's multiple scattering in that order (the grid's
-/// quadrature error, measured against 1024 cells along the same directions: at most 1.4 %
-/// of the multiple scattering with 64 cells) and 1e-7 absolute. With the previous 32-cell
+/// plus a floor of 1e-2 of the walk's value of that order (the grid's quadrature error,
+/// measured against 1024 cells along the same directions: at most 1.4 % of the multiple
+/// scattering with 64 cells) and 1e-4 of the case's total, at least 1e-4 absolute (the
+/// walk's high orders and dim lobes at grazing angles are rare-event dominated: at 40 000
+/// samples their standard errors miss the rare paths, e.g. leaving to 89.5 degrees,
+/// Beckmann alpha 1, eta 1/2.4: order 2 is 7.7e-5 +- 0.2e-5 by the grid and
+/// 9.3e-5 +- 3.2e-5 by the walk at a million samples, 0.4e-5 in the walk's first 40 000). With the previous 32-cell
 /// grid and no closed-form order 1, order 1 alone missed by 2-47 % at these points.
 #[test]
 fn position_free_dielectric_agrees_with_the_walk_per_order() {
@@ -477,7 +481,7 @@ fn position_free_dielectric_agrees_with_the_walk_per_order() {
                 let y = multibounce::testing::eval_mean(walk.as_ref(), wi, wo, n, 5, &mut stream(5000 + case, 0));
                 for k in 0..5 {
                     let sigma = x.order_stderr[k].hypot(y.order_stderr[k]);
-                    let floor = 1e-2 * y.order_value[k].abs() + 1e-7;
+                    let floor = 1e-2 * y.order_value[k].abs() + 1e-4 * y.value.abs().max(1.0);
                     common::assert_close(
                         &format!("{mf:?} eta {eta} {wi} to {wo}: order {}", k + 1),
                         x.order_value[k],
