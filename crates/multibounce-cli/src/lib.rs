@@ -1,6 +1,7 @@
 //! The parts of the `multibounce` command line that other code (tests, fuzz targets) calls:
 //! the material arguments, every value parser and the output-path checks.
 
+pub mod engines;
 pub mod material;
 pub mod output;
 pub mod table_files;

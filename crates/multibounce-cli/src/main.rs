@@ -3,6 +3,7 @@
 //! microfacet conductors.
 
 mod check;
+mod check_engine;
 mod compare;
 mod diagnose;
 mod diff;
@@ -69,6 +70,10 @@ enum Command {
     /// as a plot. Columns: mu, alpha or roughness (= sqrt alpha), optionally f0, and the
     /// value (E_ms, E_single, E_total, E_avg, E or value).
     CheckCompensation(check::CheckArgs),
+    /// An engine's energy compensation (its formula, its table lookup) with the table it
+    /// ships and with ours (`tables --export DIR --engine NAME`), against the exact model:
+    /// the white furnace and the albedo at Schlick F0 < 1, a plot and a summary.
+    CheckEngine(check_engine::CheckEngineArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -149,6 +154,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Diagnose(a) => diagnose::run(a),
         Command::Tables(a) => tables::run(a),
         Command::CheckCompensation(a) => check::run(a),
+        Command::CheckEngine(a) => check_engine::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Efficiency(a) => efficiency::run(a),
         Command::Report(a) => report::run(a),

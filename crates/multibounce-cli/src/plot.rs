@@ -127,7 +127,17 @@ fn styles(series: &[Series]) -> Vec<Style> {
         };
         Some(Style { colour, width, marker })
     };
-    let others = [RGBColor(0, 170, 190), RGBColor(120, 120, 120), RGBColor(200, 170, 0), RGBColor(90, 40, 140)];
+    let others = [
+        RGBColor(0, 170, 190),
+        RGBColor(120, 120, 120),
+        RGBColor(200, 170, 0),
+        RGBColor(90, 40, 140),
+        RGBColor(220, 60, 60),
+        RGBColor(40, 120, 40),
+        RGBColor(30, 80, 220),
+        RGBColor(255, 140, 0),
+        RGBColor(0, 0, 0),
+    ];
     let mut next = 0;
     series
         .iter()

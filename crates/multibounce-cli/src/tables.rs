@@ -29,6 +29,16 @@ pub struct TablesArgs {
     /// Beckmann, each entry with its estimated error. About 5 minutes on 2 cores.
     #[arg(long, value_name = "DIR", conflicts_with = "out")]
     export: Option<PathBuf>,
+    /// With --export: write the tables an engine's multiple-scattering compensation reads,
+    /// in the engine's own layout, sample positions, channels and storage, computed by
+    /// quadrature (docs/ENGINES.md): filament (dfg.inc, dfg.bin), bevy (dfg.ktx2), three
+    /// (DFGLUTData.data.js), godot (dfg_lut.rg16f), cycles (shader.tables).
+    #[arg(long, value_enum, requires = "export")]
+    engine: Option<multibounce_cli::engines::Engine>,
+    /// With --engine: store each texel's value at its centre instead of the values whose
+    /// bilinear lookup fits the quantity best over the whole texture (the default).
+    #[arg(long, requires = "engine")]
+    point_values: bool,
     /// File formats of --export (comma-separated): npy (+ .stderr.npy + .json), csv, exr,
     /// header (one C header with a lookup function).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "npy,csv", requires = "export")]
@@ -107,7 +117,32 @@ fn export(a: &TablesArgs, dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// `--export DIR --engine NAME`.
+fn export_engine(
+    engine: multibounce_cli::engines::Engine,
+    quick: bool,
+    points: bool,
+    dir: &Path,
+) -> Result<(), String> {
+    use multibounce_cli::engines;
+    multibounce_cli::output::prepare_folder(dir)?;
+    let started = Instant::now();
+    eprintln!("tables: {} (quadrature on every entry)", engine.name());
+    let texels = if points { engines::Texels::Points } else { engines::Texels::Fitted };
+    let files = engines::export(engine, if quick { 16 } else { engines::QUADRATURE }, texels);
+    for f in &files {
+        let path = dir.join(&f.name);
+        crate::atomic_write(&path, &f.bytes)?;
+        eprintln!("  wrote {} ({} bytes)", path.display(), f.bytes.len());
+    }
+    eprintln!("computed in {:.1} s; docs/ENGINES.md says where each file goes", started.elapsed().as_secs_f64());
+    Ok(())
+}
+
 pub fn run(a: TablesArgs) -> Result<(), String> {
+    if let (Some(dir), Some(engine)) = (&a.export, a.engine) {
+        return export_engine(engine, a.quick, a.point_values, dir);
+    }
     if let Some(dir) = &a.export {
         return export(&a, dir);
     }

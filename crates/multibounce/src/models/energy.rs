@@ -179,3 +179,86 @@ pub fn table(distribution: Distribution) -> EnergyTable {
     // The files are generated and tested; a parse failure is a build defect.
     EnergyTable::parse(text).unwrap_or_else(|e| panic!("committed energy table is corrupt: {e}"))
 }
+
+/// The masking of a single-scattering GGX lobe that an engine compensates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Masking {
+    /// Height-correlated Smith, `G2 = 1 / (1 + Lambda_i + Lambda_o)`: the exact model's
+    /// first order (and Filament's, Bevy's, three.js's and Cycles' lobes).
+    Correlated,
+    /// Separable Smith, `G2 = G1(i) G1(o)` (OpenPBR's reference implementation).
+    Separable,
+}
+
+/// The split-sum integrals of single-scattering GGX with `F = 1` for a view at cosine
+/// `mu` (Karis 2013): `[int (1 - Fc) f cos dwo, int Fc f cos dwo]` with the Schlick weight
+/// `Fc = (1 - v.h)^5`; their sum is the albedo `E(mu)`, and `F0 A + F90 B` the albedo
+/// with Schlick's Fresnel. By the `n x n` midpoint rule over the visible-normal square,
+/// with its second coordinate (the cap height: grazing normals near 1) substituted as
+/// `u2 = 1 - (1 - s)^3`: the weight falls to 0 where the reflection crosses the horizon,
+/// which for a smooth surface seen from above happens within the last 0.5 % of `u2`
+/// (GGX alpha 0.067 at normal incidence: a uniform 64-point rule gave 0.9997, the
+/// albedo is 0.99507).
+#[must_use]
+pub fn split_sum(alpha: f32, mu: f32, masking: Masking, n: usize) -> [f64; 2] {
+    let Ok(mf) = Microfacet::isotropic(Distribution::Ggx, alpha) else {
+        return [f64::NAN; 2];
+    };
+    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let lambda_i = f64::from(mf.lambda_unsigned(wi));
+    let mut sums = [0.0f64; 2];
+    for a in 0..n {
+        for b in 0..n {
+            let s = (b as f64 + 0.5) / n as f64;
+            let (u1, u2) = ((a as f32 + 0.5) / n as f32, (1.0 - (1.0 - s).powi(3)) as f32);
+            let jacobian = 3.0 * (1.0 - s) * (1.0 - s);
+            let m = mf.sample_visible(wi, u1, u2);
+            let c = wi.dot(m);
+            let wo = 2.0 * c * m - wi;
+            if !(c > 0.0) || !(wo.z > 0.0) {
+                continue;
+            }
+            let lambda_o = f64::from(mf.lambda_unsigned(wo));
+            let w = match masking {
+                Masking::Correlated => (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o),
+                Masking::Separable => 1.0 / (1.0 + lambda_o),
+            };
+            let fc = (1.0 - f64::from(c)).powi(5);
+            sums[0] += jacobian * w * (1.0 - fc);
+            sums[1] += jacobian * w * fc;
+        }
+    }
+    sums.map(|s| s / (n * n) as f64)
+}
+
+/// Filament's cloth term, `int D_Charlie(h) V_Ashikhmin(mu, mu_l) mu_l dwl` over the
+/// upper hemisphere of `l = reflect(v, h)` for a view at cosine `mu`, with
+/// `D_Charlie = (2 + 1 / alpha) sin(theta_h)^(1 / alpha) / (2 pi)` and
+/// `V = 1 / (4 (mu_l + mu - mu_l mu))`; by the midpoint rule on `n x 2n` cells in
+/// `(cos theta_h, phi_h)` (`dl = 4 (v.h) dh`). Not a microfacet multiple-scattering
+/// quantity: it is computed so that a Filament table stays a drop-in.
+#[must_use]
+pub fn charlie_dfg(alpha: f32, mu: f32, n: usize) -> f64 {
+    let (alpha, mu) = (f64::from(alpha).max(1e-4), f64::from(mu));
+    let v = glam::DVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let inv = 1.0 / alpha;
+    let mut sum = 0.0;
+    for i in 0..n {
+        let ch = (i as f64 + 0.5) / n as f64;
+        let sh = (1.0 - ch * ch).sqrt();
+        let d = (2.0 + inv) * sh.powf(inv) / std::f64::consts::TAU;
+        for j in 0..2 * n {
+            let phi = std::f64::consts::TAU * (j as f64 + 0.5) / (2 * n) as f64;
+            let h = glam::DVec3::new(sh * phi.cos(), sh * phi.sin(), ch);
+            let vh = v.dot(h);
+            let l = 2.0 * vh * h - v;
+            if vh <= 0.0 || l.z <= 0.0 {
+                continue;
+            }
+            let vis = 1.0 / (4.0 * (l.z + mu - l.z * mu));
+            sum += d * vis * l.z * 4.0 * vh;
+        }
+    }
+    // Cell area in (cos theta_h, phi): (1 / n) (2 pi / 2n).
+    sum * std::f64::consts::TAU / (2 * n * n) as f64
+}
