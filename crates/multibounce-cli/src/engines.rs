@@ -354,8 +354,8 @@ pub fn cycles_ior(k: usize) -> f32 {
 /// height-correlated `G2 = 1 / (1 + Lambda_i + Lambda_o)` for both, `Lambda_o` of the
 /// transmitted direction from its own side; the energy fractions, no `1 / eta^2`) for
 /// light at cosine `mu` from the side of relative index `eta`, `alpha = r^2`: the `E` its
-/// `1 / E` scaling divides by. By the midpoint rule over the visible-normal square (the
-/// cap height substituted as in `split_sum`), both Fresnel branches of every normal.
+/// `1 / E` scaling divides by. By the visible-normal nodes of `split_sum`, both Fresnel
+/// branches of every normal.
 #[must_use]
 pub fn glass_albedo(r: f32, mu: f32, eta: f32, quadrature: usize) -> f64 {
     // A smooth interface, or one between equal indices, loses nothing.
@@ -367,37 +367,31 @@ pub fn glass_albedo(r: f32, mu: f32, eta: f32, quadrature: usize) -> f64 {
     let mu = mu.clamp(1e-4, 1.0);
     let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
     let lambda_i = f64::from(mf.lambda_unsigned(wi));
-    let n = quadrature;
     let mut sum = 0.0f64;
-    for a in 0..n {
-        for b in 0..n {
-            let s = (b as f64 + 0.5) / n as f64;
-            let (u1, u2) = ((a as f32 + 0.5) / n as f32, (1.0 - (1.0 - s).powi(3)) as f32);
-            let jacobian = 3.0 * (1.0 - s) * (1.0 - s);
-            let m = mf.sample_visible(wi, u1, u2);
-            let c = wi.dot(m);
-            if !(c > 0.0) {
-                continue;
-            }
-            let (f, cos_t) = multibounce::materials::dielectric_fresnel(c.min(1.0), 1.0 / eta);
-            let weight = |o: glam::Vec3| {
-                let lambda_o = f64::from(mf.lambda_unsigned(o));
-                (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o)
-            };
-            let reflected = 2.0 * c * m - wi;
-            if reflected.z > 0.0 {
-                sum += jacobian * f64::from(f) * weight(reflected);
-            }
-            if f < 1.0 {
-                let e = 1.0 / eta;
-                let refracted = (-e * wi + (e * c - cos_t) * m).normalize();
-                if refracted.z < 0.0 {
-                    sum += jacobian * f64::from(1.0 - f) * weight(refracted);
-                }
+    for (u1, u2, w) in multibounce::models::energy::visible_normal_nodes(quadrature) {
+        let m = mf.sample_visible(wi, u1, u2);
+        let c = wi.dot(m);
+        if !(c > 0.0) {
+            continue;
+        }
+        let (f, cos_t) = multibounce::materials::dielectric_fresnel(c.min(1.0), 1.0 / eta);
+        let masking = |o: glam::Vec3| {
+            let lambda_o = f64::from(mf.lambda_unsigned(o));
+            (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o)
+        };
+        let reflected = 2.0 * c * m - wi;
+        if reflected.z > 0.0 {
+            sum += w * f64::from(f) * masking(reflected);
+        }
+        if f < 1.0 {
+            let e = 1.0 / eta;
+            let refracted = (-e * wi + (e * c - cos_t) * m).normalize();
+            if refracted.z < 0.0 {
+                sum += w * f64::from(1.0 - f) * masking(refracted);
             }
         }
     }
-    (sum / (n * n) as f64).min(1.0)
+    sum.min(1.0)
 }
 
 /// Cycles (`src/scene/shader.tables`): `ggx_E[mu][r]` 32 x 32 and `ggx_Eavg[r]` on nodes

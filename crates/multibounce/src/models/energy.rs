@@ -190,15 +190,25 @@ pub enum Masking {
     Separable,
 }
 
+/// The `n x n` nodes of the midpoint rule over the visible-normal sampling square with
+/// its second coordinate (the cap height: grazing normals near 1) substituted as
+/// `u2 = 1 - (1 - s)^3`: `(u1, u2, weight)`, the weights summing to 1. The integrand falls
+/// to 0 where a reflection crosses the horizon, which for a smooth surface seen from above
+/// happens within the last 0.5 % of `u2` (GGX alpha 0.067 at normal incidence: a uniform
+/// 64-point rule gave 0.9997 where the albedo is 0.99507).
+pub fn visible_normal_nodes(n: usize) -> impl Iterator<Item = (f32, f32, f64)> {
+    (0..n * n).map(move |k| {
+        let (a, b) = (k / n, k % n);
+        let s = (b as f64 + 0.5) / n as f64;
+        let weight = 3.0 * (1.0 - s) * (1.0 - s) / (n * n) as f64;
+        ((a as f32 + 0.5) / n as f32, (1.0 - (1.0 - s).powi(3)) as f32, weight)
+    })
+}
+
 /// The split-sum integrals of single-scattering GGX with `F = 1` for a view at cosine
 /// `mu` (Karis 2013): `[int (1 - Fc) f cos dwo, int Fc f cos dwo]` with the Schlick weight
 /// `Fc = (1 - v.h)^5`; their sum is the albedo `E(mu)`, and `F0 A + F90 B` the albedo
-/// with Schlick's Fresnel. By the `n x n` midpoint rule over the visible-normal square,
-/// with its second coordinate (the cap height: grazing normals near 1) substituted as
-/// `u2 = 1 - (1 - s)^3`: the weight falls to 0 where the reflection crosses the horizon,
-/// which for a smooth surface seen from above happens within the last 0.5 % of `u2`
-/// (GGX alpha 0.067 at normal incidence: a uniform 64-point rule gave 0.9997, the
-/// albedo is 0.99507).
+/// with Schlick's Fresnel. By [`visible_normal_nodes`].
 #[must_use]
 pub fn split_sum(alpha: f32, mu: f32, masking: Masking, n: usize) -> [f64; 2] {
     let Ok(mf) = Microfacet::isotropic(Distribution::Ggx, alpha) else {
@@ -207,28 +217,24 @@ pub fn split_sum(alpha: f32, mu: f32, masking: Masking, n: usize) -> [f64; 2] {
     let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
     let lambda_i = f64::from(mf.lambda_unsigned(wi));
     let mut sums = [0.0f64; 2];
-    for a in 0..n {
-        for b in 0..n {
-            let s = (b as f64 + 0.5) / n as f64;
-            let (u1, u2) = ((a as f32 + 0.5) / n as f32, (1.0 - (1.0 - s).powi(3)) as f32);
-            let jacobian = 3.0 * (1.0 - s) * (1.0 - s);
-            let m = mf.sample_visible(wi, u1, u2);
-            let c = wi.dot(m);
-            let wo = 2.0 * c * m - wi;
-            if !(c > 0.0) || !(wo.z > 0.0) {
-                continue;
-            }
-            let lambda_o = f64::from(mf.lambda_unsigned(wo));
-            let w = match masking {
+    for (u1, u2, weight) in visible_normal_nodes(n) {
+        let m = mf.sample_visible(wi, u1, u2);
+        let c = wi.dot(m);
+        let wo = 2.0 * c * m - wi;
+        if !(c > 0.0) || !(wo.z > 0.0) {
+            continue;
+        }
+        let lambda_o = f64::from(mf.lambda_unsigned(wo));
+        let w = weight
+            * match masking {
                 Masking::Correlated => (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o),
                 Masking::Separable => 1.0 / (1.0 + lambda_o),
             };
-            let fc = (1.0 - f64::from(c)).powi(5);
-            sums[0] += jacobian * w * (1.0 - fc);
-            sums[1] += jacobian * w * fc;
-        }
+        let fc = (1.0 - f64::from(c)).powi(5);
+        sums[0] += w * (1.0 - fc);
+        sums[1] += w * fc;
     }
-    sums.map(|s| s / (n * n) as f64)
+    sums
 }
 
 /// Filament's cloth term, `int D_Charlie(h) V_Ashikhmin(mu, mu_l) mu_l dwl` over the
