@@ -103,7 +103,7 @@ pub enum Texels {
     Points,
     /// The values whose bilinear, clamp-to-edge lookup is closest to the quantity in the
     /// mean square over the whole square (its L2 projection onto the texture's bilinear
-    /// functions, from the quantity at `3 n x 3 n` points): the engine reads between
+    /// functions, from the quantity at `2 n x 2 n` points): the engine reads between
     /// texels and clamps past the outer centres, where point values err most (three.js's
     /// 16 x 16 at roughness 1: 11 %).
     Fitted,
@@ -152,11 +152,13 @@ pub fn karis_texture(n: usize, quadrature: usize, texels: Texels) -> Vec<[f64; 2
             .map(|k| karis(texel_centre(k / n, n), texel_centre(k % n, n), quadrature))
             .collect(),
         Texels::Fitted => {
-            let s = 3 * n;
-            let samples: Vec<[f64; 2]> = (0..s * s)
-                .into_par_iter()
-                .map(|k| karis(texel_centre(k / s, s), texel_centre(k % s, s), quadrature))
-                .collect();
+            // Two points per texel and axis, each at three quarters of the quadrature
+            // (within 2e-4 of 512 points, under f16's precision): 4x the work of the
+            // point values.
+            let s = 2 * n;
+            let q = (quadrature * 3).div_ceil(4);
+            let samples: Vec<[f64; 2]> =
+                (0..s * s).into_par_iter().map(|k| karis(texel_centre(k / s, s), texel_centre(k % s, s), q)).collect();
             let h = hats(n, s);
             let mut out = vec![[0.0; 2]; n * n];
             for ch in 0..2 {
