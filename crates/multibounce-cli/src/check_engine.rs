@@ -14,7 +14,6 @@
 use crate::plot::{self, Series};
 use half::f16;
 use multibounce::Distribution;
-use multibounce::models::energy::{Masking, split_sum};
 use multibounce::models::tabulated;
 use multibounce_cli::engines::{self, Engine};
 use rayon::prelude::*;
@@ -332,7 +331,7 @@ fn metal_error(engine: Engine, lut: &Lut) -> Result<f64, String> {
             let wi = glam::Vec3::new((1.0 - mu * mu).sqrt() as f32, 0.0, mu as f32);
             let mut rng = multibounce::sampling::stream(17, k as u64);
             let exact = multibounce::estimate::albedo(model.as_ref(), wi, 20_000, 1, &mut rng).rgb;
-            let ab = split_sum((r * r) as f32, mu as f32, Masking::Correlated, 64);
+            let ab = engines::karis(r as f32, mu as f32, 64);
             let f0 = fresnel.f0();
             Ok((0..3)
                 .map(|c| (compensated(engine, lut, r, mu, f64::from(f0[c]), ab) - f64::from(exact[c])).abs())
@@ -385,7 +384,7 @@ pub fn run(a: CheckEngineArgs) -> Result<(), String> {
         .flat_map(|&r| steps.iter().map(move |&mu| (r, mu)))
         .collect::<Vec<_>>()
         .into_par_iter()
-        .map(|(r, mu)| (r, mu, split_sum((r * r) as f32, mu as f32, Masking::Correlated, 96)))
+        .map(|(r, mu)| (r, mu, engines::karis(r as f32, mu as f32, 96)))
         .collect();
     let mut md = format!(
         "## {name}\n\nDirect lighting: the single-scattering GGX lobe (height-correlated Smith) times {name}'s compensation factor, over perceptual roughness 0.05-1 and NoV 0.05-1 (400 points, between texels as well as on them), against the exact model (`cui2023`: single scattering plus the walk's tabulated `E_ms`, Schlick F0 at every collision).\n\n| table | furnace F0 = 1: max abs error (at r, NoV) | mean | F0 0.04: max | F0 0.5: max | F0 0.9: max | Au, Cu, Al: max |{}\n|---|---|---|---|---|---|---|{}\n",
@@ -414,7 +413,7 @@ pub fn run(a: CheckEngineArgs) -> Result<(), String> {
             let points = steps
                 .iter()
                 .map(|&r| {
-                    let ab = split_sum((r * r) as f32, mu as f32, Masking::Correlated, 96);
+                    let ab = engines::karis(r as f32, mu as f32, 96);
                     (r as f32, compensated(a.engine, lut, r, mu, 1.0, ab) as f32)
                 })
                 .collect();

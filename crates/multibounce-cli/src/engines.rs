@@ -11,7 +11,7 @@
 //! need; what no table can fix is the formula's own error against the exact model.
 
 use half::f16;
-use multibounce::models::energy::{Masking, charlie_dfg, split_sum};
+use multibounce::models::energy::{charlie_dfg, split_sum};
 use multibounce::{Distribution, Microfacet};
 use rayon::prelude::*;
 
@@ -85,7 +85,7 @@ pub fn karis(r: f32, mu: f32, quadrature: usize) -> [f64; 2] {
         return [1.0 - fc, fc];
     }
     let r = r.min(1.0);
-    split_sum(r * r, mu, Masking::Correlated, quadrature)
+    split_sum(r * r, mu, quadrature)
 }
 
 fn halves(values: impl IntoIterator<Item = f64>) -> Vec<u16> {

@@ -37,17 +37,12 @@ pub fn beta(a: f64, b: f64) -> f64 {
 }
 
 /// `wi`'s side: the sign that maps world to that side's frame, and the index of the other
-/// side relative to it.
+/// side relative to it, in f64 (`1 / eta` rounded to f32 moves the generalized half vector, which
+/// Beckmann's tails amplify past 1e-5).
 #[inline]
-fn side_of(wi: Vec3, eta: f32) -> (f32, f32) {
+fn side_of(wi: Vec3, eta: f32) -> (f32, f64) {
+    let eta = f64::from(eta);
     if wi.z > 0.0 { (1.0, eta) } else { (-1.0, 1.0 / eta) }
-}
-
-/// The index of the other side relative to `wi`'s, in f64 (`1 / eta` rounded to f32 moves
-/// the generalized half vector, which Beckmann's tails amplify past 1e-5).
-#[inline]
-fn index_of(wi: Vec3, eta: f32) -> f64 {
-    if wi.z > 0.0 { f64::from(eta) } else { 1.0 / f64::from(eta) }
 }
 
 /// The terms of a refraction from `a` (above, index 1, pointing away) to `b` (below, index
@@ -151,6 +146,7 @@ impl SingleDielectric {
     pub fn lobe_energies(&self, wi: Vec3, n: usize) -> (f32, f32) {
         let (s, e) = side_of(wi, self.eta);
         let a = s * wi;
+        let e32 = e as f32;
         let (mut r, mut t) = (0.0f64, 0.0f64);
         for i in 0..n {
             for j in 0..n {
@@ -159,16 +155,16 @@ impl SingleDielectric {
                 if !(am > 0.0) {
                     continue;
                 }
-                let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), 1.0 / e);
+                let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), 1.0 / e32);
                 let branch = |b: Vec3, p: f32| {
-                    let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
+                    let (f, pdf) = self.eval_pdf_frame(a, b, e);
                     if pdf > 0.0 { f64::from(f * b.z.abs() / pdf * p) } else { 0.0 }
                 };
                 let b_r = (2.0 * am * m - a).normalize();
                 if f_r > 0.0 && b_r.z > 0.0 {
                     r += branch(b_r, f_r);
                 }
-                let b_t = refract(a, m, e, cos_t);
+                let b_t = refract(a, m, e32, cos_t);
                 if f_r < 1.0 && b_t.z < 0.0 {
                     t += branch(b_t, 1.0 - f_r);
                 }
@@ -179,11 +175,11 @@ impl SingleDielectric {
     }
 
     /// `(f, pdf)` for world directions, in transport `mode`.
-    fn eval_pdf_world(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> (f32, f32) {
+    pub(crate) fn eval_pdf_world(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> (f32, f32) {
         let (s, e) = side_of(wi, self.eta);
         let (a, b) = (s * wi, s * wo);
-        let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
-        let scale = if b.z < 0.0 && mode == TransportMode::Radiance { 1.0 / (e * e) } else { 1.0 };
+        let (f, pdf) = self.eval_pdf_frame(a, b, e);
+        let scale = if b.z < 0.0 && mode == TransportMode::Radiance { (1.0 / (e * e)) as f32 } else { 1.0 };
         (f * scale, pdf)
     }
 }
@@ -213,20 +209,20 @@ impl LocalModel for SingleDielectric {
         if !(am > 0.0) {
             return None;
         }
-        let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), 1.0 / e);
+        let (f_r, cos_t) = dielectric_fresnel(am.min(1.0), (1.0 / e) as f32);
         let (b, lobe) = if u.uc < f_r {
             ((2.0 * am * m - a).normalize(), BsdfFlags::REFLECTION)
         } else {
-            (refract(a, m, e, cos_t), BsdfFlags::TRANSMISSION)
+            (refract(a, m, e as f32, cos_t), BsdfFlags::TRANSMISSION)
         };
         if (lobe == BsdfFlags::REFLECTION) != (b.z > 0.0) {
             return None; // reflected below the horizon or refracted back up: masked
         }
-        let (f, pdf) = self.eval_pdf_frame(a, b, index_of(wi, self.eta));
+        let (f, pdf) = self.eval_pdf_frame(a, b, e);
         if !(pdf > 0.0) {
             return None;
         }
-        let scale = if b.z < 0.0 && mode == TransportMode::Radiance { 1.0 / (e * e) } else { 1.0 };
+        let scale = if b.z < 0.0 && mode == TransportMode::Radiance { (1.0 / (e * e)) as f32 } else { 1.0 };
         Some(BsdfSample {
             wo: s * b,
             weight: Rgb::splat(f * scale * b.z.abs() / pdf),
@@ -234,7 +230,7 @@ impl LocalModel for SingleDielectric {
             pdf_is_density: true,
             lobe: lobe | BsdfFlags::GLOSSY,
             bounces: 1,
-            eta: if b.z < 0.0 { e } else { 1.0 },
+            eta: if b.z < 0.0 { e as f32 } else { 1.0 },
         })
     }
 
@@ -313,10 +309,10 @@ struct Walk {
 impl Heitz2016Dielectric {
     /// The walk's first collision from `wi`.
     fn start(&self, wi: Vec3, rng: &mut Stream) -> Walk {
-        let (flip, _) = side_of(wi, self.eta);
+        let (flip, e) = side_of(wi, self.eta);
         let d = -(flip * wi);
         let t = exponential(rng, -self.microfacet.lambda(d));
-        Walk { flip, e: index_of(wi, self.eta), d, t }
+        Walk { flip, e, d, t }
     }
 
     /// One collision at the walk's depth with the uniforms `(u1, u2, uc)`: reflect or
@@ -357,7 +353,7 @@ impl Heitz2016Dielectric {
     fn radiance_scale(&self, wi: Vec3, wo: Vec3, mode: TransportMode) -> f32 {
         if mode == TransportMode::Radiance && (wi.z > 0.0) != (wo.z > 0.0) {
             let (_, e) = side_of(wi, self.eta);
-            1.0 / (e * e)
+            (1.0 / (e * e)) as f32
         } else {
             1.0
         }
@@ -423,7 +419,7 @@ impl LocalModel for Heitz2016Dielectric {
                     let mut s = BsdfSample::walk(wo, weight, self.mis_pdf(wi, wo), k);
                     s.lobe = lobe | BsdfFlags::GLOSSY;
                     if lobe == BsdfFlags::TRANSMISSION {
-                        s.eta = side_of(wi, self.eta).1;
+                        s.eta = side_of(wi, self.eta).1 as f32;
                     }
                     return Some(s);
                 }
@@ -448,29 +444,20 @@ pub const HEIGHT_CELLS: usize = 64;
 /// `roulette_efficiency`).
 const ROULETTE_THRESHOLD: f64 = 0.1;
 
-/// The default grid's shape ([`grid_boundary`]): `sin^2`, quadratic near both ends.
-const GRADING: f64 = -1.0;
-
-/// Boundary `j` of `n` cells in `w`: symmetric (`g_j = 1 - g_{n-j}`), `g_0 = 0`, `g_n = 1`.
-/// With `x = 2 j / n` in `[0, 1]` on the lower half: `grading < 0` gives the default
-/// `sin^2(pi x / 4)` (`(1 - cos(pi j / n)) / 2`, quadratic near the ends); `grading = K > 0`
-/// gives `(exp(K x) - 1) / (2 (exp(K) - 1))` (geometric near the ends); 0 a uniform grid.
-/// Measured against 1024 cells along the same directions (the ignored test
-/// `grid_experiment`), the orders from 2 on err by at most 5.0 % of the multiple
-/// scattering at 32 `sin^2` cells and 1.4 % at 64 (at 89.5 degrees, alpha 2, eta 1/2.4; the
-/// error falls as `1 / N^2`); the geometric grids do no better at equal `N`.
+/// Boundary `j` of `n` cells in `w`: `(1 - cos(pi j / n)) / 2`, symmetric
+/// (`g_j = 1 - g_{n-j}`, so that a refraction reverses the cells), `g_0 = 0`, `g_n = 1`,
+/// quadratic near both ends, where the heights of grazing directions crowd. Measured
+/// against 1024 cells along the same directions (the ignored test `grid_error`), the
+/// orders from 2 on err by at most 5.0 % of the multiple scattering at 32 cells and 1.4 %
+/// at 64 (at 89.5 degrees, alpha 2, eta 1/2.4; the error falls as `1 / N^2`). Gradings
+/// geometric near the ends did no better at equal `N` (measured while choosing this one,
+/// and not kept).
 #[must_use]
-pub fn grid_boundary(j: usize, n: usize, grading: f64) -> f64 {
+pub fn grid_boundary(j: usize, n: usize) -> f64 {
     let half = |j: usize| {
-        let x = 2.0 * j as f64 / n as f64;
-        if grading < 0.0 {
-            let s = (std::f64::consts::FRAC_PI_4 * x).sin();
-            s * s
-        } else if grading > 0.0 {
-            0.5 * (grading * x).exp_m1() / grading.exp_m1()
-        } else {
-            0.5 * x
-        }
+        // sin^2(pi j / 2n) = (1 - cos(pi j / n)) / 2, exact near 0.
+        let s = (std::f64::consts::FRAC_PI_2 * j as f64 / n as f64).sin();
+        s * s
     };
     if 2 * j <= n { half(j) } else { 1.0 - half(n - j) }
 }
@@ -540,17 +527,16 @@ impl PositionFreeDielectric {
     /// The estimator with the default grid.
     #[must_use]
     pub fn new(microfacet: Microfacet, eta: f32, max_bounces: u32) -> Self {
-        Self::with_grid(microfacet, eta, max_bounces, GRADING)
+        Self::with_cells(microfacet, eta, max_bounces)
     }
 }
 
 impl<const N: usize> PositionFreeDielectric<N> {
-    /// The estimator with `N` cells graded by `grading` ([`grid_boundary`]); `N` is a
-    /// multiple of 4.
+    /// The estimator with `N` cells ([`grid_boundary`]); `N` is a multiple of 4.
     #[must_use]
-    pub fn with_grid(microfacet: Microfacet, eta: f32, max_bounces: u32, grading: f64) -> Self {
+    pub fn with_cells(microfacet: Microfacet, eta: f32, max_bounces: u32) -> Self {
         const { assert!(N.is_multiple_of(4) && N >= 4) };
-        let g = |j: usize| grid_boundary(j, N, grading);
+        let g = |j: usize| grid_boundary(j, N);
         let (lo, hi): ([f64; N], [f64; N]) = (std::array::from_fn(g), std::array::from_fn(|j| g(j + 1)));
         let grid = Grid {
             ln_ratio: std::array::from_fn(|j| if j == 0 { -1e300 } else { (lo[j] / hi[j]).ln() }),
@@ -661,8 +647,8 @@ impl<const N: usize> PositionFreeDielectric<N> {
     ) -> (Rgb, u32) {
         let walk = self.walk();
         let mf = &self.microfacet;
-        let (flip, _) = side_of(wi, self.eta);
-        let mut w = Walk { flip, e: index_of(wi, self.eta), d: -(flip * wi), t: 0.0 };
+        let (flip, e) = side_of(wi, self.eta);
+        let mut w = Walk { flip, e, d: -(flip * wi), t: 0.0 };
         let inv_cos = 1.0 / wo.z.abs();
         let scale = walk.radiance_scale(wi, wo, mode);
         // Order 1 in closed form (the walk's masking is single's correlated one).
@@ -795,15 +781,15 @@ mod grid_experiment {
             for eta in [1.5f32, 1.0 / 2.4, 2.4] {
                 for &(ti, pi, to, po) in &cases {
                     let (wi, wo) = (crate::direction_deg(ti, pi), crate::direction_deg(to, po));
-                    let reference = run(&PositionFreeDielectric::<1024>::with_grid(mf, eta, 4, 10.0), wi, wo, 3000);
+                    let reference = run(&PositionFreeDielectric::<1024>::with_cells(mf, eta, 4), wi, wo, 3000);
                     let total: f64 = reference[1..].iter().sum();
                     if !(total > 0.0) {
                         continue;
                     }
                     let err = |v: &[f64; 4]| (1..4).map(|k| (v[k] - reference[k]).abs()).sum::<f64>() / total;
-                    let f16 = run(&PositionFreeDielectric::<16>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
-                    let f32_ = run(&PositionFreeDielectric::<32>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
-                    let f64_ = run(&PositionFreeDielectric::<64>::with_grid(mf, eta, 4, -1.0), wi, wo, 3000);
+                    let f16 = run(&PositionFreeDielectric::<16>::with_cells(mf, eta, 4), wi, wo, 3000);
+                    let f32_ = run(&PositionFreeDielectric::<32>::with_cells(mf, eta, 4), wi, wo, 3000);
+                    let f64_ = run(&PositionFreeDielectric::<64>::with_cells(mf, eta, 4), wi, wo, 3000);
                     let rich =
                         |a: &[f64; 4], b: &[f64; 4]| -> [f64; 4] { std::array::from_fn(|k| (4.0 * b[k] - a[k]) / 3.0) };
                     let e = [err(&f32_), err(&f64_), err(&rich(&f16, &f32_)), err(&rich(&f32_, &f64_))];
@@ -896,8 +882,8 @@ mod grid_experiment {
         for alpha in [0.1f32, 0.3, 1.0] {
             let mf = Microfacet::new(Distribution::Ggx, alpha, alpha).unwrap();
             let p64 = PositionFreeDielectric::new(mf, 1.5, 10);
-            let p32 = PositionFreeDielectric::<32>::with_grid(mf, 1.5, 10, -1.0);
-            let p16 = PositionFreeDielectric::<16>::with_grid(mf, 1.5, 10, -1.0);
+            let p32 = PositionFreeDielectric::<32>::with_cells(mf, 1.5, 10);
+            let p16 = PositionFreeDielectric::<16>::with_cells(mf, 1.5, 10);
             let walk = p64.walk();
             let mode = TransportMode::Importance;
             let mut logs = vec![0.0f64; 3 * thresholds.len()];

@@ -180,16 +180,6 @@ pub fn table(distribution: Distribution) -> EnergyTable {
     EnergyTable::parse(text).unwrap_or_else(|e| panic!("committed energy table is corrupt: {e}"))
 }
 
-/// The masking of a single-scattering GGX lobe that an engine compensates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Masking {
-    /// Height-correlated Smith, `G2 = 1 / (1 + Lambda_i + Lambda_o)`: the exact model's
-    /// first order (and Filament's, Bevy's, three.js's and Cycles' lobes).
-    Correlated,
-    /// Separable Smith, `G2 = G1(i) G1(o)` (OpenPBR's reference implementation).
-    Separable,
-}
-
 /// The `n x n` nodes of the midpoint rule over the visible-normal sampling square with
 /// its second coordinate (the cap height: grazing normals near 1) substituted as
 /// `u2 = 1 - (1 - s)^3`: `(u1, u2, weight)`, the weights summing to 1. The integrand falls
@@ -205,12 +195,13 @@ pub fn visible_normal_nodes(n: usize) -> impl Iterator<Item = (f32, f32, f64)> {
     })
 }
 
-/// The split-sum integrals of single-scattering GGX with `F = 1` for a view at cosine
+/// The split-sum integrals of single-scattering GGX with `F = 1` (height-correlated
+/// Smith, the exact model's first order) for a view at cosine
 /// `mu` (Karis 2013): `[int (1 - Fc) f cos dwo, int Fc f cos dwo]` with the Schlick weight
 /// `Fc = (1 - v.h)^5`; their sum is the albedo `E(mu)`, and `F0 A + F90 B` the albedo
 /// with Schlick's Fresnel. By [`visible_normal_nodes`].
 #[must_use]
-pub fn split_sum(alpha: f32, mu: f32, masking: Masking, n: usize) -> [f64; 2] {
+pub fn split_sum(alpha: f32, mu: f32, n: usize) -> [f64; 2] {
     let Ok(mf) = Microfacet::isotropic(Distribution::Ggx, alpha) else {
         return [f64::NAN; 2];
     };
@@ -225,11 +216,7 @@ pub fn split_sum(alpha: f32, mu: f32, masking: Masking, n: usize) -> [f64; 2] {
             continue;
         }
         let lambda_o = f64::from(mf.lambda_unsigned(wo));
-        let w = weight
-            * match masking {
-                Masking::Correlated => (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o),
-                Masking::Separable => 1.0 / (1.0 + lambda_o),
-            };
+        let w = weight * (1.0 + lambda_i) / (1.0 + lambda_i + lambda_o);
         let fc = (1.0 - f64::from(c)).powi(5);
         sums[0] += w * (1.0 - fc);
         sums[1] += w * fc;

@@ -305,7 +305,7 @@ const SCALE_QUADRATURE: usize = 48;
 /// How one lobe (reflection or transmission) of [`TabulatedDielectric`] carries the
 /// energy multiple scattering adds for light from one direction: `scale` times the
 /// single-scattering lobe plus a cosine lobe of energy `diffuse` in the same hemisphere.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct LobeShare {
     scale: f32,
     diffuse: f32,
@@ -337,8 +337,8 @@ impl LobeShare {
 /// lobes plus, per lobe, the energy the walk adds (the tables' `total - single` for the
 /// light's side, roughness, cosine and index), shared between a scaled single-scattering
 /// lobe and a cosine lobe in the same hemisphere (docs/MODEL.md section 6c). Reflection plus
-/// transmission is 1 up to the tables' error (about 4e-3) for light arriving from any
-/// direction, each lobe carrying the walk's share: the split is that of the direction the
+/// transmission is 1 (the walk's: nothing is absorbed) up to the quadrature of single
+/// scattering's lobe energies (within 1 %, tested) for light arriving from any direction, each lobe carrying the walk's share: the split is that of the direction the
 /// light comes from, `wo` in radiance transport (`wi` looks towards the viewer) and `wi`
 /// in importance transport (the adjoint). Not reciprocal.
 #[derive(Clone, Debug, PartialEq)]
@@ -392,6 +392,14 @@ impl TabulatedDielectric {
         [0, 1].map(|lobe| LobeShare::lerp(table[k][lobe], table[k + 1][lobe], t))
     }
 
+    /// The model's `f` from single scattering's `single` (in `mode`): the lobe's scale and
+    /// its cosine lobe.
+    fn with_shares(&self, wi: Vec3, wo: Vec3, mode: TransportMode, single: f32) -> f32 {
+        let (light, other) = light_side(wi, wo, mode);
+        let share = self.shares(light)[Self::lobe(light, other)];
+        single * share.scale + share.diffuse * std::f32::consts::FRAC_1_PI
+    }
+
     /// The lobe (0: reflection, 1: transmission) that takes light along `light` to `other`.
     fn lobe(light: Vec3, other: Vec3) -> usize {
         usize::from((light.z > 0.0) != (other.z > 0.0))
@@ -409,10 +417,9 @@ impl TabulatedDielectric {
         (d.clamp(0.05, 0.9), r.diffuse / d)
     }
 
-    /// The density of the mixture `sample` draws from.
-    fn mixture_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let (p, p_r) = self.diffuse_probability(wi);
-        let single = self.single.pdf_local(wi, wo, TransportMode::Radiance);
+    /// The density of the mixture `sample` draws from, given `diffuse_probability(wi)` and
+    /// single scattering's own density of `wo`.
+    fn mixture_pdf(&self, (p, p_r): (f32, f32), single: f32, wi: Vec3, wo: Vec3) -> f32 {
         let hemisphere = if (wi.z > 0.0) == (wo.z > 0.0) { p_r } else { 1.0 - p_r };
         (1.0 - p) * single + p * hemisphere * wo.z.abs() * std::f32::consts::FRAC_1_PI
     }
@@ -434,17 +441,14 @@ impl LocalModel for TabulatedDielectric {
     }
 
     fn eval_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
-        let (light, other) = light_side(wi, wo, mode);
-        let share = self.shares(light)[Self::lobe(light, other)];
-        let single = self.single.eval_local(wi, wo, mode, rng, &mut []) * share.scale;
-        let f = single + Rgb::splat(share.diffuse * std::f32::consts::FRAC_1_PI);
+        let f = Rgb::splat(self.with_shares(wi, wo, mode, self.single.eval_local(wi, wo, mode, rng, &mut []).x));
         add_order(orders, 1, f);
         f
     }
 
     fn sample_local(&self, wi: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
         let (p, p_r) = self.diffuse_probability(wi);
-        let (wo, mut s) = if u.uc < p {
+        let (wo, mut s, single_f, single_pdf) = if u.uc < p {
             // A cosine lobe: reflection or transmission, then a cosine-weighted direction.
             let v = u.uc / p;
             let reflect = v < p_r;
@@ -465,24 +469,27 @@ impl LocalModel for TabulatedDielectric {
                 bounces: 1,
                 eta,
             };
-            (wo, s)
+            let (f, pdf) = self.single.eval_pdf_world(wi, wo, mode);
+            (wo, s, f, pdf)
         } else {
             let v = SampleValues { uc: (u.uc - p) / (1.0 - p), u: u.u };
             let s = self.single.sample_local(wi, v, mode, rng)?;
-            (s.wo, s)
+            // Single scattering's own f (in `mode`) and density, from its sample.
+            let f = s.weight.x * s.pdf / s.wo.z.abs();
+            (s.wo, s, f, s.pdf)
         };
-        let pdf = self.mixture_pdf(wi, wo);
-        let f = self.eval_local(wi, wo, mode, rng, &mut []);
+        let pdf = self.mixture_pdf((p, p_r), single_pdf, wi, wo);
         if !(pdf > 0.0) || !(wo.z.abs() > 0.0) {
             return None;
         }
-        s.weight = f * (wo.z.abs() / pdf);
+        s.weight = Rgb::splat(self.with_shares(wi, wo, mode, single_f) * (wo.z.abs() / pdf));
         s.pdf = pdf;
         Some(s)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        self.mixture_pdf(wi, wo)
+        let single = self.single.pdf_local(wi, wo, TransportMode::Radiance);
+        self.mixture_pdf(self.diffuse_probability(wi), single, wi, wo)
     }
 }
 
