@@ -27,6 +27,9 @@
 // Importance transport (paths from the lights): the adjoint BSDF.
 #define MB_IMPORTANCE 1
 
+// The most channels (wavelengths) one [`MbShading`] carries.
+#define MB_MAX_CHANNELS 8
+
 // An immutable BSDF.
 typedef struct MbBsdf MbBsdf;
 
@@ -59,6 +62,22 @@ typedef struct MbSample {
   float eta;
 } MbSample;
 
+// Values that vary over a surface or per sample, given to the `_at` calls: a textured
+// roughness, and per-channel conductor Fresnel (the wavelengths of a spectral renderer).
+typedef struct MbShading {
+  // The roughness here, in [1e-4, 4]; 0 keeps the handle's (both must be 0 to keep it).
+  float alpha_x;
+  float alpha_y;
+  // 0: the handle's Fresnel, three (RGB) values out; 1..=`MB_MAX_CHANNELS`: a conductor
+  // of complex index `eta[c] + i k[c]` in channel `c`, `channels` values out. One
+  // microfacet path serves every channel (only Fresnel depends on the wavelength); the
+  // walk runs once per three channels with the same stream, so the channels of one call
+  // are one path's.
+  uint32_t channels;
+  float eta[8];
+  float k[8];
+} MbShading;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -85,6 +104,24 @@ int32_t mb_bsdf_new(const char *model,
                     struct MbBsdf **out,
                     char *err,
                     size_t err_len);
+
+// [`mb_bsdf_new`] with the model's options: `options` null or a comma-separated list of
+// `uncorrelated` (G1 G1 masking for `single`, Mitsuba's `roughconductor`),
+// `estimator=mis|pt|bdpt`, `mis-pdf=h-function|lambert`, `sampler=walk|paper`, as the
+// command line's flags name them; an option the model does not take is an error.
+//
+// # Safety
+// As [`mb_bsdf_new`]; `options` null or NUL-terminated.
+int32_t mb_bsdf_new_with(const char *model,
+                         const char *distribution,
+                         float alpha_x,
+                         float alpha_y,
+                         const char *fresnel,
+                         uint32_t max_bounces,
+                         const char *options,
+                         struct MbBsdf **out,
+                         char *err,
+                         size_t err_len);
 
 // Frees a BSDF made by [`mb_bsdf_new`] (null is ignored).
 //
@@ -129,6 +166,63 @@ int32_t mb_bsdf_sample(const struct MbBsdf *bsdf,
                        uint64_t seed,
                        uint64_t stream_,
                        struct MbSample *out);
+
+// Whether the handle takes per-call values in [`MbShading`] (1), or only the plain record
+// (0: `kulla-conty`, `turquin`, `tabulated` and the dielectric `cui2023` hold tables
+// built for one roughness and one Fresnel at creation).
+//
+// # Safety
+// `bsdf` must be null or a live handle.
+int32_t mb_bsdf_takes_shading(const struct MbBsdf *bsdf);
+
+// `f(wi, wo)` (without the cosine) and the MIS pdf with the values of `shading`: writes
+// `shading.channels` values (3 when it is 0) into `f` and the pdf into `*pdf` (when not
+// null). Invalid directions give zeros and `MB_OK`, as [`mb_bsdf_eval`]; a roughness or
+// index out of range, or per-point values the handle does not take
+// ([`mb_bsdf_takes_shading`]), give `MB_INVALID_ARGUMENT` and zeros.
+//
+// # Safety
+// `bsdf` and `shading` null or valid; `f` must point to `max(channels, 3)` writable floats;
+// `pdf` null or writable.
+int32_t mb_bsdf_eval_at(const struct MbBsdf *bsdf,
+                        const struct MbShading *shading,
+                        struct MbVec3 wi,
+                        struct MbVec3 wo,
+                        int32_t mode_,
+                        uint64_t seed,
+                        uint64_t stream_,
+                        float *f,
+                        float *pdf);
+
+// The MIS density of `wo` given `wi` at the roughness of `shading` (its Fresnel is not
+// needed); 0 for invalid input.
+//
+// # Safety
+// `bsdf` and `shading` must be null or valid.
+float mb_bsdf_pdf_at(const struct MbBsdf *bsdf,
+                     const struct MbShading *shading,
+                     struct MbVec3 wi,
+                     struct MbVec3 wo);
+
+// [`mb_bsdf_sample`] with the values of `shading`: fills `*out` (its `weight` the first
+// three channels) and writes `shading.channels` weights (3 when it is 0) into `weight`.
+// Every channel's weight is the same sampled path's. Returns as [`mb_bsdf_sample`], or
+// `MB_INVALID_ARGUMENT` for values the handle does not take.
+//
+// # Safety
+// `bsdf` and `shading` null or valid; `out` null or writable; `weight` must point to
+// `max(channels, 3)` writable floats.
+int32_t mb_bsdf_sample_at(const struct MbBsdf *bsdf,
+                          const struct MbShading *shading,
+                          struct MbVec3 wi,
+                          float uc,
+                          float u0,
+                          float u1,
+                          int32_t mode_,
+                          uint64_t seed,
+                          uint64_t stream_,
+                          struct MbSample *out,
+                          float *weight);
 
 // Whether the BSDF's eval and sample are stochastic (1) or deterministic (0): a
 // stochastic one wants a fresh stream per call and, as pbrt-v4's `LayeredBxDF` does, a
