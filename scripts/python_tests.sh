@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Builds the Python package (bindings/python, PyO3 + maturin, abi3 wheel) into a venv and
 # runs its tests against the CLI and the C example. Needs python3 with venv and the
-# package registry (maturin, numpy, pytest, and mitsuba for the plugin's tests).
+# package registry (maturin, numpy, pytest, and mitsuba and nanobind for the plugins'
+# tests; a C++17 compiler for the native Mitsuba plugin).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv="${MULTIBOUNCE_VENV:-.venv-python}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -m pip install --quiet --upgrade "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "mitsuba==3.9.*" "distributed>=2024.1"
+"$venv/bin/python" -m pip install --quiet --upgrade "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7" "mitsuba==3.9.*" "nanobind==2.14.0" "distributed>=2024.1"
 out="$(mktemp -d)"
 "$venv/bin/maturin" build --release --locked --manifest-path bindings/python/Cargo.toml --out "$out/wheels" --quiet
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$out"/wheels/*.whl
@@ -28,4 +29,7 @@ if [ -z "${DRJIT_LIBLLVM_PATH:-}" ]; then
   fi
   if [ -f "$llvm" ]; then export DRJIT_LIBLLVM_PATH="$llvm"; fi
 fi
-MULTIBOUNCE_C_OUTPUT="$out/c.txt" "$venv/bin/python" -m pytest -q -rs bindings/python/tests
+# The native Mitsuba plugin, built against the venv's wheel and installed next to
+# Mitsuba's own plugins (its tests fail rather than skip when it is missing).
+bash integrations/mitsuba3/build.sh --python "$venv/bin/python"
+MULTIBOUNCE_NATIVE_REQUIRED=1 MULTIBOUNCE_C_OUTPUT="$out/c.txt" "$venv/bin/python" -m pytest -q -rs bindings/python/tests
