@@ -47,23 +47,28 @@ inline uint64_t mix(uint64_t h, float v) {
 
 inline MbVec3 vec(const float *v) { return MbVec3{ v[0], v[1], v[2] }; }
 
-// What one lane needs: directions (or sample values), the roughness and Fresnel there.
+// What one lane needs: directions, sample values, the roughness and Fresnel there.
 struct Lane {
     float wi[3];
-    float wo[3];    // eval: the outgoing direction; sample: (sample1, sample2.x, sample2.y)
+    float wo[3];    // eval and pdf: the outgoing direction
+    float u[3];     // sample: (sample1, sample2.x, sample2.y)
     float alpha[2];
     float eta[4], k[4];
     bool active;
 };
 
+// What is asked of a lane.
+enum Want : uint32_t { Eval = 1, Pdf = 2, Sample = 4 };
+
 // What one lane gives back.
 struct Out {
-    float value[4]; // eval: f |cos theta_o|; sample: the weight
-    float pdf;
-    float wo[3];    // sample only
-    float eta;      // sample only
-    uint32_t lobe;  // sample only: 0 reflection, 1 transmission
-    bool valid;
+    float f[4];     // eval: f |cos theta_o|
+    float pdf;      // eval / pdf: the MIS pdf of wo
+    bool f_valid;
+    float w[4];     // sample: the weight
+    float s_pdf, s_wo[3], s_eta;
+    uint32_t lobe;  // sample: 0 reflection, 1 transmission
+    bool s_valid;
 };
 
 // The configuration every lane of one BSDF shares.
@@ -99,60 +104,65 @@ struct Config {
 
     bool lobe_enabled(bool transmits) const { return transmits ? transmission : reflection; }
 
-    Out eval(const Lane &l, bool want_value, bool want_pdf) const {
+    Out run(const Lane &l, uint32_t want) const {
         Out o{};
         if (!l.active)
             return o;
+        MbShading s = shading(l);
+        if (want & (Eval | Pdf))
+            eval(l, s, want, o);
+        if (want & Sample)
+            sample(l, s, o);
+        return o;
+    }
+
+    void eval(const Lane &l, const MbShading &s, uint32_t want, Out &o) const {
         bool transmits = l.wi[2] * l.wo[2] < 0.f;
         if (!lobe_enabled(transmits) || (!dielectric && (l.wi[2] <= 0.f || l.wo[2] <= 0.f)))
-            return o;
-        MbShading s = shading(l);
-        if (!want_value) {
+            return;
+        if (!(want & Eval)) {
             o.pdf = mb_bsdf_pdf_at(bsdf, &s, vec(l.wi), vec(l.wo));
-            o.valid = true;
-            return o;
+            o.f_valid = true;
+            return;
         }
         uint64_t seed = 0x6d62ull;
         for (int i = 0; i < 3; ++i)
             seed = mix(mix(seed, l.wi[i]), l.wo[i]);
         float f[8] = { 0 }, pdf = 0.f;
-        if (mb_bsdf_eval_at(bsdf, &s, vec(l.wi), vec(l.wo), mode, seed >> 1, 0, f, want_pdf ? &pdf : nullptr) != MB_OK)
-            return o;
-        spread(f, std::abs(l.wo[2]), o.value);
+        if (mb_bsdf_eval_at(bsdf, &s, vec(l.wi), vec(l.wo), mode, seed >> 1, 0, f,
+                            (want & Pdf) ? &pdf : nullptr) != MB_OK)
+            return;
+        spread(f, std::abs(l.wo[2]), o.f);
         o.pdf = pdf;
-        o.valid = true;
-        return o;
+        o.f_valid = true;
     }
 
-    Out sample(const Lane &l) const {
-        Out o{};
-        if (!l.active || (!dielectric && l.wi[2] <= 0.f))
-            return o;
-        MbShading s = shading(l);
+    void sample(const Lane &l, const MbShading &s, Out &o) const {
+        if (!dielectric && l.wi[2] <= 0.f)
+            return;
         uint64_t seed = 0x73616dull;
         for (int i = 0; i < 3; ++i)
-            seed = mix(mix(seed, l.wo[i]), l.wi[i]);
+            seed = mix(mix(seed, l.u[i]), l.wi[i]);
         // Sample values in [0, 1): Mitsuba's samplers may return 1 - 2^-24 at most.
         float u[3];
         for (int i = 0; i < 3; ++i)
-            u[i] = std::min(std::max(l.wo[i], 0.f), 0x1.fffffep-1f);
+            u[i] = std::min(std::max(l.u[i], 0.f), 0x1.fffffep-1f);
         MbSample smp{};
         float w[8] = { 0 };
         if (mb_bsdf_sample_at(bsdf, &s, vec(l.wi), u[0], u[1], u[2], mode, seed >> 1, 1, &smp, w) != MB_OK)
-            return o;
+            return;
         // A lobe the context leaves out: the sample is dropped (the estimate stays
         // unbiased for the requested lobes; the pdf is the whole BSDF's).
         if (!lobe_enabled(smp.transmission != 0))
-            return o;
-        spread(w, 1.f, o.value);
-        o.pdf = smp.pdf;
-        o.wo[0] = smp.wo.x;
-        o.wo[1] = smp.wo.y;
-        o.wo[2] = smp.wo.z;
-        o.eta = smp.eta;
+            return;
+        spread(w, 1.f, o.w);
+        o.s_pdf = smp.pdf;
+        o.s_wo[0] = smp.wo.x;
+        o.s_wo[1] = smp.wo.y;
+        o.s_wo[2] = smp.wo.z;
+        o.s_eta = smp.eta;
         o.lobe = smp.transmission != 0 ? 1u : 0u;
-        o.valid = smp.pdf > 0.f;
-        return o;
+        o.s_valid = smp.pdf > 0.f;
     }
 };
 
@@ -285,45 +295,37 @@ public:
                                              Float sample1, const Point2f &sample2,
                                              Mask active) const override {
         MI_MASKED_FUNCTION(ProfilerPhase::BSDFSample, active);
-        BSDFSample3f bs = dr::zeros<BSDFSample3f>();
-        mbplugin::Config cfg = config(ctx);
-        if (!cfg.reflection && !cfg.transmission)
-            return { bs, 0.f };
-        Vector3f u(sample1, sample2.x(), sample2.y());
-        auto [out, valid] = run(si, u, active, [&](const Lane &l) { return cfg.sample(l); });
-        bs.wo = Vector3f(out[Values + 1], out[Values + 2], out[Values + 3]);
-        bs.pdf = dr::select(valid, out[Values], 0.f);
-        bs.eta = dr::select(valid, out[Values + 4], 1.f);
-        Mask transmits = out[Values + 5] > 0.5f;
-        bs.sampled_component = dr::select(transmits, UInt32(1), UInt32(0));
-        bs.sampled_type = dr::select(transmits, UInt32(+BSDFFlags::GlossyTransmission),
-                                     UInt32(+BSDFFlags::GlossyReflection));
-        Spectrum weight = value(out);
-        if (m_specular)
-            weight *= m_specular->eval(si, active);
-        return { bs, weight & valid };
+        Result r = run(ctx, si, Vector3f(0.f), sample1, sample2, active, mbplugin::Sample);
+        return { r.bs, r.weight };
     }
 
     Spectrum eval(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
                   Mask active) const override {
         MI_MASKED_FUNCTION(ProfilerPhase::BSDFEvaluate, active);
-        return eval_pdf_impl(ctx, si, wo, active, false).first;
+        return run(ctx, si, wo, 0.f, Point2f(0.f), active, mbplugin::Eval).f;
     }
 
     Float pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
               Mask active) const override {
         MI_MASKED_FUNCTION(ProfilerPhase::BSDFEvaluate, active);
-        mbplugin::Config cfg = config(ctx);
-        if (!cfg.reflection && !cfg.transmission)
-            return 0.f;
-        auto [out, valid] = run(si, wo, active, [&](const Lane &l) { return cfg.eval(l, false, true); });
-        return dr::select(valid, out[Values], 0.f);
+        return run(ctx, si, wo, 0.f, Point2f(0.f), active, mbplugin::Pdf).pdf;
     }
 
     std::pair<Spectrum, Float> eval_pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si,
                                         const Vector3f &wo, Mask active) const override {
         MI_MASKED_FUNCTION(ProfilerPhase::BSDFEvaluate, active);
-        return eval_pdf_impl(ctx, si, wo, active, true);
+        Result r = run(ctx, si, wo, 0.f, Point2f(0.f), active, mbplugin::Eval | mbplugin::Pdf);
+        return { r.f, r.pdf };
+    }
+
+    // One hand-off for both (what Mitsuba's path integrator calls at every vertex).
+    std::tuple<Spectrum, Float, BSDFSample3f, Spectrum>
+    eval_pdf_sample(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+                    Float sample1, const Point2f &sample2, Mask active) const override {
+        MI_MASKED_FUNCTION(ProfilerPhase::BSDFSample, active);
+        Result r = run(ctx, si, wo, sample1, sample2, active,
+                       mbplugin::Eval | mbplugin::Pdf | mbplugin::Sample);
+        return { r.f, r.pdf, r.bs, r.weight };
     }
 
     std::string to_string() const override {
@@ -339,9 +341,19 @@ public:
     MI_DECLARE_CLASS(Multibounce)
 
 private:
-    // Outputs of one call, as Floats: Values channels, then pdf, wo (3), eta, lobe.
-    static constexpr size_t Columns = Values + 6;
-    using Columns_ = std::array<Float, Columns>;
+    // The columns of a lane's results: f (Values), pdf, f valid, weight (Values), sample
+    // pdf, wo (3), eta, lobe, sample valid.
+    static constexpr size_t FCol = 0, PdfCol = Values, FValidCol = Values + 1, WCol = Values + 2,
+                            SPdfCol = 2 * Values + 2, WoCol = 2 * Values + 3, EtaCol = 2 * Values + 6,
+                            LobeCol = 2 * Values + 7, SValidCol = 2 * Values + 8, Columns = 2 * Values + 9;
+    using Row = std::array<float, Columns>;
+
+    struct Result {
+        Spectrum f;
+        Float pdf;
+        BSDFSample3f bs;
+        Spectrum weight;
+    };
 
     static ScalarFloat scalar(const Float &v) {
         if constexpr (dr::is_jit_v<Float>)
@@ -350,93 +362,97 @@ private:
             return v;
     }
 
-    mbplugin::Config config(const BSDFContext &ctx) const {
+    static void row_of(const Out &o, Row &r) {
+        for (size_t c = 0; c < Values; ++c) {
+            r[FCol + c] = o.f[c];
+            r[WCol + c] = o.w[c];
+        }
+        r[PdfCol] = o.pdf;
+        r[FValidCol] = o.f_valid ? 1.f : 0.f;
+        r[SPdfCol] = o.s_pdf;
+        for (size_t i = 0; i < 3; ++i)
+            r[WoCol + i] = o.s_wo[i];
+        r[EtaCol] = o.s_eta;
+        r[LobeCol] = (float) o.lobe;
+        r[SValidCol] = o.s_valid ? 1.f : 0.f;
+    }
+
+    static Spectrum spectrum(const std::array<Float, Columns> &c, size_t first) {
+        if constexpr (is_spectral_v<Spectrum>) {
+            Spectrum s;
+            for (size_t i = 0; i < 4; ++i)
+                s[i] = c[first + i];
+            return s;
+        } else {
+            return Spectrum(c[first], c[first + 1], c[first + 2]);
+        }
+    }
+
+    // Everything `want` asks, for every lane: the context read once, the textures
+    // evaluated at `si`, then the lanes (directly in the scalar variants, as one evaluated
+    // wavefront on Dr.Jit's thread pool in the JIT ones).
+    Result run(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+               const Float &sample1, const Point2f &sample2, Mask active, uint32_t want) const {
         mbplugin::Config cfg = m_cfg;
         cfg.mode = ctx.mode == TransportMode::Radiance ? MB_RADIANCE : MB_IMPORTANCE;
         cfg.reflection = ctx.is_enabled(BSDFFlags::GlossyReflection, 0);
         cfg.transmission = m_cfg.dielectric && ctx.is_enabled(BSDFFlags::GlossyTransmission, 1);
-        return cfg;
-    }
-
-    Spectrum value(const Columns_ &out) const {
-        Spectrum s;
-        if constexpr (is_spectral_v<Spectrum>) {
-            for (size_t c = 0; c < 4; ++c)
-                s[c] = out[c];
-        } else {
-            s = Spectrum(out[0], out[1], out[2]);
-        }
-        return s;
-    }
-
-    std::pair<Spectrum, Float> eval_pdf_impl(const BSDFContext &ctx, const SurfaceInteraction3f &si,
-                                             const Vector3f &wo, Mask active, bool want_pdf) const {
-        mbplugin::Config cfg = config(ctx);
+        Result r{ 0.f, 0.f, dr::zeros<BSDFSample3f>(), 0.f };
         if (!cfg.reflection && !cfg.transmission)
-            return { 0.f, 0.f };
-        auto [out, valid] = run(si, wo, active, [&](const Lane &l) { return cfg.eval(l, true, want_pdf); });
-        Spectrum f = value(out);
-        if (m_specular)
-            f *= m_specular->eval(si, active);
-        return { f & valid, dr::select(valid, out[Values], 0.f) };
-    }
-
-    // The per-point inputs of every lane: roughness and Fresnel textures at `si`.
-    void point_values(const SurfaceInteraction3f &si, Mask active, Float &au, Float &av,
-                      UnpolarizedSpectrum &eta, UnpolarizedSpectrum &k) const {
-        au = m_cfg.per_point ? m_alpha_u->eval_1(si, active) : Float(0.f);
-        av = m_cfg.per_point ? m_alpha_v->eval_1(si, active) : Float(0.f);
+            return r;
+        Float au = 0.f, av = 0.f;
+        UnpolarizedSpectrum eta = 0.f, k = 0.f;
+        if (m_cfg.per_point) {
+            au = m_alpha_u->eval_1(si, active);
+            av = m_alpha_v->eval_1(si, active);
+        }
         if (m_eta) {
             eta = m_eta->eval(si, active);
             k = m_k->eval(si, active);
-        } else {
-            eta = k = 0.f;
         }
-    }
-
-    // Runs `lane_fn` over every lane: directly in the scalar variants, over the evaluated
-    // wavefront (in parallel on Dr.Jit's thread pool) in the JIT ones.
-    template <typename Fn>
-    std::pair<Columns_, Mask> run(const SurfaceInteraction3f &si, const Vector3f &second, Mask active,
-                                  Fn &&lane_fn) const {
-        Float au, av;
-        UnpolarizedSpectrum eta, k;
-        point_values(si, active, au, av, eta, k);
-        Columns_ out;
+        Vector3f u(sample1, sample2.x(), sample2.y());
+        std::array<Float, Columns> c;
+        Mask live = active;
         if constexpr (!dr::is_jit_v<Float>) {
             Lane l{};
             for (int i = 0; i < 3; ++i) {
                 l.wi[i] = si.wi[i];
-                l.wo[i] = second[i];
+                l.wo[i] = wo[i];
+                l.u[i] = u[i];
             }
             l.alpha[0] = au;
             l.alpha[1] = av;
-            for (uint32_t c = 0; c < m_cfg.channels; ++c) {
-                l.eta[c] = eta[c];
-                l.k[c] = k[c];
+            for (uint32_t ch = 0; ch < m_cfg.channels; ++ch) {
+                l.eta[ch] = eta[ch];
+                l.k[ch] = k[ch];
             }
             l.active = active;
-            Out o = lane_fn(l);
-            columns_of(o, out);
-            return { out, Mask(o.valid) };
+            Row row{};
+            row_of(cfg.run(l, want), row);
+            for (size_t i = 0; i < Columns; ++i)
+                c[i] = row[i];
         } else {
             if (jit_flag(JitFlag::SymbolicScope))
                 Throw("multibounce: called inside a symbolic loop or call: in the JIT variants the plugin "
                       "needs Dr.Jit's evaluated mode on the rendering thread (`mitsuba -W -W`, or in "
                       "Python dr.set_flag(dr.JitFlag.SymbolicLoops, False) and "
                       "dr.set_flag(dr.JitFlag.SymbolicCalls, False) before rendering)");
-            size_t n = dr::width(si.wi, second, active, au, av, eta, k);
+            size_t n = dr::width(si.wi, wo, u, active, au, av, eta, k);
+            // Inputs, full width: wi, wo, u, alpha (2), then eta and k per channel, active.
             std::vector<Float> in;
             auto push = [&](const Float &v) { in.push_back(dr::detach(v) + dr::zeros<Float>(n)); };
+            bool want_dir = want & (mbplugin::Eval | mbplugin::Pdf), want_u = want & mbplugin::Sample;
             for (int i = 0; i < 3; ++i)
                 push(si.wi[i]);
             for (int i = 0; i < 3; ++i)
-                push(second[i]);
+                push(want_dir ? wo[i] : Float(0.f));
+            for (int i = 0; i < 3; ++i)
+                push(want_u ? u[i] : Float(0.f));
             push(au);
             push(av);
-            for (uint32_t c = 0; c < m_cfg.channels; ++c) {
-                push(eta[c]);
-                push(k[c]);
+            for (uint32_t ch = 0; ch < m_cfg.channels; ++ch) {
+                push(eta[ch]);
+                push(k[ch]);
             }
             push(dr::select(active, Float(1.f), Float(0.f)));
             for (Float &v : in)
@@ -446,54 +462,50 @@ private:
             std::vector<const float *> p;
             for (const Float &v : in)
                 p.push_back(v.data());
-            std::vector<float> res(n * (Columns + 1));
+            std::vector<float> res(n * Columns);
             uint32_t channels = m_cfg.channels;
-            drjit::parallel_for(drjit::blocked_range<size_t>(0, n, 4096), [&](drjit::blocked_range<size_t> r) {
-                for (size_t j = r.begin(); j != r.end(); ++j) {
+            drjit::parallel_for(drjit::blocked_range<size_t>(0, n, 4096), [&](drjit::blocked_range<size_t> range) {
+                for (size_t j = range.begin(); j != range.end(); ++j) {
                     Lane l{};
                     for (int i = 0; i < 3; ++i) {
                         l.wi[i] = p[i][j];
                         l.wo[i] = p[3 + i][j];
+                        l.u[i] = p[6 + i][j];
                     }
-                    l.alpha[0] = p[6][j];
-                    l.alpha[1] = p[7][j];
-                    for (uint32_t c = 0; c < channels; ++c) {
-                        l.eta[c] = p[8 + 2 * c][j];
-                        l.k[c] = p[9 + 2 * c][j];
+                    l.alpha[0] = p[9][j];
+                    l.alpha[1] = p[10][j];
+                    for (uint32_t ch = 0; ch < channels; ++ch) {
+                        l.eta[ch] = p[11 + 2 * ch][j];
+                        l.k[ch] = p[12 + 2 * ch][j];
                     }
-                    l.active = p[8 + 2 * channels][j] > 0.5f;
-                    Out o = lane_fn(l);
-                    Columns_scalar c{};
-                    columns_of_scalar(o, c);
+                    l.active = p[11 + 2 * channels][j] > 0.5f;
+                    Row row{};
+                    row_of(cfg.run(l, want), row);
                     for (size_t i = 0; i < Columns; ++i)
-                        res[i * n + j] = c[i];
-                    res[Columns * n + j] = o.valid ? 1.f : 0.f;
+                        res[i * n + j] = row[i];
                 }
             });
             for (size_t i = 0; i < Columns; ++i)
-                out[i] = dr::load<Float>(res.data() + i * n, n);
-            Mask valid = dr::load<Float>(res.data() + Columns * n, n) > 0.5f;
-            return { out, valid };
+                c[i] = dr::load<Float>(res.data() + i * n, n);
         }
-    }
-
-    using Columns_scalar = std::array<float, Columns>;
-
-    static void columns_of_scalar(const Out &o, Columns_scalar &c) {
-        for (size_t i = 0; i < Values; ++i)
-            c[i] = o.value[i];
-        c[Values] = o.pdf;
-        for (size_t i = 0; i < 3; ++i)
-            c[Values + 1 + i] = o.wo[i];
-        c[Values + 4] = o.eta;
-        c[Values + 5] = (float) o.lobe;
-    }
-
-    static void columns_of(const Out &o, Columns_ &c) {
-        Columns_scalar s{};
-        columns_of_scalar(o, s);
-        for (size_t i = 0; i < Columns; ++i)
-            c[i] = s[i];
+        Spectrum specular = m_specular ? m_specular->eval(si, active) : Spectrum(1.f);
+        if (want & (mbplugin::Eval | mbplugin::Pdf)) {
+            Mask valid = live && c[FValidCol] > 0.5f;
+            r.f = (spectrum(c, FCol) * specular) & valid;
+            r.pdf = dr::select(valid, c[PdfCol], 0.f);
+        }
+        if (want & mbplugin::Sample) {
+            Mask valid = live && c[SValidCol] > 0.5f;
+            r.bs.wo = Vector3f(c[WoCol], c[WoCol + 1], c[WoCol + 2]);
+            r.bs.pdf = dr::select(valid, c[SPdfCol], 0.f);
+            r.bs.eta = dr::select(valid, c[EtaCol], 1.f);
+            Mask transmits = valid && c[LobeCol] > 0.5f;
+            r.bs.sampled_component = dr::select(transmits, UInt32(1), UInt32(0));
+            r.bs.sampled_type = dr::select(transmits, UInt32(+BSDFFlags::GlossyTransmission),
+                                           UInt32(+BSDFFlags::GlossyReflection));
+            r.weight = (spectrum(c, WCol) * specular) & valid;
+        }
+        return r;
     }
 
     std::string m_model;
