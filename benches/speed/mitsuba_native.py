@@ -9,10 +9,11 @@ Prints M camera samples per CPU second of each BSDF in each round and the median
 rounds of each one's time per sample over `roughconductor`'s in the same round. In
 llvm_ad_rgb the plugin needs Dr.Jit's evaluated mode; `roughconductor` is timed in both
 the default (symbolic) mode and the evaluated one, so that the price of the mode and the
-price of the BSDF are told apart. --python-plugin adds multibounce.mitsuba's Python plugin
-(at 1/16 of the samples: it is slow). Needs the plugin installed
+price of the BSDF are told apart. --python-plugin times multibounce.mitsuba's Python plugin
+instead (at 1/16 of the samples: it is slow), against roughconductor. Needs the plugin installed
 (integrations/mitsuba3/build.sh)."""
 import argparse
+import gc
 import time
 
 import drjit as dr
@@ -24,6 +25,8 @@ ap.add_argument("variant", choices=["scalar_rgb", "scalar_spectral", "llvm_ad_rg
 ap.add_argument("--rounds", type=int, default=3)
 ap.add_argument("--spp", type=int, default=32)
 ap.add_argument("--python-plugin", action="store_true")
+ap.add_argument("--samples-per-pass", type=int, default=0,
+                help="the path integrator's samples_per_pass (0: Mitsuba's default, all in one pass)")
 ap.add_argument("--only", help="time only the BSDF of this label (for instruction counts: run under "
                 "valgrind --tool=callgrind at two --spp and take the difference)")
 args = ap.parse_args()
@@ -35,7 +38,10 @@ W, H = 256, 192
 
 
 def scene(bsdf, spp):
-    d = {"type": "scene", "integrator": {"type": "path", "max_depth": 9},
+    integrator = {"type": "path", "max_depth": 9}
+    if args.samples_per_pass:
+        integrator["samples_per_pass"] = args.samples_per_pass
+    d = {"type": "scene", "integrator": integrator,
          "sensor": {"type": "perspective", "fov": 24, "fov_axis": "smaller",
                     "to_world": T().look_at(origin=[0, -7.5, 3], target=[0, 0.5, 0.4], up=[0, 0, 1]),
                     "film": {"type": "hdrfilm", "width": W, "height": H, "rfilter": {"type": "box"}},
@@ -60,9 +66,11 @@ configs += [
     ("multibounce cui2023", {"type": "multibounce", "model": "cui2023"}, jit, 1),
 ]
 if args.python_plugin:
+    # register() replaces the native plugin in this process: only roughconductor and the
+    # Python plugin are timed in such a run.
     import multibounce.mitsuba as mbm
-    mbm.register()  # replaces the native plugin in this process: timed last
-    configs.append(("Python plugin cui2023", {"type": "multibounce", "model": "cui2023"}, True, 16))
+    mbm.register()
+    configs = [configs[0], ("Python plugin cui2023", {"type": "multibounce", "model": "cui2023"}, True, 16)]
 
 
 if args.only:
@@ -77,21 +85,21 @@ def set_mode(evaluated):
         dr.set_flag(dr.JitFlag.SymbolicCalls, not evaluated)
 
 
-scenes = []
-for label, bsdf, evaluated, share in configs:
-    set_mode(evaluated)
-    spp = max(1, args.spp // share)
-    s = scene(bsdf, spp)
-    mi.render(s, seed=99, spp=1)  # compiles the kernels (JIT) and warms the caches
-    scenes.append((label, s, evaluated, spp))
-
+# Each render gets a fresh scene (built untimed, warmed by a 1 spp render that compiles or
+# finds its kernels), dropped before the next: a symbolic call traces every live BSDF of
+# the process, and a live multibounce instance stops a symbolic render of another scene.
 rows = {label: [] for label, *_ in configs}
 for r in range(args.rounds):
-    for label, s, evaluated, spp in scenes:
+    for label, bsdf, evaluated, share in configs:
         set_mode(evaluated)
+        spp = max(1, args.spp // share)
+        s = scene(bsdf, spp)
+        mi.render(s, seed=99, spp=1)
         c0 = time.process_time()
         img = np.array(mi.render(s, seed=r, spp=spp))
         c1 = time.process_time()
+        del s
+        gc.collect()
         per_sample = (c1 - c0) / (W * H * spp)
         rows[label].append(per_sample)
         print(f"round {r}: {label:34s} {1e-6 / per_sample:6.3f} M samples/CPU s, mean {img[..., :3].mean():.4f}", flush=True)

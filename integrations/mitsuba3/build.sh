@@ -44,7 +44,8 @@ read -r mi dr nb <<< "$paths"
 cargo build --release --locked -p multibounce-capi --quiet
 dest="${out:-$mi}/plugins"
 mkdir -p "$dest"
-flags=(-std=c++17 -O3 -march=haswell -fPIC -shared -fvisibility=hidden
+# MB_MARCH: only for the test that the layout guard fires (the wheel is built for haswell).
+flags=(-std=c++17 -O3 -march="${MB_MARCH:-haswell}" -fPIC -shared -fvisibility=hidden
   -DMI_ENABLE_LLVM=1 -DMI_ENABLE_CUDA=1 -DMI_ENABLE_EMBREE=1 -DMI_ENABLE_AUTODIFF=1)
 [ "$llvm" = 1 ] && flags+=(-DMB_WITH_LLVM=1)
 tmp="$(mktemp "$dest/.multibounce.XXXXXX.so")"

@@ -272,3 +272,14 @@ def test_llvm_ad_rgb_in_evaluated_mode():
     # Symbolic mode (Dr.Jit's default) cannot call out: a clear error, not garbage.
     _, err = run("llvm_ad_rgb", code, evaluated=False, check=False)
     assert "evaluated mode" in err and "-W -W" in err, err[-2000:]
+
+
+def test_a_build_without_the_wheels_instruction_set_fails(tmp_path):
+    # Without -march=haswell Dr.Jit's arrays have another layout: the plugin would load and
+    # return garbage. The source's static_assert must stop such a build.
+    root = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
+    env = dict(os.environ, MB_MARCH="x86-64")
+    p = subprocess.run(["bash", os.path.join(root, "integrations", "mitsuba3", "build.sh"), "--python",
+                        sys.executable, "--out", str(tmp_path), "--no-llvm"], capture_output=True, text=True, env=env)
+    assert p.returncode != 0 and "-march=haswell" in p.stderr, p.stderr[-2000:]
+    assert not (tmp_path / "plugins" / "multibounce.so").exists()

@@ -1,5 +1,9 @@
-"""A Mitsuba 3 BSDF plugin: ``multibounce.mitsuba.register()`` adds the BSDF type
-``"multibounce"`` to Mitsuba's registry, usable from a scene dict or XML.
+"""A Mitsuba 3 BSDF plugin in Python: ``multibounce.mitsuba.register()`` adds the BSDF
+type ``"multibounce"`` to Mitsuba's registry, usable from a scene dict or XML.
+
+This is the fallback. The native plugin (``bash integrations/mitsuba3/build.sh``, see
+docs/MITSUBA.md) takes the same parameters and more, needs no Python call, and runs at
+native speed in the scalar variants; ``register()`` replaces it in the calling process.
 
 Parameters, named as Mitsuba's ``roughconductor`` names them where they exist:
 ``alpha`` or ``alpha_u`` / ``alpha_v`` (default 0.1), ``distribution`` (``ggx`` or
