@@ -156,13 +156,16 @@ struct Config {
         if (!lobe_enabled(smp.transmission != 0))
             return;
         spread(w, 1.f, o.w);
-        o.s_pdf = smp.pdf;
+        // A walk may leave where the MIS pdf is 0 (a dielectric walk's MIS pdf is single
+        // scattering's): Mitsuba drops a sample of pdf 0, so it gets a tiny one; its MIS
+        // weight is then 0 and next-event estimation's 1, as pdf() = 0 says.
+        o.s_pdf = smp.pdf > 0.f ? smp.pdf : 1e-20f;
         o.s_wo[0] = smp.wo.x;
         o.s_wo[1] = smp.wo.y;
         o.s_wo[2] = smp.wo.z;
         o.s_eta = smp.eta;
         o.lobe = smp.transmission != 0 ? 1u : 0u;
-        o.s_valid = smp.pdf > 0.f;
+        o.s_valid = std::any_of(o.w, o.w + values, [](float v) { return v > 0.f; });
     }
 };
 

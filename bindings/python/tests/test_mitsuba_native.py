@@ -129,7 +129,8 @@ def test_dielectric_mode_matches_roughdielectric_per_pixel():
         sun = {SUN}
         out["ours"] = render({{"type": "multibounce", "model": "single", "uncorrelated": True, **params}}, spp=256, seeds=(1, 2), emitter=sun)
         out["rd"] = render({{"type": "roughdielectric", **params}}, spp=256, seeds=(3, 4), emitter=sun)
-        out["furnace"] = render({{"type": "multibounce", "model": "heitz2016", "alpha": 1.0, "int_ior": 1.5, "distribution": "ggx"}}, spp=32, seeds=(1, 2))
+        # 256 spp: the test must see the 7 % a plugin that drops samples of MIS pdf 0 loses.
+        out["furnace"] = render({{"type": "multibounce", "model": "heitz2016", "alpha": 1.0, "int_ior": 1.5, "distribution": "ggx", "max_bounces": 256}}, spp=256, seeds=(1, 2), max_depth=256)
     """)
     m = interior(24)
     assert_agree(out["ours"], out["rd"], m, "rough glass")

@@ -49,10 +49,15 @@ class MultibounceBxDF {
                           : BxDFFlags::GlossyReflection;
     }
 
-    // pbrt-v4's wo (the camera side in radiance transport) is the C API's wi.
+    // pbrt-v4's wo (the camera side in radiance transport) is the C API's wi. A
+    // conductor is two-sided, as pbrt-v4's ConductorBxDF: seen from below, mirrored in z.
     SampledSpectrum f(Vector3f wo, Vector3f wi, TransportMode mode) const {
         if (distrib.EffectivelySmooth())
             return SmoothF(wo, wi, mode);
+        if (!dielectric && wo.z < 0) {
+            wo.z = -wo.z;
+            wi.z = -wi.z;
+        }
         MbShading s = Shading();
         float out[MB_MAX_CHANNELS] = {0};
         // Deterministic in its arguments, as LayeredBxDF seeds its own walks.
@@ -66,6 +71,9 @@ class MultibounceBxDF {
         BxDFReflTransFlags sampleFlags = BxDFReflTransFlags::All) const {
         if (distrib.EffectivelySmooth())
             return SmoothSample(wo, uc, u, mode, sampleFlags);
+        bool below = !dielectric && wo.z < 0;
+        if (below)
+            wo.z = -wo.z;
         MbShading s = Shading();
         MbSample smp;
         float w[MB_MAX_CHANNELS] = {0};
@@ -75,13 +83,20 @@ class MultibounceBxDF {
                               w) != MB_OK)
             return {};
         bool transmits = smp.transmission != 0;
-        if (!Allowed(sampleFlags, transmits) || !(smp.pdf > 0))
+        SampledSpectrum weight = Spread(w);
+        if (!Allowed(sampleFlags, transmits) || !weight)
             return {};
-        Vector3f wi(smp.wo.x, smp.wo.y, smp.wo.z);
+        Vector3f wi(smp.wo.x, smp.wo.y, below ? -smp.wo.z : smp.wo.z);
+        // A walk may leave where the MIS pdf is 0 (a dielectric walk's MIS pdf is single
+        // scattering's): pbrt-v4 drops a sample of pdf 0, so it gets a tiny one. The path
+        // weight is unchanged, and with PDF() = 0 there the MIS weights stay consistent
+        // (this strategy's 0, next-event estimation's 1). Measured: 5-56 % of the samples
+        // of heitz2016 glass at alpha 1, and a glass furnace at 0.78 before.
+        Float pdf = smp.pdf > 0 ? Float(smp.pdf) : Float(1e-20f);
         // The C API gives the weight f |cos| / pdf: pbrt-v4 wants f.
-        SampledSpectrum f = Spread(w) * (smp.pdf / AbsCosTheta(wi));
+        SampledSpectrum f = weight * (pdf / AbsCosTheta(wi));
         BxDFFlags flags = transmits ? BxDFFlags::GlossyTransmission : BxDFFlags::GlossyReflection;
-        return BSDFSample(f, wi, smp.pdf, flags, smp.eta, smp.pdf_is_density == 0);
+        return BSDFSample(f, wi, pdf, flags, smp.eta, smp.pdf_is_density == 0 || !(smp.pdf > 0));
     }
 
     Float PDF(Vector3f wo, Vector3f wi, TransportMode mode,
@@ -90,6 +105,10 @@ class MultibounceBxDF {
             return SmoothPDF(wo, wi, mode, sampleFlags);
         if (!Allowed(sampleFlags, SameHemisphere(wo, wi) == false))
             return 0;
+        if (!dielectric && wo.z < 0) {
+            wo.z = -wo.z;
+            wi.z = -wi.z;
+        }
         MbShading s = Shading();
         return mb_bsdf_pdf_at(handle, &s, Vec(wo), Vec(wi));
     }
