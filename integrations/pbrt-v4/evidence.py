@@ -160,12 +160,12 @@ def main():
     ap.add_argument("--killeroo", help="the folder of pbrt-v4-scenes' killeroo-gold (a scene file named killeroo-gold*.pbrt)")
     ap.add_argument("--out", default="pbrt-v4-evidence")
     ap.add_argument("--quick", action="store_true", help="fewer samples (a smoke test)")
-    ap.add_argument("--only", choices=["furnace", "agreement", "cost"], action="append")
+    ap.add_argument("--only", choices=["furnace", "agreement", "gain", "cost"], action="append")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     r = Renderer(args, os.path.abspath(args.out))
     spp = 16 if args.quick else 256
-    only = set(args.only or ["furnace", "agreement", "cost"])
+    only = set(args.only or ["furnace", "agreement", "gain", "cost"])
 
     if "furnace" in only:
         print("White furnace (sphere mean over the environment's, 5 sigma):")
@@ -220,6 +220,22 @@ def main():
                 po = r.pbrt(args.pbrt, own, 1)[0]
                 print(f"  spheres, {metal_label}: patched pbrt-v4 without the parameter is bit-identical to unpatched: "
                       f"{bool(np.array_equal(po, b[0]))}", flush=True)
+
+    if "gain" in only:
+        print("The multiple-scattering gain (cui2023 over single, per renderer) and the renderers' own difference (single):")
+        for metal_label, metal in [("grey", '"spectrum eta" [300 0.2 800 0.2] "spectrum k" [300 3 800 3]'),
+                                   ("gold", '"spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k"')]:
+            cui = r.scene(spheres('"string multibounce" "cui2023"', metal, spp), "gain_cui")
+            single = r.scene(spheres('"string multibounce" "single"', metal, spp), "gain_single")
+            pc = [r.pbrt(args.pbrt, cui, s)[0] for s in (1, 2)]
+            ps = [r.pbrt(args.pbrt, single, s)[0] for s in (1, 2)]
+            oc = [r.ours(cui, s) for s in (1, 2)]
+            os_ = [r.ours(single, s) for s in (1, 2)]
+            compare(f"spheres, {metal_label}, single: pbrt-v4 / ours", ps, os_, os_)
+            eps = 1e-3
+            gp = [(c + eps) / (s_ + eps) for c, s_ in zip(pc, ps)]
+            go = [(c + eps) / (s_ + eps) for c, s_ in zip(oc, os_)]
+            compare(f"spheres, {metal_label}, cui2023 / single: pbrt-v4's gain over ours", gp, go, go)
 
     if "cost" in only:
         print("Cost (one thread, samples per second from the difference of 64 and 16 spp, interleaved):")

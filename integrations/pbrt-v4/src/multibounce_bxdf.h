@@ -28,7 +28,8 @@ class MultibounceBxDF {
     // A conductor: `handle` made with Fresnel "one", the wavelengths' eta and k per call.
     MultibounceBxDF(const MbBsdf *handle, const TrowbridgeReitzDistribution &distrib,
                     Float alphaX, Float alphaY, SampledSpectrum eta, SampledSpectrum k)
-        : handle(handle), distrib(distrib), etaC(eta), kC(k), dielectric(false) {
+        : handle(handle), distrib(distrib), etaC(eta), kC(k), dielectric(false),
+          stochastic(mb_bsdf_is_stochastic(handle) != 0) {
         SetAlpha(alphaX, alphaY);
     }
     // A dielectric: `handle` made with "dielectric:ETA" (the same eta given here, for the
@@ -37,7 +38,8 @@ class MultibounceBxDF {
     // 0), given no roughness per call.
     MultibounceBxDF(const MbBsdf *handle, const TrowbridgeReitzDistribution &distrib,
                     Float alphaX, Float alphaY, Float eta, bool perPoint)
-        : handle(handle), distrib(distrib), etaD(eta), dielectric(true), perPoint(perPoint) {
+        : handle(handle), distrib(distrib), etaD(eta), dielectric(true), perPoint(perPoint),
+          stochastic(mb_bsdf_is_stochastic(handle) != 0) {
         SetAlpha(alphaX, alphaY);
     }
 
@@ -87,16 +89,12 @@ class MultibounceBxDF {
         if (!Allowed(sampleFlags, transmits) || !weight)
             return {};
         Vector3f wi(smp.wo.x, smp.wo.y, below ? -smp.wo.z : smp.wo.z);
-        // A walk may leave where the MIS pdf is 0 (a dielectric walk's MIS pdf is single
-        // scattering's): pbrt-v4 drops a sample of pdf 0, so it gets a tiny one. The path
-        // weight is unchanged, and with PDF() = 0 there the MIS weights stay consistent
-        // (this strategy's 0, next-event estimation's 1). Measured: 5-56 % of the samples
-        // of heitz2016 glass at alpha 1, and a glass furnace at 0.78 before.
-        Float pdf = smp.pdf > 0 ? Float(smp.pdf) : Float(1e-20f);
+        // The MIS pdf with PDF()'s floor (see there); pbrt-v4 drops a sample of pdf 0.
+        Float pdf = std::max<Float>(smp.pdf, MisFloor);
         // The C API gives the weight f |cos| / pdf: pbrt-v4 wants f.
         SampledSpectrum f = weight * (pdf / AbsCosTheta(wi));
         BxDFFlags flags = transmits ? BxDFFlags::GlossyTransmission : BxDFFlags::GlossyReflection;
-        return BSDFSample(f, wi, pdf, flags, smp.eta, smp.pdf_is_density == 0 || !(smp.pdf > 0));
+        return BSDFSample(f, wi, pdf, flags, smp.eta, smp.pdf_is_density == 0);
     }
 
     Float PDF(Vector3f wo, Vector3f wi, TransportMode mode,
@@ -110,7 +108,14 @@ class MultibounceBxDF {
             wi.z = -wi.z;
         }
         MbShading s = Shading();
-        return mb_bsdf_pdf_at(handle, &s, Vec(wo), Vec(wi));
+        Float pdf = mb_bsdf_pdf_at(handle, &s, Vec(wo), Vec(wi));
+        // A walk may leave where its MIS pdf is 0 (a dielectric walk's MIS pdf is single
+        // scattering's), and pbrt-v4 leaves a uniform environment to BSDF sampling alone
+        // (allowIncompletePDF): the MIS pdf must be positive wherever the walk goes, or
+        // those paths get weight 0 (a heitz2016 glass furnace at alpha 1 measured 0.78,
+        // with 5-56 % of the samples there). A floor keeps every weight consistent: the
+        // integrators use this PDF for both strategies (pdfIsProportional).
+        return stochastic && (dielectric || (wo.z > 0 && wi.z > 0)) ? std::max(pdf, MisFloor) : pdf;
     }
 
     void Regularize() {
@@ -128,6 +133,9 @@ class MultibounceBxDF {
     static constexpr const char *Name() { return "MultibounceBxDF"; }
 
   private:
+    // The MIS pdf's floor for the stochastic walks (its square a normal float).
+    static constexpr Float MisFloor = 1e-15f;
+
     void SetAlpha(Float ax, Float ay) {
         alphaX = Clamp(ax, 1e-4f, 4.f);
         alphaY = Clamp(ay, 1e-4f, 4.f);
@@ -192,6 +200,7 @@ class MultibounceBxDF {
     Float etaD = 1.5f;
     bool dielectric = false;
     bool perPoint = true;
+    bool stochastic = false;
 };
 
 // pbrt-v4's coated conductor with a multibounce base.
