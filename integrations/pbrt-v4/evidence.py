@@ -217,6 +217,23 @@ def main():
                 b = [r.pbrt(args.pbrt_base, own, s)[0] for s in (1, 2)]
                 ps = [r.pbrt(args.pbrt, single, s)[0] for s in (1, 2)]
                 compare(f"spheres, {metal_label}: patched single / unpatched conductor", ps, b, b)
+                if metal_label == "gold":
+                    # coatedconductor: pbrt-v4's own, and ours with a single / cui2023 base.
+                    def coated(extra):
+                        t = spheres("", metal, spp).replace(
+                            'Material "conductor" ' + metal,
+                            'Material "coatedconductor" "float interface.roughness" 0.05 '
+                            + metal.replace('"spectrum eta"', '"spectrum conductor.eta"').replace('"spectrum k"', '"spectrum conductor.k"'))
+                        t = t.replace('"float roughness"', '"float conductor.roughness"')
+                        return t.replace('"bool remaproughness" false', '"bool remaproughness" false ' + extra)
+                    cb = [r.pbrt(args.pbrt_base, r.scene(coated(""), "coat_own"), s)[0] for s in (1, 2)]
+                    cs = [r.pbrt(args.pbrt, r.scene(coated('"string multibounce" "single"'), "coat_single"), s)[0] for s in (1, 2)]
+                    cc_scene = r.scene(coated('"string multibounce" "cui2023"'), "coat_cui")
+                    cc = [r.pbrt(args.pbrt, cc_scene, s)[0] for s in (1, 2)]
+                    compare("coated gold spheres: patched single base / unpatched coatedconductor", cs, cb, cb)
+                    compare("coated gold spheres: patched cui2023 base / unpatched coatedconductor", cc, cb, cb)
+                    oc = [r.ours(cc_scene, s) for s in (1, 2)]
+                    compare("coated gold spheres, cui2023 base: pbrt-v4 / ours", cc, oc, oc)
                 po = r.pbrt(args.pbrt, own, 1)[0]
                 print(f"  spheres, {metal_label}: patched pbrt-v4 without the parameter is bit-identical to unpatched: "
                       f"{bool(np.array_equal(po, b[0]))}", flush=True)
