@@ -47,7 +47,9 @@ typedef struct MbSample {
   // `f |cos theta_o| / pdf`, per RGB channel (for the stochastic models an unbiased
   // estimate of it).
   struct MbVec3 weight;
-  // The density for multiple importance sampling.
+  // The density for multiple importance sampling. For a stochastic walk it may be 0
+  // where the walk still goes (a dielectric walk's MIS pdf is single scattering's): a
+  // renderer that drops samples of pdf 0 must keep these (docs/C_API.md, "In pbrt-v4").
   float pdf;
   // 1 when `pdf` is the exact density of `wo`; 0 for the stochastic walks, whose pdf is
   // an approximation to use only in MIS weights (pbrt-v4's `pdfIsProportional`).
