@@ -177,25 +177,6 @@ fn make(
     Ok(MbBsdf { bsdf: model.boxed(), kind, params, options, per_point })
 }
 
-/// Writes the handle made by `make` or the error.
-///
-/// # Safety
-/// As [`mb_bsdf_new_with`].
-unsafe fn finish(result: Result<MbBsdf, String>, out: *mut *mut MbBsdf, err: *mut c_char, err_len: usize) -> i32 {
-    match result {
-        Ok(b) => {
-            // SAFETY: `out` is not null and writable by contract.
-            unsafe { *out = Box::into_raw(Box::new(b)) };
-            MB_OK
-        }
-        Err(e) => {
-            // SAFETY: forwarded from the caller.
-            unsafe { write_error(err, err_len, &e) };
-            MB_INVALID_ARGUMENT
-        }
-    }
-}
-
 /// Creates a BSDF: `model` one of cui2023, heitz2016, bitterli2022, wang2022, single,
 /// kulla-conty, turquin, tabulated; `distribution` ggx or beckmann; roughness `alpha_x`,
 /// `alpha_y` in [1e-4, 4]; `fresnel` as the command line spells it (one, Au, Ag, Cu, Al,
@@ -277,8 +258,18 @@ pub unsafe extern "C" fn mb_bsdf_new_with(
             return MB_NULL_POINTER;
         }
     };
-    // SAFETY: forwarded from the caller.
-    unsafe { finish(result, out, err, err_len) }
+    match result {
+        Ok(b) => {
+            // SAFETY: `out` is not null and writable by contract.
+            unsafe { *out = Box::into_raw(Box::new(b)) };
+            MB_OK
+        }
+        Err(e) => {
+            // SAFETY: forwarded from the caller.
+            unsafe { write_error(err, err_len, &e) };
+            MB_INVALID_ARGUMENT
+        }
+    }
 }
 
 /// Frees a BSDF made by [`mb_bsdf_new`] (null is ignored).
@@ -353,24 +344,51 @@ pub unsafe extern "C" fn mb_bsdf_sample(
     }
 }
 
-/// The model for one chunk of three channels of `shading` (`chunk` 0 with `channels` 0:
-/// the handle's Fresnel), or the reason it cannot be built.
-fn model_at(b: &MbBsdf, shading: &MbShading, chunk: usize) -> Result<Model, &'static str> {
+/// The handle's parameters with the roughness of `shading` (checked once per call), or
+/// `MB_INVALID_ARGUMENT`.
+fn params_at(b: &MbBsdf, shading: &MbShading) -> Result<Params, i32> {
     let mut params = b.params;
     if shading.alpha_x != 0.0 || shading.alpha_y != 0.0 {
         let d = params.microfacet.distribution();
-        params.microfacet = Microfacet::new(d, shading.alpha_x, shading.alpha_y).map_err(|_| "roughness")?;
+        params.microfacet = Microfacet::new(d, shading.alpha_x, shading.alpha_y).map_err(|_| MB_INVALID_ARGUMENT)?;
     }
+    Ok(params)
+}
+
+/// The model of chunk `chunk` (three channels) of `shading`: `params` with that chunk's
+/// conductor Fresnel (the handle's with `channels` 0), or `MB_INVALID_ARGUMENT`.
+fn chunk_model(b: &MbBsdf, mut params: Params, shading: &MbShading, chunk: usize) -> Result<Model, i32> {
     if shading.channels > 0 {
         if matches!(params.fresnel, Fresnel::Dielectric { .. }) {
-            return Err("per-channel conductor Fresnel on a dielectric");
+            return Err(MB_INVALID_ARGUMENT); // per-channel conductor Fresnel on a dielectric
         }
         let n = shading.channels as usize;
         let at = |v: &[f32; 8], i: usize| v[(3 * chunk + i).min(n - 1)];
         let rgb = |v: &[f32; 8]| Rgb::new(at(v, 0), at(v, 1), at(v, 2));
-        params.fresnel = Fresnel::conductor(rgb(&shading.eta), rgb(&shading.k)).map_err(|_| "conductor index")?;
+        params.fresnel = Fresnel::conductor(rgb(&shading.eta), rgb(&shading.k)).map_err(|_| MB_INVALID_ARGUMENT)?;
     }
-    Model::new(b.kind, params, b.options).map_err(|_| "parameters")
+    Model::new(b.kind, params, b.options).map_err(|_| MB_INVALID_ARGUMENT)
+}
+
+/// Calls `call(chunk, model, stream)` for each chunk of three channels of `shading`, every
+/// chunk from the same stream `(seed, stream)` (so that all retrace one path); the plain
+/// record calls the handle itself. `Err` with the code of a value the handle refuses.
+fn for_each_chunk(
+    b: &MbBsdf,
+    shading: &MbShading,
+    (seed, stream_): (u64, u64),
+    mut call: impl FnMut(usize, &dyn Bsdf, &mut multibounce::sampling::Stream),
+) -> Result<(), i32> {
+    if is_plain(shading) {
+        call(0, &*b.bsdf, &mut stream(seed, stream_));
+        return Ok(());
+    }
+    let params = params_at(b, shading)?;
+    for chunk in 0..chunks(shading).0 {
+        let model = chunk_model(b, params, shading, chunk)?;
+        call(chunk, &model, &mut stream(seed, stream_));
+    }
+    Ok(())
 }
 
 /// The chunks of three channels of `shading`, and the values written.
@@ -443,30 +461,22 @@ pub unsafe extern "C" fn mb_bsdf_eval_at(
         Ok(x) => x,
         Err(code) => return code,
     };
-    let (n_chunks, n_out) = chunks(&s);
     let mut values = [0.0f32; 9];
     let mut density = 0.0;
     let (wi, wo) = (vec3(wi), vec3(wo));
-    let mut code = MB_OK;
-    for chunk in 0..n_chunks {
-        let mut rng = stream(seed, stream_);
-        let (v, p) = if is_plain(&s) {
-            b.bsdf.eval_pdf_with(wi, wo, mode(mode_), &mut rng)
-        } else {
-            match model_at(b, &s, chunk) {
-                Ok(m) => m.eval_pdf_with(wi, wo, mode(mode_), &mut rng),
-                Err(_) => {
-                    code = MB_INVALID_ARGUMENT;
-                    break;
-                }
-            }
-        };
+    let result = for_each_chunk(b, &s, (seed, stream_), |chunk, m, rng| {
+        let (v, p) = m.eval_pdf_with(wi, wo, mode(mode_), rng);
         values[3 * chunk..3 * chunk + 3].copy_from_slice(&v.to_array());
         density = p;
-    }
-    if code != MB_OK {
-        (values, density) = ([0.0; 9], 0.0);
-    }
+    });
+    let code = match result {
+        Ok(()) => MB_OK,
+        Err(code) => {
+            (values, density) = ([0.0; 9], 0.0);
+            code
+        }
+    };
+    let n_out = chunks(&s).1;
     // SAFETY: `f` holds `n_out` floats and `pdf` is null or writable, by contract.
     unsafe {
         std::ptr::copy_nonoverlapping(values.as_ptr(), f, n_out);
@@ -486,11 +496,10 @@ pub unsafe extern "C" fn mb_bsdf_eval_at(
 pub unsafe extern "C" fn mb_bsdf_pdf_at(bsdf: *const MbBsdf, shading: *const MbShading, wi: MbVec3, wo: MbVec3) -> f32 {
     // SAFETY: forwarded from the caller.
     let Ok((b, s)) = (unsafe { at_args(bsdf, shading) }) else { return 0.0 };
+    let mut pdf = 0.0;
     let rough = MbShading { channels: 0, ..s };
-    if is_plain(&rough) {
-        return b.bsdf.pdf(vec3(wi), vec3(wo));
-    }
-    model_at(b, &rough, 0).map_or(0.0, |m| m.pdf(vec3(wi), vec3(wo)))
+    let _ = for_each_chunk(b, &rough, (0, 0), |_, m, _| pdf = m.pdf(vec3(wi), vec3(wo)));
+    pdf
 }
 
 /// [`mb_bsdf_sample`] with the values of `shading`: fills `*out` (its `weight` the first
@@ -528,25 +537,24 @@ pub unsafe extern "C" fn mb_bsdf_sample_at(
     if !u.is_valid() || !multibounce::bsdf::usable(w) {
         return MB_INVALID_ARGUMENT;
     }
-    let (n_chunks, n_out) = chunks(&s);
     let mut weights = [0.0f32; 9];
-    let mut first = None;
-    for chunk in 0..n_chunks {
-        let mut rng = stream(seed, stream_);
-        let sampled = if is_plain(&s) {
-            b.bsdf.sample_with(w, u, mode(mode_), &mut rng)
-        } else {
-            match model_at(b, &s, chunk) {
-                Ok(m) => m.sample_with(w, u, mode(mode_), &mut rng),
-                Err(_) => return MB_INVALID_ARGUMENT,
-            }
-        };
-        let Some(sampled) = sampled else { return MB_NO_SAMPLE };
-        // Fresnel never steers a conductor's walk: every chunk retraces the first path.
-        debug_assert!(first.is_none_or(|f: multibounce::BsdfSample| f.wo == sampled.wo));
-        weights[3 * chunk..3 * chunk + 3].copy_from_slice(&sampled.weight.to_array());
-        first.get_or_insert(sampled);
+    let (mut first, mut missed) = (None, false);
+    let result = for_each_chunk(b, &s, (seed, stream_), |chunk, m, rng| match m.sample_with(w, u, mode(mode_), rng) {
+        Some(sampled) => {
+            // Fresnel never steers a conductor's walk: every chunk retraces the first path.
+            debug_assert!(first.is_none_or(|f: multibounce::BsdfSample| f.wo == sampled.wo));
+            weights[3 * chunk..3 * chunk + 3].copy_from_slice(&sampled.weight.to_array());
+            first.get_or_insert(sampled);
+        }
+        None => missed = true,
+    });
+    if let Err(code) = result {
+        return code;
     }
+    if missed {
+        return MB_NO_SAMPLE;
+    }
+    let n_out = chunks(&s).1;
     let Some(s) = first else { return MB_NO_SAMPLE };
     let sample = MbSample {
         wo: mb_vec3(s.wo),
