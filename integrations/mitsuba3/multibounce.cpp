@@ -218,8 +218,7 @@ public:
             ScalarFloat ext_ior = lookup_ior(props, "ext_ior", "air");
             if (int_ior <= 0.f || ext_ior <= 0.f || int_ior == ext_ior)
                 Throw("multibounce: 'int_ior' and 'ext_ior' must be positive and differ!");
-            m_eta_ratio = int_ior / ext_ior;
-            fresnel = "dielectric:" + std::to_string(m_eta_ratio);
+            fresnel = "dielectric:" + std::to_string(int_ior / ext_ior);
         } else if (props.has_property("eta") || props.has_property("k")) {
             if (material != "none")
                 Throw("multibounce: specify either (eta, k) or material, not both.");
@@ -274,7 +273,6 @@ public:
                 m_flags = m_flags | BSDFFlags::Anisotropic;
             m_components.push_back(m_flags);
         }
-
     }
 
     ~Multibounce() override { mb_bsdf_free(m_bsdf); }
@@ -513,7 +511,6 @@ private:
 
     std::string m_model;
     ref<Texture> m_alpha_u, m_alpha_v, m_eta, m_k, m_specular;
-    float m_eta_ratio = 1.f;
     MbBsdf *m_bsdf = nullptr;
     mbplugin::Config m_cfg;
 

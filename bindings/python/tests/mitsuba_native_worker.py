@@ -13,6 +13,7 @@ import sys
 import drjit as dr
 import mitsuba as mi
 import numpy as np
+from mitsuba_scene import scene_dict
 
 variant, path = sys.argv[1], sys.argv[2]
 mi.set_variant(variant)
@@ -21,25 +22,9 @@ if os.environ.get("MB_EVALUATED") == "1":
     dr.set_flag(dr.JitFlag.SymbolicCalls, False)
 
 
-def scene_dict(bsdf, spp=16, res=24, emitter=None, max_depth=32, shape=None):
-    return {
-        "type": "scene",
-        "integrator": {"type": "path", "max_depth": max_depth},
-        "sensor": {
-            "type": "perspective",
-            "fov": 30,
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, -4, 0], target=[0, 0, 0], up=[0, 0, 1]),
-            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": spp},
-        },
-        "emitter": emitter or {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
-        "shape": dict(shape or {"type": "sphere"}, bsdf=bsdf),
-    }
-
-
 def render(bsdf, spp=16, seeds=(0,), **kw):
     """Renders of the scene, one per seed: an array (seeds, res, res, 3)."""
-    scene = mi.load_dict(scene_dict(bsdf, spp=spp, **kw))
+    scene = mi.load_dict(scene_dict(mi, bsdf, spp=spp, **kw))
     return np.stack([np.array(mi.render(scene, seed=s))[..., :3] for s in seeds])
 
 

@@ -9,6 +9,7 @@ import pytest
 mi = pytest.importorskip("mitsuba")  # scripts/python_tests.sh installs it: CI runs these
 
 import multibounce.mitsuba as mbm  # noqa: E402
+from mitsuba_scene import interior, scene_dict  # noqa: E402
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -19,27 +20,8 @@ def variant():
 
 
 def render(bsdf, spp=16, res=24, seed=0, emitter=None):
-    scene = mi.load_dict({
-        "type": "scene",
-        "integrator": {"type": "path", "max_depth": 32},
-        "sensor": {
-            "type": "perspective",
-            "fov": 30,
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, -4, 0], target=[0, 0, 0], up=[0, 0, 1]),
-            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": spp},
-        },
-        "emitter": emitter or {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
-        "sphere": {"type": "sphere", "bsdf": bsdf},
-    })
+    scene = mi.load_dict(scene_dict(mi, bsdf, spp=spp, res=res, emitter=emitter))
     return np.array(mi.render(scene, seed=seed))[..., :3]
-
-
-def interior(res=24):
-    """Pixels well inside the sphere (radius 1 at distance 4, fov 30: about 0.48 of the frame)."""
-    y, x = np.mgrid[0:res, 0:res]
-    r = np.hypot(x + 0.5 - res / 2, y + 0.5 - res / 2) / (res / 2)
-    return r < 0.6
 
 
 def test_cui2023_vanishes_in_a_white_furnace_and_roughconductor_does_not():

@@ -16,6 +16,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from mitsuba_scene import interior
 
 mi = pytest.importorskip("mitsuba")  # scripts/python_tests.sh installs it: CI runs these
 
@@ -39,12 +40,6 @@ def run(variant, code, evaluated=False, check=True):
             raise AssertionError(f"worker failed ({variant}):\n{p.stderr[-3000:]}")
         out = dict(np.load(path)) if os.path.exists(path) else {}
         return out, p.stderr
-
-
-def interior(res):
-    """Pixels well inside the sphere (radius 1 at distance 4, fov 30: 0.48 of the frame)."""
-    y, x = np.mgrid[0:res, 0:res]
-    return np.hypot(x + 0.5 - res / 2, y + 0.5 - res / 2) / (res / 2) < 0.6
 
 
 def agreement(a, b, mask):
@@ -163,8 +158,17 @@ def test_the_context_is_honoured_and_calls_are_deterministic():
         bs2, w2 = glass.sample(radiance, si, 0.9, [0.3, 0.6])
         out["sample"] = [np.array(w), np.array(w2)]
         out["sample_eta"] = [bs.eta, float(bs.sampled_type), bs.sampled_component, bs.wo.z]
-        bsr, wr = glass.sample(mi.BSDFContext(mi.TransportMode.Radiance, +mi.BSDFFlags.GlossyReflection), si, 0.9, [0.3, 0.6])
-        out["reflection_only"] = [np.array(wr).max(), bsr.wo.z]
+        # Sample values whose full-context sample refracts: with only reflection requested
+        # the same sample must be dropped.
+        only_r = mi.BSDFContext(mi.TransportMode.Radiance, +mi.BSDFFlags.GlossyReflection)
+        refracted = []
+        for k in range(64):
+            u = [(k * 0.618034) % 1.0, (k * 0.414214) % 1.0, (k * 0.732051) % 1.0]
+            full, wf = glass.sample(radiance, si, u[0], u[1:])
+            if full.wo.z < 0 and np.array(wf).max() > 0:
+                _, wr = glass.sample(only_r, si, u[0], u[1:])
+                refracted.append(np.array(wr).max())
+        out["reflection_only"] = refracted
         out["flags"] = [glass.flags(), cui.flags(), glass.component_count()]
     """)
     assert np.array_equal(out["twice"][0], out["twice"][1]) and out["twice"][0].min() > 0
@@ -181,7 +185,7 @@ def test_the_context_is_honoured_and_calls_are_deterministic():
     else:
         assert eta == 1.0 and sampled_type == int(mi.BSDFFlags.GlossyReflection) and component == 0
     # With only reflection requested a refracted sample is dropped.
-    assert out["reflection_only"][1] >= 0 or out["reflection_only"][0] == 0
+    assert len(out["reflection_only"]) > 0 and np.all(out["reflection_only"] == 0), out["reflection_only"]
     assert out["flags"][2] == 2
 
 
