@@ -22,25 +22,33 @@ namespace pbrt {
 
 static_assert(NSpectrumSamples <= MB_MAX_CHANNELS, "more wavelengths than the C API's channels");
 
+// A C API handle and what the material learnt of it once, at scene creation.
+struct MultibounceHandle {
+    const MbBsdf *bsdf = nullptr;
+    bool stochastic = false;  // mb_bsdf_is_stochastic: the walks, whose MIS pdf is floored
+    bool perPoint = true;     // mb_bsdf_takes_shading: roughness given per call
+};
+
+// A roughness as pbrt-v4's microfacet materials compute it (remapped if asked).
+struct MultibounceAlpha {
+    Float x = 0.1f, y = 0.1f;
+    TrowbridgeReitzDistribution Distrib() const { return TrowbridgeReitzDistribution(x, y); }
+};
+
 class MultibounceBxDF {
   public:
     MultibounceBxDF() = default;
-    // A conductor: `handle` made with Fresnel "one", the wavelengths' eta and k per call.
-    MultibounceBxDF(const MbBsdf *handle, const TrowbridgeReitzDistribution &distrib,
-                    Float alphaX, Float alphaY, SampledSpectrum eta, SampledSpectrum k)
-        : handle(handle), distrib(distrib), etaC(eta), kC(k), dielectric(false),
-          stochastic(mb_bsdf_is_stochastic(handle) != 0) {
-        SetAlpha(alphaX, alphaY);
+    // A conductor: a handle made with Fresnel "one", the wavelengths' eta and k per call.
+    MultibounceBxDF(MultibounceHandle handle, MultibounceAlpha alpha, SampledSpectrum eta,
+                    SampledSpectrum k)
+        : handle(handle), distrib(alpha.Distrib()), etaC(eta), kC(k), dielectric(false) {
+        SetAlpha(alpha.x, alpha.y);
     }
-    // A dielectric: `handle` made with "dielectric:ETA" (the same eta given here, for the
+    // A dielectric: a handle made with "dielectric:ETA" (the same eta given here, for the
     // smooth case, which is pbrt-v4's own DielectricBxDF).
-    // `perPoint` false: a handle of a model built for one roughness (mb_bsdf_takes_shading
-    // 0), given no roughness per call.
-    MultibounceBxDF(const MbBsdf *handle, const TrowbridgeReitzDistribution &distrib,
-                    Float alphaX, Float alphaY, Float eta, bool perPoint)
-        : handle(handle), distrib(distrib), etaD(eta), dielectric(true), perPoint(perPoint),
-          stochastic(mb_bsdf_is_stochastic(handle) != 0) {
-        SetAlpha(alphaX, alphaY);
+    MultibounceBxDF(MultibounceHandle handle, MultibounceAlpha alpha, Float eta)
+        : handle(handle), distrib(alpha.Distrib()), etaD(eta), dielectric(true) {
+        SetAlpha(alpha.x, alpha.y);
     }
 
     BxDFFlags Flags() const {
@@ -63,7 +71,7 @@ class MultibounceBxDF {
         MbShading s = Shading();
         float out[MB_MAX_CHANNELS] = {0};
         // Deterministic in its arguments, as LayeredBxDF seeds its own walks.
-        mb_bsdf_eval_at(handle, &s, Vec(wo), Vec(wi), Mode(mode), Hash(GetOptions().seed, wo),
+        mb_bsdf_eval_at(handle.bsdf, &s, Vec(wo), Vec(wi), Mode(mode), Hash(GetOptions().seed, wo),
                         Hash(wi), out, nullptr);
         return Spread(out);
     }
@@ -80,7 +88,7 @@ class MultibounceBxDF {
         MbSample smp;
         float w[MB_MAX_CHANNELS] = {0};
         float u0 = std::min<Float>(u[0], OneMinusEpsilon), u1 = std::min<Float>(u[1], OneMinusEpsilon);
-        if (mb_bsdf_sample_at(handle, &s, Vec(wo), std::min<Float>(uc, OneMinusEpsilon), u0, u1,
+        if (mb_bsdf_sample_at(handle.bsdf, &s, Vec(wo), std::min<Float>(uc, OneMinusEpsilon), u0, u1,
                               Mode(mode), Hash(GetOptions().seed, wo), Hash(uc, u), &smp,
                               w) != MB_OK)
             return {};
@@ -108,14 +116,14 @@ class MultibounceBxDF {
             wi.z = -wi.z;
         }
         MbShading s = Shading();
-        Float pdf = mb_bsdf_pdf_at(handle, &s, Vec(wo), Vec(wi));
+        Float pdf = mb_bsdf_pdf_at(handle.bsdf, &s, Vec(wo), Vec(wi));
         // A walk may leave where its MIS pdf is 0 (a dielectric walk's MIS pdf is single
         // scattering's), and pbrt-v4 leaves a uniform environment to BSDF sampling alone
         // (allowIncompletePDF): the MIS pdf must be positive wherever the walk goes, or
         // those paths get weight 0 (a heitz2016 glass furnace at alpha 1 measured 0.78,
         // with 5-56 % of the samples there). A floor keeps every weight consistent: the
         // integrators use this PDF for both strategies (pdfIsProportional).
-        return stochastic && (dielectric || (wo.z > 0 && wi.z > 0)) ? std::max(pdf, MisFloor) : pdf;
+        return handle.stochastic && (dielectric || (wo.z > 0 && wi.z > 0)) ? std::max(pdf, MisFloor) : pdf;
     }
 
     void Regularize() {
@@ -152,7 +160,7 @@ class MultibounceBxDF {
 
     MbShading Shading() const {
         MbShading s{};
-        if (perPoint) {
+        if (handle.perPoint) {
             s.alpha_x = alphaX;
             s.alpha_y = alphaY;
         }
@@ -193,14 +201,12 @@ class MultibounceBxDF {
                           : ConductorBxDF(distrib, etaC, kC).PDF(wo, wi, mode, flags);
     }
 
-    const MbBsdf *handle = nullptr;
+    MultibounceHandle handle;
     TrowbridgeReitzDistribution distrib;
     Float alphaX = 0.1f, alphaY = 0.1f;
     SampledSpectrum etaC, kC;
     Float etaD = 1.5f;
     bool dielectric = false;
-    bool perPoint = true;
-    bool stochastic = false;
 };
 
 // pbrt-v4's coated conductor with a multibounce base.

@@ -52,7 +52,7 @@ Float ConstantAlpha(FloatTexture t, bool remap) {
 
 // The C API handle for `model` with `fresnel`; pbrt-v4's ErrorExit with the C API's
 // message (which names the bad value) when it is refused.
-const MbBsdf *MakeHandle(const TextureParameterDictionary &p, const std::string &model,
+MultibounceHandle MakeHandle(const TextureParameterDictionary &p, const std::string &model,
                          Float alphaX, Float alphaY, const std::string &fresnel,
                          const FileLoc *loc) {
     int maxBounces = p.GetOneInt("maxbounces", 10);
@@ -63,7 +63,8 @@ const MbBsdf *MakeHandle(const TextureParameterDictionary &p, const std::string 
                          fresnel.c_str(), (uint32_t)std::max(maxBounces, 0),
                          uncorrelated ? "uncorrelated" : "", &handle, err, sizeof(err)) != MB_OK)
         ErrorExit(loc, "\"string multibounce\" \"%s\": %s", model, err);
-    return handle;
+    return MultibounceHandle{handle, mb_bsdf_is_stochastic(handle) != 0,
+                             mb_bsdf_takes_shading(handle) != 0};
 }
 
 }  // namespace
@@ -105,8 +106,7 @@ MultibounceMaterial *MultibounceMaterial::Create(const std::string &name,
     }
     m->handle = MakeHandle(parameters, m->model, constant ? ax : 0.1f, constant ? ay : 0.1f,
                            fresnel, loc);
-    m->perPoint = mb_bsdf_takes_shading(m->handle) != 0;
-    if (!m->perPoint && (!m->dielectric || !constant))
+    if (!m->handle.perPoint && (!m->dielectric || !constant))
         ErrorExit(loc, "\"string multibounce\" \"%s\": this model holds tables built for one "
                        "roughness and one Fresnel; pbrt-v4 gives a conductor's Fresnel per "
                        "wavelength. Use cui2023, heitz2016, bitterli2022, wang2022 or single "
@@ -150,7 +150,7 @@ CoatedMultibounceMaterial *CoatedMultibounceMaterial::Create(
     m->displacement = parameters.GetFloatTextureOrNull("displacement", alloc);
     m->remapRoughness = parameters.GetOneBool("remaproughness", true);
     m->handle = MakeHandle(parameters, m->model, 0.1f, 0.1f, "one", loc);
-    if (!mb_bsdf_takes_shading(m->handle))
+    if (!m->handle.perPoint)
         ErrorExit(loc, "\"string multibounce\" \"%s\": a coat's base takes cui2023, heitz2016, "
                        "bitterli2022, wang2022 or single (this model holds tables built for one "
                        "roughness and one Fresnel)",

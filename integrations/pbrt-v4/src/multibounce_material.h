@@ -33,6 +33,20 @@ PBRT_CPU_GPU inline void MultibounceConductorIndex(TextureEvaluator texEval,
     }
 }
 
+// The roughness of a pair of textures, as pbrt-v4's microfacet materials compute it.
+template <typename TextureEvaluator>
+PBRT_CPU_GPU inline MultibounceAlpha MultibounceRoughness(TextureEvaluator texEval,
+                                                         const MaterialEvalContext &ctx,
+                                                         FloatTexture u, FloatTexture v,
+                                                         bool remap) {
+    MultibounceAlpha a{texEval(u, ctx), texEval(v, ctx)};
+    if (remap) {
+        a.x = TrowbridgeReitzDistribution::RoughnessToAlpha(a.x);
+        a.y = TrowbridgeReitzDistribution::RoughnessToAlpha(a.y);
+    }
+    return a;
+}
+
 class MultibounceMaterial {
   public:
     using BxDF = MultibounceBxDF;
@@ -53,17 +67,13 @@ class MultibounceMaterial {
     template <typename TextureEvaluator>
     PBRT_CPU_GPU MultibounceBxDF GetBxDF(TextureEvaluator texEval, MaterialEvalContext ctx,
                                          SampledWavelengths &lambda) const {
-        Float ur = texEval(uRoughness, ctx), vr = texEval(vRoughness, ctx);
-        if (remapRoughness) {
-            ur = TrowbridgeReitzDistribution::RoughnessToAlpha(ur);
-            vr = TrowbridgeReitzDistribution::RoughnessToAlpha(vr);
-        }
-        TrowbridgeReitzDistribution distrib(ur, vr);
+        MultibounceAlpha alpha =
+            MultibounceRoughness(texEval, ctx, uRoughness, vRoughness, remapRoughness);
         if (dielectric)
-            return MultibounceBxDF(handle, distrib, ur, vr, dielectricEta, perPoint);
+            return MultibounceBxDF(handle, alpha, dielectricEta);
         SampledSpectrum etas, ks;
         MultibounceConductorIndex(texEval, ctx, lambda, eta, k, reflectance, &etas, &ks);
-        return MultibounceBxDF(handle, distrib, ur, vr, etas, ks);
+        return MultibounceBxDF(handle, alpha, etas, ks);
     }
 
     template <typename TextureEvaluator>
@@ -77,9 +87,9 @@ class MultibounceMaterial {
     std::string ToString() const;
 
     // Fields set by Create.
-    const MbBsdf *handle = nullptr;
+    MultibounceHandle handle;
     std::string model;
-    bool dielectric = false, perPoint = true;
+    bool dielectric = false;
     Float dielectricEta = 1.5f;
     FloatTexture displacement;
     Image *normalMap = nullptr;
@@ -111,12 +121,10 @@ class CoatedMultibounceMaterial {
                                                const MaterialEvalContext &ctx,
                                                SampledWavelengths &lambda) const {
         // The coat, as pbrt-v4's CoatedConductorMaterial builds it.
-        Float iur = texEval(interfaceURoughness, ctx), ivr = texEval(interfaceVRoughness, ctx);
-        if (remapRoughness) {
-            iur = TrowbridgeReitzDistribution::RoughnessToAlpha(iur);
-            ivr = TrowbridgeReitzDistribution::RoughnessToAlpha(ivr);
-        }
-        TrowbridgeReitzDistribution interfaceDistrib(iur, ivr);
+        TrowbridgeReitzDistribution interfaceDistrib =
+            MultibounceRoughness(texEval, ctx, interfaceURoughness, interfaceVRoughness,
+                                 remapRoughness)
+                .Distrib();
         Float thick = texEval(thickness, ctx);
         Float ieta = interfaceEta(lambda[0]);
         if (!interfaceEta.template Is<ConstantSpectrum>())
@@ -124,20 +132,16 @@ class CoatedMultibounceMaterial {
         if (ieta == 0)
             ieta = 1;
         // The base: the model, its index relative to the coat's.
-        Float cur = texEval(conductorURoughness, ctx), cvr = texEval(conductorVRoughness, ctx);
-        if (remapRoughness) {
-            cur = TrowbridgeReitzDistribution::RoughnessToAlpha(cur);
-            cvr = TrowbridgeReitzDistribution::RoughnessToAlpha(cvr);
-        }
+        MultibounceAlpha base = MultibounceRoughness(texEval, ctx, conductorURoughness,
+                                                     conductorVRoughness, remapRoughness);
         SampledSpectrum ce, ck;
         MultibounceConductorIndex(texEval, ctx, lambda, conductorEta, k, reflectance, &ce, &ck);
         ce /= ieta;
         ck /= ieta;
-        TrowbridgeReitzDistribution conductorDistrib(cur, cvr);
         SampledSpectrum a = Clamp(texEval(albedo, ctx, lambda), 0, 1);
         Float gg = Clamp(texEval(g, ctx), -1, 1);
         return CoatedMultibounceBxDF(DielectricBxDF(ieta, interfaceDistrib),
-                                     MultibounceBxDF(handle, conductorDistrib, cur, cvr, ce, ck),
+                                     MultibounceBxDF(handle, base, ce, ck),
                                      thick, a, gg, maxDepth, nSamples);
     }
 
@@ -151,7 +155,7 @@ class CoatedMultibounceMaterial {
     static const char *Name() { return "CoatedMultibounceMaterial"; }
     std::string ToString() const;
 
-    const MbBsdf *handle = nullptr;
+    MultibounceHandle handle;
     std::string model;
     FloatTexture displacement;
     Image *normalMap = nullptr;
