@@ -16,6 +16,7 @@ pub mod light;
 pub mod pbrt;
 pub mod sampler;
 pub mod scene;
+pub mod spectral;
 pub mod subdivision;
 pub mod texture;
 pub mod traversal;

@@ -98,6 +98,8 @@ pub enum Material {
 #[derive(Clone)]
 pub struct Coated {
     pub base: Option<Conductor>,
+    /// The Lambertian base's albedo, where the base is not a conductor.
+    pub diffuse: Option<Rgb>,
     pub layered: Arc<multibounce::layered::Layered>,
 }
 
@@ -106,7 +108,7 @@ impl Coated {
     /// dielectric).
     pub fn with_base(&self, base: Conductor) -> Result<Self, ParamError> {
         let layered = self.layered.with_bottom(base.brdf.clone())?;
-        Ok(Self { base: Some(base), layered: Arc::new(layered) })
+        Ok(Self { base: Some(base), diffuse: None, layered: Arc::new(layered) })
     }
 }
 
@@ -129,6 +131,16 @@ impl TexturedRoughness {
     /// usable roughness (the caller keeps the mean material).
     #[must_use]
     pub fn model_at(&self, uv: glam::Vec2) -> Option<multibounce::models::Model> {
+        self.model_at_with(uv, None)
+    }
+
+    /// [`Self::model_at`] with another Fresnel (a renderer's per-wavelength one).
+    #[must_use]
+    pub fn model_at_with(
+        &self,
+        uv: glam::Vec2,
+        fresnel: Option<multibounce::Fresnel>,
+    ) -> Option<multibounce::models::Model> {
         let alpha = |t: &Texture| {
             let c = t.eval(uv);
             let r = (c.x + c.y + c.z) / 3.0;
@@ -140,6 +152,9 @@ impl TexturedRoughness {
                 .ok()?;
         let mut params = self.base.params;
         params.microfacet = mf;
+        if let Some(f) = fresnel {
+            params.fresnel = f;
+        }
         multibounce::models::build_value(self.base.model, params, self.base.options).ok().flatten()
     }
 }
@@ -149,11 +164,18 @@ impl TexturedRoughness {
 pub struct BsdfSlot {
     pub lambertian: Lambertian,
     pub model: Option<multibounce::models::Model>,
+    pub dielectric: SmoothDielectric,
+    pub layered: Option<multibounce::layered::Layered>,
 }
 
 impl Default for BsdfSlot {
     fn default() -> Self {
-        Self { lambertian: Lambertian { albedo: Rgb::ZERO }, model: None }
+        Self {
+            lambertian: Lambertian { albedo: Rgb::ZERO },
+            model: None,
+            dielectric: SmoothDielectric { eta: 1.5 },
+            layered: None,
+        }
     }
 }
 
@@ -336,6 +358,9 @@ pub struct Scene {
     /// `primitives` once, behind their own BVH; instances place them by a transform.
     pub prototypes: Vec<Prototype>,
     pub instances: Vec<Instance>,
+    /// What the scene file gave spectrally (named spectra, blackbodies; the film's
+    /// imaging ratio), for spectral rendering.
+    pub spectra: crate::spectral::scene::SceneSpectra,
     bvh: Bvh,
     instance_bvh: Bvh,
 }
@@ -399,6 +424,7 @@ impl Scene {
             uvs: Vec::new(),
             prototypes: Vec::new(),
             instances: Vec::new(),
+            spectra: crate::spectral::scene::SceneSpectra::default(),
             bvh,
             instance_bvh: Bvh::build_boxes(&[]),
         }

@@ -105,14 +105,25 @@ impl Layered {
 
     /// The same coating and slab over another base (checked as [`Layered::new`] checks it).
     pub fn with_bottom(&self, bottom: Arc<dyn Bsdf>) -> Result<Self, ParamError> {
-        let slab = Slab {
+        Self::new(self.top.clone(), bottom, self.slab())
+    }
+
+    /// The same coating over another base, with the slab's albedo `albedo` (a renderer's
+    /// per-wavelength colours), checked as [`Layered::new`] checks them.
+    pub fn with_bottom_and_albedo(&self, bottom: Arc<dyn Bsdf>, albedo: Rgb) -> Result<Self, ParamError> {
+        Self::new(self.top.clone(), bottom, Slab { albedo, ..self.slab() })
+    }
+
+    /// The slab between the coat and the base.
+    #[must_use]
+    pub fn slab(&self) -> Slab {
+        Slab {
             thickness: self.thickness,
             albedo: self.albedo,
             g: self.g,
             max_depth: self.max_depth,
             samples: self.samples,
-        };
-        Self::new(self.top.clone(), bottom, slab)
+        }
     }
 }
 

@@ -164,7 +164,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         )
     };
     // The base.
-    let (base, bottom): (Option<Conductor>, Arc<dyn multibounce::Bsdf>) = if conductor {
+    let (base, diffuse, bottom): (Option<Conductor>, Option<Rgb>, Arc<dyn multibounce::Bsdf>) = if conductor {
         let copper = |part: &str| named_spectrum(&format!("metal-Cu-{part}")).unwrap_or(Rgb::ONE);
         let value = |key: &str, st: &mut State| -> Result<Option<Rgb>, SceneError> {
             match spectrum_param(p, key, (copper(key.trim_start_matches("conductor.")), "copper's"), ctx, st)? {
@@ -194,14 +194,15 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         let params = Params::new(mf, fresnel);
         let c = Conductor::new(model, params, Options::default()).map_err(|e| ctx.err(line, e.to_string()))?;
         let brdf = c.brdf.clone();
-        (Some(c), brdf)
+        (Some(c), None, brdf)
     } else {
         mean_of_texture("reflectance", st);
         let albedo = match p.get("reflectance") {
             Some(q) if q.ty == "texture" => texture_ref(q, ctx, st)?.value,
             _ => rgb_param(p, "reflectance", ctx, st)?.unwrap_or(Rgb::splat(0.5)),
         };
-        (None, Arc::new(Lambertian { albedo: albedo.clamp(Rgb::ZERO, Rgb::ONE) }))
+        let albedo = albedo.clamp(Rgb::ZERO, Rgb::ONE);
+        (None, Some(albedo), Arc::new(Lambertian { albedo }))
     };
     let thickness = float_or_texture(p, "thickness", 0.01, ctx, st)? as f32;
     mean_of_texture("thickness", st);
@@ -225,7 +226,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         samples: samples as u32,
     };
     let layered = Layered::new(top, bottom, slab).map_err(|e| ctx.err(line, format!("{kind}: {e}")))?;
-    Ok(Material::Coated(Coated { base, layered: Arc::new(layered) }))
+    Ok(Material::Coated(Coated { base, diffuse, layered: Arc::new(layered) }))
 }
 
 /// Our `"string multibounce"` model name, or `default` (counted: pbrt-v4 renders single
