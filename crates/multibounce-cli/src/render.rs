@@ -93,10 +93,32 @@ pub struct RenderArgs {
     /// passes. No image is written unless --out is given.
     #[arg(long, value_parser = parse_pass_range, conflicts_with_all = ["spp", "time"])]
     pub passes: Option<(u32, u32)>,
+    /// Colour: spectral (sampled wavelengths per camera sample, spectra lifted from RGB
+    /// and named spectra at full resolution, as pbrt-v4 renders: a pbrt-v4 file's colours
+    /// come out as pbrt-v4's) or rgb (three channels, red, green and blue, throughout:
+    /// the built-in scenes' and earlier releases' images, a little faster). Default:
+    /// spectral for pbrt-v4 files, rgb for built-in scenes.
+    #[arg(long, value_enum)]
+    pub color: Option<ColorMode>,
     /// Do not render: list what of the --scene file is ignored or approximated, once
     /// each, with the first line it appears on and how often.
     #[arg(long)]
     pub list_unsupported: bool,
+}
+
+/// How the renderer carries colour (`--color`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColorMode {
+    Spectral,
+    Rgb,
+}
+
+impl RenderArgs {
+    /// Whether this render is spectral: `--color`, else spectral for scene files.
+    #[must_use]
+    pub fn spectral(&self) -> bool {
+        self.color.map_or_else(|| is_scene_file(&self.scene), |c| c == ColorMode::Spectral)
+    }
 }
 
 /// `--list-unsupported`: the scene file's warnings, grouped by what they say.
@@ -160,7 +182,7 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
     let o = &a.options;
     let show = |v: Option<String>| v.unwrap_or_else(|| "default".into());
     format!(
-        "scene={} model={} alpha={} distribution={} max_bounces={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} filter={} pixel_sampler={} seed={}",
+        "scene={} model={} alpha={} distribution={} max_bounces={} estimator={} mis_pdf={} sampler={} uncorrelated={} resolution={}x{} max_depth={} filter={} pixel_sampler={} seed={}{}",
         a.scene,
         model.map_or_else(|| "(scene)".to_string(), |m| m.to_string()),
         show(a.alpha.map(|x| x.to_string())),
@@ -175,7 +197,10 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
         scene.max_depth,
         scene.filter.kind().name(),
         scene.sampler,
-        a.seed
+        a.seed,
+        // Spectral renders say so; RGB ones keep the description their states were saved
+        // with.
+        if scene.spectral.is_some() { " color=spectral" } else { "" }
     )
 }
 
@@ -252,6 +277,9 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
     }
     if let Some(s) = a.pixel_sampler {
         scene.sampler = s;
+    }
+    if a.spectral() {
+        scene.render_spectrally(Some(multibounce_render::spectral::Lift::srgb()))?;
     }
     Ok(scene)
 }

@@ -103,7 +103,7 @@ impl Builder {
 
     fn add(&mut self, p: Primitive, material: u32, emission: Option<Rgb>) {
         self.prims.push(p);
-        self.objects.push(Object { material, emission, two_sided: false, reverse: false });
+        self.objects.push(Object { material, emission, two_sided: false, reverse: false, emission_spectrum: None });
     }
 }
 

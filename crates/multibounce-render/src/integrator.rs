@@ -16,13 +16,15 @@
 //! depends on the seed and the pass count, never on the thread count or scheduling.
 
 use crate::geometry::{Frame, Ray};
-use crate::light::{area_pdf, emitted, environment_pdf};
+use crate::light::{AsRgb, Radiance, area_pdf, emitted, environment_pdf};
 use crate::sampler::{PathSamples, VertexSamples};
-use crate::scene::Scene;
+use crate::scene::{BsdfSlot, Material, Scene};
+use crate::spectral::Wavelengths;
+use crate::spectral::scene::AtWavelengths;
 use glam::{DVec3, Vec3};
 use multibounce::frame::Shaded;
 use multibounce::sampling::{Stream, splitmix, stream};
-use multibounce::{BsdfFlags, Rgb, SampleValues, TransportMode};
+use multibounce::{Bsdf, BsdfFlags, Rgb, SampleValues, TransportMode};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -334,6 +336,46 @@ impl Clocks {
     }
 }
 
+/// A path's colours: how it reads emitters ([`Radiance`]) and makes a material's BSDF,
+/// in RGB or at its wavelengths. The path functions are generic over it, so the RGB path
+/// pays nothing for the spectral one.
+trait Colours: Radiance {
+    /// Material `index` (`material`) at the hit whose surface coordinates `uv()` gives.
+    fn bsdf_at<'m>(
+        &mut self,
+        index: u32,
+        material: &'m Material,
+        uv: impl FnOnce() -> glam::Vec2,
+        slot: &'m mut BsdfSlot,
+    ) -> &'m dyn Bsdf;
+}
+
+impl Colours for AsRgb {
+    #[inline]
+    fn bsdf_at<'m>(
+        &mut self,
+        _: u32,
+        material: &'m Material,
+        uv: impl FnOnce() -> glam::Vec2,
+        slot: &'m mut BsdfSlot,
+    ) -> &'m dyn Bsdf {
+        material.bsdf_at(uv, slot)
+    }
+}
+
+impl Colours for AtWavelengths<'_> {
+    #[inline]
+    fn bsdf_at<'m>(
+        &mut self,
+        index: u32,
+        material: &'m Material,
+        uv: impl FnOnce() -> glam::Vec2,
+        slot: &'m mut BsdfSlot,
+    ) -> &'m dyn Bsdf {
+        self.scene.bsdf_at(index, material, uv, &mut self.wl, slot)
+    }
+}
+
 /// The shading point of one path vertex.
 struct Vertex<'a> {
     /// The material's BSDF in the shading frame, for the direction back along the
@@ -358,6 +400,7 @@ impl Vertex<'_> {
 /// path throughput.
 fn sample_ld(
     scene: &Scene,
+    colours: &impl Colours,
     v: &Vertex,
     smp: &VertexSamples,
     bsdf_rng: &mut Stream,
@@ -369,7 +412,7 @@ fn sample_ld(
     let u = smp.light_u;
     let frame = &v.shaded.frame;
     let origin = v.origin(frame.n);
-    let Some(ls) = scene.lights[li].sample_li(scene, origin, frame, u) else {
+    let Some(ls) = scene.lights[li].sample_li(li, scene, origin, frame, u, colours) else {
         return Rgb::ZERO;
     };
     let cos_l = ls.dir.dot(frame.n);
@@ -399,15 +442,26 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     let mut smp = PathSamples::new(scene.sampler, &mut rng, pass, splitmix(s.seed ^ PIXEL_SEED) ^ pixel);
     let (offset, weight) = scene.filter.sample(smp.get2d());
     let (fx, fy) = (x as f32 + 0.5 + offset.x, y as f32 + 0.5 + offset.y);
-    let radiance =
-        trace(scene, s, pixel, pass_seed, scene.camera.ray(scene.width, scene.height, fx, fy), &mut smp, work);
-    radiance.max(Rgb::ZERO) * weight
+    let ray = scene.camera.ray(scene.width, scene.height, fx, fy);
+    let film = scene.spectra.film;
+    let rgb = match &scene.spectral {
+        None => trace(scene, s, pixel, pass_seed, ray, &mut smp, &mut AsRgb, work) * film.imaging_ratio,
+        Some(spectral) => {
+            // The sample's wavelengths from one more value (pbrt-v4 draws it first; only
+            // spectral renders draw it, so RGB renders keep their sample values).
+            let mut colours = AtWavelengths { scene: spectral, wl: Wavelengths::sample_visible(smp.get1d()) };
+            let l = trace(scene, s, pixel, pass_seed, ray, &mut smp, &mut colours, work);
+            film.to_rgb(l, &colours.wl)
+        }
+    };
+    rgb.max(Rgb::ZERO) * weight
 }
 
 /// Sets the pixels' low-discrepancy seeds apart from the streams.
 const PIXEL_SEED: u64 = 0x2545_f491_4f6c_dd1d;
 
 /// The radiance arriving along the camera ray `ray`.
+#[allow(clippy::too_many_arguments)]
 fn trace(
     scene: &Scene,
     s: &RenderSettings,
@@ -415,6 +469,7 @@ fn trace(
     pass_seed: u64,
     mut ray: Ray,
     smp: &mut PathSamples,
+    colours: &mut impl Colours,
     work: &mut Work,
 ) -> Rgb {
     let mut beta = Rgb::ONE;
@@ -437,13 +492,13 @@ fn trace(
         let Some(hit) = clocks.ray(work, || scene.intersect(&ray)) else {
             if let Some(env) = &scene.environment {
                 let w = prev_pdf.map_or(1.0, |p| mis(p, environment_pdf(scene, prev_ns, ray.d)));
-                radiance += beta * env.radiance(ray.d) * w;
+                radiance += beta * colours.environment(env, ray.d) * w;
             }
             break;
         };
         if let Some(e) = emitted(scene, hit.prim, hit.ng, ray.d) {
             let w = prev_pdf.map_or(1.0, |p| mis(p, area_pdf(scene, hit.prim, ray.o, hit.p, hit.ng)));
-            radiance += beta * e * w;
+            radiance += beta * colours.emission(hit.prim, e) * w;
         }
         if depth == max_depth {
             break;
@@ -451,7 +506,7 @@ fn trace(
         let vs = smp.vertex();
         let mut slot = crate::scene::BsdfSlot::default();
         let material = scene.material_of(hit.prim);
-        let bsdf = material.bsdf_at(|| scene.uv(&hit), &mut slot);
+        let bsdf = colours.bsdf_at(scene.material_index(hit.prim), material, || scene.uv(&hit), &mut slot);
         let flags = bsdf.flags();
         let transmits = flags.contains(BsdfFlags::TRANSMISSION);
         // Opaque surfaces are two-sided: the shading frame faces the arriving ray.
@@ -473,7 +528,7 @@ fn trace(
         let v = Vertex { shaded, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()) };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
         if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, &v, &vs, &mut bsdf_rng, &mut clocks, work);
+            radiance += beta * sample_ld(scene, colours, &v, &vs, &mut bsdf_rng, &mut clocks, work);
         }
         let u = SampleValues { uc: vs.lobe, u: vs.bsdf_u };
         let Some(bs) = clocks.bsdf(work, || v.shaded.sample(u, TransportMode::Radiance, &mut bsdf_rng)) else {

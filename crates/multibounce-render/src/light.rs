@@ -32,6 +32,39 @@ pub struct LightSample {
     pub pdf: Option<f32>,
 }
 
+/// How a path reads the scene's emitters: their RGB as stored ([`AsRgb`]), or spectra at
+/// the path's wavelengths ([`crate::spectral::scene::AtWavelengths`]).
+pub trait Radiance {
+    /// Light `index`'s stored `rgb` (a point or spot light's intensity, a distant light's
+    /// radiance).
+    fn light(&self, index: usize, rgb: Rgb) -> Rgb;
+    /// Object `object`'s emitted radiance, stored as `rgb`.
+    fn emission(&self, object: u32, rgb: Rgb) -> Rgb;
+    /// The environment's radiance from direction `d`.
+    fn environment(&self, env: &Environment, d: Vec3) -> Rgb;
+}
+
+/// The stored RGB values.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AsRgb;
+
+impl Radiance for AsRgb {
+    #[inline]
+    fn light(&self, _: usize, rgb: Rgb) -> Rgb {
+        rgb
+    }
+
+    #[inline]
+    fn emission(&self, _: u32, rgb: Rgb) -> Rgb {
+        rgb
+    }
+
+    #[inline]
+    fn environment(&self, env: &Environment, d: Vec3) -> Rgb {
+        env.radiance(d)
+    }
+}
+
 /// Uniform direction on the unit sphere.
 fn sample_sphere(u1: f32, u2: f32) -> Vec3 {
     let z = 1.0 - 2.0 * u1;
@@ -136,10 +169,19 @@ pub fn environment_pdf(scene: &Scene, ns: Vec3, d: Vec3) -> f32 {
 }
 
 impl Light {
-    /// Samples this light from `origin` (shading frame `frame`) with the uniforms `u`.
-    /// `None` where it sends nothing there (the back of a one-sided emitter).
+    /// Samples this light (`scene.lights[index]`) from `origin` (shading frame `frame`)
+    /// with the uniforms `u`, its radiance read through `colours`. `None` where it sends
+    /// nothing there (the back of a one-sided emitter).
     #[must_use]
-    pub fn sample_li(&self, scene: &Scene, origin: Vec3, frame: &Frame, u: [f32; 2]) -> Option<LightSample> {
+    pub fn sample_li(
+        &self,
+        index: usize,
+        scene: &Scene,
+        origin: Vec3,
+        frame: &Frame,
+        u: [f32; 2],
+        colours: &impl Radiance,
+    ) -> Option<LightSample> {
         let n = scene.lights.len() as f32;
         match self {
             Light::Point { position, intensity } => {
@@ -150,7 +192,7 @@ impl Light {
                 Some(LightSample {
                     dir: d * inv,
                     dist: dist * 0.999,
-                    li_over_pdf: *intensity * (inv * inv * n),
+                    li_over_pdf: colours.light(index, *intensity) * (inv * inv * n),
                     pdf: None,
                 })
             }
@@ -163,12 +205,17 @@ impl Light {
                 (falloff > 0.0).then(|| LightSample {
                     dir,
                     dist: dist * 0.999,
-                    li_over_pdf: *intensity * (falloff * inv * inv * n),
+                    li_over_pdf: colours.light(index, *intensity) * (falloff * inv * inv * n),
                     pdf: None,
                 })
             }
             Light::Distant { to_light, radiance } => {
-                Some(LightSample { dir: *to_light, dist: f32::INFINITY, li_over_pdf: *radiance * n, pdf: None })
+                Some(LightSample {
+                    dir: *to_light,
+                    dist: f32::INFINITY,
+                    li_over_pdf: colours.light(index, *radiance) * n,
+                    pdf: None,
+                })
             }
             Light::Area { object } => {
                 let (q, nq) = sample_light_point(&scene.primitives[*object as usize], origin, u[0], u[1]);
@@ -176,7 +223,7 @@ impl Light {
                 let dist = d.length();
                 let dir = d * (1.0 / dist);
                 let pdf = area_pdf(scene, *object, origin, q, nq);
-                let e = emitted(scene, *object, nq, dir)?;
+                let e = colours.emission(*object, emitted(scene, *object, nq, dir)?);
                 (pdf > 0.0).then(|| LightSample {
                     dir,
                     dist: dist * 0.999,
@@ -196,7 +243,7 @@ impl Light {
                 (pdf > 0.0).then(|| LightSample {
                     dir,
                     dist: f32::INFINITY,
-                    li_over_pdf: env.radiance(dir) * (1.0 / pdf),
+                    li_over_pdf: colours.environment(env, dir) * (1.0 / pdf),
                     pdf: Some(pdf),
                 })
             }

@@ -330,6 +330,10 @@ pub struct Object {
     pub emission: Option<Rgb>,
     pub two_sided: bool,
     pub reverse: bool,
+    /// The emission's spectrum where the file gave one RGB only stands in for (a
+    /// blackbody, a named spectrum), already at its luminance and scale; `None`: the RGB
+    /// is lifted when rendering spectrally.
+    pub emission_spectrum: Option<Arc<crate::spectral::Spectrum>>,
 }
 
 /// Everything the integrator needs.
@@ -361,6 +365,9 @@ pub struct Scene {
     /// What the scene file gave spectrally (named spectra, blackbodies; the film's
     /// imaging ratio), for spectral rendering.
     pub spectra: crate::spectral::scene::SceneSpectra,
+    /// The scene's colours as spectra, when it is rendered spectrally
+    /// ([`Scene::render_spectrally`]); `None`: in RGB.
+    pub spectral: Option<Arc<crate::spectral::scene::SpectralScene>>,
     bvh: Bvh,
     instance_bvh: Bvh,
 }
@@ -425,6 +432,7 @@ impl Scene {
             prototypes: Vec::new(),
             instances: Vec::new(),
             spectra: crate::spectral::scene::SceneSpectra::default(),
+            spectral: None,
             bvh,
             instance_bvh: Bvh::build_boxes(&[]),
         }
@@ -538,6 +546,23 @@ impl Scene {
     #[inline]
     pub fn material_of(&self, prim: u32) -> &Material {
         &self.materials[self.objects[prim as usize].material as usize]
+    }
+
+    /// Renders from now on spectrally (`Some`, with the RGB table's lift) or in RGB
+    /// (`None`). Fails where a material's model cannot take its Fresnel per wavelength.
+    pub fn render_spectrally(&mut self, lift: Option<crate::spectral::Lift>) -> Result<(), String> {
+        self.spectral = match lift {
+            Some(lift) => Some(Arc::new(crate::spectral::scene::SpectralScene::new(self, lift)?)),
+            None => None,
+        };
+        Ok(())
+    }
+
+    /// The index of primitive `prim`'s material.
+    #[must_use]
+    #[inline]
+    pub fn material_index(&self, prim: u32) -> u32 {
+        self.objects[prim as usize].material
     }
 
     /// Whether the segment from `ray.o` to distance `t_max` is blocked.

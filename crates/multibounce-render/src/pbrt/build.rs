@@ -2,7 +2,8 @@
 //! directives that call them are in `directives.rs`).
 
 use super::params::{
-    ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, texture_ref, varying_texture,
+    ParamList, float_or_texture, named_spectrum, rgb_param, spectrum_param, spectrum_source, texture_ref,
+    varying_texture,
 };
 use super::ply::read_ply;
 use super::{Ctx, SceneError, State};
@@ -32,6 +33,21 @@ pub(super) fn make_material(
                 }
             };
             let (eta, k) = (value("eta", st)?, value("k", st)?);
+            // At full resolution for spectral renders: the named or tabulated spectra
+            // (copper's by default).
+            let copper_spectrum = |part: &str| crate::spectral::named(&format!("metal-Cu-{part}"));
+            st.material_spectra = match (eta, k) {
+                (None, None) => crate::spectral::scene::MaterialSpectra {
+                    eta: copper_spectrum("eta"),
+                    k: copper_spectrum("k"),
+                    ..Default::default()
+                },
+                _ => crate::spectral::scene::MaterialSpectra {
+                    eta: spectrum_source(p, "eta", ctx),
+                    k: spectrum_source(p, "k", ctx),
+                    ..Default::default()
+                },
+            };
             let fresnel = match (eta, k) {
                 (Some(eta), Some(k)) => Fresnel::conductor(eta, k).map_err(|e| ctx.err(line, e.to_string()))?,
                 (None, None) => Fresnel::preset("Cu").map_err(|e| ctx.err(line, e.to_string()))?,
@@ -64,6 +80,11 @@ pub(super) fn make_material(
             if !(eta > 0.0 && eta < 10.0) {
                 return Err(ctx.err(line, format!("dielectric eta {eta}: expected a value in (0, 10)")));
             }
+            // Spectral renders disperse: the index at the path's first wavelength, the
+            // others terminated, as pbrt-v4 does for an index that is not constant.
+            st.material_spectra.dispersive_eta = spectrum_source(p, "eta", ctx)
+                .filter(|s| !matches!(s, crate::spectral::Spectrum::Constant(_)))
+                .filter(|s| (360..=830).all(|l| (0.5..10.0).contains(&s.eval(l as f32))));
             let (ax, ay) = roughness(p, ctx, st)?;
             if ax <= 0.0 && ay <= 0.0 || (eta - 1.0).abs() <= 1e-4 {
                 return Ok(Material::dielectric(eta as f32));
@@ -173,6 +194,21 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
             }
         };
         let (ce, ck) = (value("conductor.eta", st)?, value("conductor.k", st)?);
+        let relative = |name: &str| spectrum_source(p, name, ctx).map(|s| s.times(1.0 / eta));
+        let copper_relative = |part: &str| crate::spectral::named(&format!("metal-Cu-{part}")).map(|s| s.times(1.0 / eta));
+        st.material_spectra = match (ce, ck) {
+            (Some(_), Some(_)) => crate::spectral::scene::MaterialSpectra {
+                eta: relative("conductor.eta"),
+                k: relative("conductor.k"),
+                ..Default::default()
+            },
+            (None, None) if p.get("reflectance").is_none() => crate::spectral::scene::MaterialSpectra {
+                eta: copper_relative("eta"),
+                k: copper_relative("k"),
+                ..Default::default()
+            },
+            _ => Default::default(),
+        };
         let reflectance = rgb_param(p, "reflectance", ctx, st)?;
         let fresnel = match (ce, ck, reflectance) {
             (Some(e), Some(k), _) => Fresnel::conductor(e / eta, k / eta),
@@ -300,8 +336,9 @@ pub(super) fn add_prim(st: &mut State, prim: Primitive, uv: Option<[Vec2; 3]>) {
     let a = &st.attrs;
     let object = Object {
         material: a.material,
-        emission: a.area_light.map(|l| l.0),
-        two_sided: a.area_light.is_some_and(|l| l.1),
+        emission: a.area_light.as_ref().map(|l| l.0),
+        two_sided: a.area_light.as_ref().is_some_and(|l| l.1),
+        emission_spectrum: a.area_light.as_ref().and_then(|l| l.2.clone()),
         reverse: a.reverse,
     };
     // Inside ObjectBegin the shape joins the definition, not the scene.

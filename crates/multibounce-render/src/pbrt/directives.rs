@@ -2,7 +2,7 @@
 //! per directive): [`directive`] dispatches by name.
 
 use super::build::{make_material, shape, transform_prim, warn_once};
-use super::params::{ParamList, rgb_param, texture_value};
+use super::params::{ParamList, rgb_param, spectrum_source, texture_value};
 use super::{Ctx, ObjectDef, SceneError, State, run};
 use crate::envmap::{EnvMap, Layout};
 use crate::filter::{Filter, FilterKind};
@@ -149,6 +149,11 @@ fn camera(c: &Call, st: &mut State) -> Result<(), SceneError> {
     if !(st.fov > 0.0 && st.fov < 180.0) {
         return Err(c.err(format!("Camera fov {}: expected degrees in (0, 180)", st.fov)));
     }
+    let (open, close) = (c.p.float("shutteropen", 0.0, c.ctx)?, c.p.float("shutterclose", 1.0, c.ctx)?);
+    if !(close > open && (close - open).is_finite()) {
+        return Err(c.err(format!("Camera shutteropen {open}, shutterclose {close}: expected open < close")));
+    }
+    st.exposure_time = (close - open) as f32;
     st.camera_from_world = st.attrs.ctm;
     st.camera_seen = true;
     Ok(())
@@ -162,6 +167,13 @@ fn film(c: &Call, st: &mut State) -> Result<(), SceneError> {
     }
     st.resolution = (w as u32, h as u32);
     st.filename = c.p.string("filename").map(|s| s.0);
+    // pbrt-v4's imaging ratio: the exposure time (the camera's shutter, 1 by default)
+    // times ISO / 100.
+    let iso = c.p.float("iso", 100.0, c.ctx)?;
+    if !(iso > 0.0 && iso.is_finite()) {
+        return Err(c.err(format!("Film iso {iso}: expected a positive value")));
+    }
+    st.iso = iso as f32;
     Ok(())
 }
 
@@ -253,16 +265,15 @@ fn material(c: &Call, st: &mut State) -> Result<(), SceneError> {
     match c.name {
         "Material" => {
             let m = make_material(kind, c.p, c.line, c.ctx, st)?;
-            st.materials.push(m);
-            st.attrs.material = (st.materials.len() - 1) as u32;
+            st.attrs.material = push_material(st, m);
         }
         "MakeNamedMaterial" => {
             let Some((ty, _)) = c.p.string("type") else {
                 return Err(c.err("MakeNamedMaterial needs \"string type\"".into()));
             };
             let m = make_material(&ty, c.p, c.line, c.ctx, st)?;
-            st.materials.push(m);
-            st.named.insert(kind.to_string(), (st.materials.len() - 1) as u32);
+            let index = push_material(st, m);
+            st.named.insert(kind.to_string(), index);
         }
         _ => match st.named.get(kind) {
             Some(&m) => st.attrs.material = m,
@@ -272,14 +283,31 @@ fn material(c: &Call, st: &mut State) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// Adds a material made by `make_material`, with the spectra it recorded; its index.
+fn push_material(st: &mut State, m: crate::scene::Material) -> u32 {
+    st.materials.push(m);
+    let index = st.materials.len() - 1;
+    st.spectra.materials.resize(index, Default::default());
+    st.spectra.materials.push(std::mem::take(&mut st.material_spectra));
+    index as u32
+}
+
+/// A light's spectrum where the file gave one RGB only stands in for (at luminance 1,
+/// times `scale`: pbrt-v4 divides every light's spectrum by its luminance).
+fn light_spectrum(c: &Call, name: &str, scale: f32) -> Option<crate::spectral::Spectrum> {
+    spectrum_source(c.p, name, c.ctx).map(|s| s.normalised().times(scale))
+}
+
 fn area_light(c: &Call, st: &mut State) -> Result<(), SceneError> {
     let kind = c.kind();
     if kind != "diffuse" {
         c.warn(st, &format!("area light \"{kind}\" is not supported; ignored"));
         return Ok(());
     }
-    let l = rgb_param(c.p, "L", c.ctx, st)?.unwrap_or(Rgb::ONE) * c.p.float("scale", 1.0, c.ctx)? as f32;
-    st.attrs.area_light = Some((l, c.p.bool("twosided", false)));
+    let scale = c.p.float("scale", 1.0, c.ctx)? as f32;
+    let l = rgb_param(c.p, "L", c.ctx, st)?.unwrap_or(Rgb::ONE) * scale;
+    let spectrum = light_spectrum(c, "L", scale).map(std::sync::Arc::new);
+    st.attrs.area_light = Some((l, c.p.bool("twosided", false), spectrum));
     Ok(())
 }
 
@@ -291,6 +319,7 @@ fn light_source(c: &Call, st: &mut State) -> Result<(), SceneError> {
             let i = rgb_param(p, "I", ctx, st)?.unwrap_or(Rgb::ONE) * scale;
             let from = p.vec3("from", ctx)?.unwrap_or(Vec3::ZERO);
             st.lights.push(Light::Point { position: st.attrs.ctm.transform_point3(from), intensity: i });
+            push_light_spectrum(st, light_spectrum(c, "I", scale));
         }
         "spot" => spot_light(c, scale, st)?,
         "distant" => {
@@ -302,6 +331,7 @@ fn light_source(c: &Call, st: &mut State) -> Result<(), SceneError> {
                 return Err(c.err("distant light: 'from' and 'to' coincide".into()));
             }
             st.lights.push(Light::Distant { to_light: dir, radiance: l });
+            push_light_spectrum(st, light_spectrum(c, "L", scale));
         }
         "infinite" => infinite_light(c, scale, st)?,
         other => c.warn(st, &format!("light \"{other}\" is not supported; ignored")),
@@ -333,7 +363,14 @@ fn spot_light(c: &Call, scale: f32, st: &mut State) -> Result<(), SceneError> {
         cos_start: ((cone - delta).to_radians().cos()) as f32,
         intensity: i,
     });
+    push_light_spectrum(st, light_spectrum(c, "I", scale));
     Ok(())
+}
+
+/// Records the spectrum of the light just pushed.
+fn push_light_spectrum(st: &mut State, s: Option<crate::spectral::Spectrum>) {
+    st.spectra.lights.resize(st.lights.len() - 1, None);
+    st.spectra.lights.push(s);
 }
 
 fn infinite_light(c: &Call, scale: f32, st: &mut State) -> Result<(), SceneError> {
@@ -341,6 +378,7 @@ fn infinite_light(c: &Call, scale: f32, st: &mut State) -> Result<(), SceneError
     let Some((name, fline)) = p.string("filename") else {
         let l = rgb_param(p, "L", ctx, st)?.unwrap_or(Rgb::ONE) * scale;
         st.environment = Some(Environment::Constant(l));
+        st.spectra.environment = light_spectrum(c, "L", scale);
         return Ok(());
     };
     let path = ctx.dir.join(&name);

@@ -83,7 +83,9 @@ impl Ctx {
 struct Attributes {
     ctm: Mat4,
     material: u32,
-    area_light: Option<(Rgb, bool)>,
+    /// An `AreaLightSource`'s radiance, two-sidedness and spectrum (where the file gave
+    /// one RGB only stands in for).
+    area_light: Option<(Rgb, bool, Option<std::sync::Arc<crate::spectral::Spectrum>>)>,
     /// `ReverseOrientation`: one-sided emitters light the side opposite their normal.
     reverse: bool,
 }
@@ -152,6 +154,15 @@ struct State {
     uvs: Vec<Option<[glam::Vec2; 3]>>,
     lights: Vec<Light>,
     environment: Option<Environment>,
+    /// What the file gave spectrally (by material and light index, the environment, the
+    /// film's imaging ratio).
+    spectra: crate::spectral::scene::SceneSpectra,
+    /// The spectra of the material being made, for [`SceneSpectra::materials`].
+    material_spectra: crate::spectral::scene::MaterialSpectra,
+    /// The film's ISO and the camera's exposure time (shutter close minus open): pbrt-v4's
+    /// imaging ratio is their product over 100.
+    iso: f32,
+    exposure_time: f32,
     camera_seen: bool,
     world: bool,
 }
@@ -220,6 +231,10 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         uvs: Vec::new(),
         lights: Vec::new(),
         environment: None,
+        spectra: crate::spectral::scene::SceneSpectra::default(),
+        material_spectra: crate::spectral::scene::MaterialSpectra::default(),
+        iso: 100.0,
+        exposure_time: 1.0,
         camera_seen: false,
         world: false,
     };
@@ -267,6 +282,8 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         scene.set_instances(&prototypes, instances);
     }
     scene.filename = st.filename;
+    st.spectra.film.imaging_ratio = st.iso / 100.0 * st.exposure_time;
+    scene.spectra = st.spectra;
     if st.uvs.iter().any(Option::is_some) {
         scene.uvs = st.uvs;
     }

@@ -1,5 +1,6 @@
 //! Parameter lists (`"float radius" [ 1 ]`): parsing, typed access, RGB and named spectra.
 
+use crate::spectral::Spectrum;
 use super::lexer::{Tok, Token, describe};
 use super::{Ctx, SceneError, State, TextureValue};
 use crate::texture::{Texture, UvMapping};
@@ -263,6 +264,49 @@ pub(super) fn spectrum_param(
             .map(Some)
             .ok_or_else(|| ctx.err(q.line, format!("spectrum '{name}': expected one value or wavelength-value pairs"))),
     }
+}
+
+/// The spectrum parameter `name` gives where its RGB value only stands in for it: a named
+/// spectrum, an `.spd` file, inline wavelength-value pairs, one constant value, a
+/// blackbody (at luminance 1). `None` for RGB values, textures and absent parameters (and
+/// for what [`spectrum_param`] or [`rgb_param`] already refused or warned about).
+pub(super) fn spectrum_source(p: &ParamList, name: &str, ctx: &Ctx) -> Option<Spectrum> {
+    let q = p.get(name)?;
+    match q.ty.as_str() {
+        "blackbody" if q.nums.len() == 1 && q.nums[0] > 0.0 && q.nums[0] < 1e6 => {
+            Some(Spectrum::Blackbody { kelvin: q.nums[0] as f32, scale: 1.0 }.normalised())
+        }
+        "spectrum" => {
+            if let Some(s) = q.strs.first() {
+                if let Some(v) = crate::spectral::named(s) {
+                    return Some(v);
+                }
+                let text = std::fs::read_to_string(ctx.dir.join(s)).ok()?;
+                let nums: Vec<f64> = text
+                    .lines()
+                    .map(|l| l.split('#').next().unwrap_or(""))
+                    .flat_map(str::split_whitespace)
+                    .map(str::parse::<f64>)
+                    .collect::<Result<_, _>>()
+                    .ok()?;
+                return pairs_spectrum(&nums);
+            }
+            match q.nums.len() {
+                1 => Some(Spectrum::Constant(q.nums[0] as f32)),
+                _ => pairs_spectrum(&q.nums),
+            }
+        }
+        _ => None,
+    }
+}
+
+/// Wavelength-value pairs as a spectrum (zero past its ends, as pbrt-v4 keeps a file's).
+fn pairs_spectrum(nums: &[f64]) -> Option<Spectrum> {
+    if !nums.len().is_multiple_of(2) {
+        return None;
+    }
+    let pairs: Vec<(f32, f32)> = nums.chunks(2).map(|c| (c[0] as f32, c[1] as f32)).collect();
+    crate::spectral::Piecewise::new(&pairs).map(|p| Spectrum::Piecewise(Arc::new(p)))
 }
 
 pub(super) fn rgb_param(p: &ParamList, name: &str, ctx: &Ctx, st: &mut State) -> Result<Option<Rgb>, SceneError> {

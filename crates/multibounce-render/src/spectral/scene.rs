@@ -16,8 +16,6 @@ use std::sync::Arc;
 pub struct SceneSpectra {
     /// By material index.
     pub materials: Vec<MaterialSpectra>,
-    /// Area-light emission, by object index.
-    pub emission: Vec<Option<Spectrum>>,
     /// By light index, for the lights the file declares (point, spot, distant).
     pub lights: Vec<Option<Spectrum>>,
     /// A constant environment's radiance.
@@ -131,10 +129,9 @@ impl SpectralScene {
         let emission = scene
             .objects
             .iter()
-            .enumerate()
-            .map(|(i, o)| {
+            .map(|o| {
                 let e = o.emission?;
-                Some(s.emission.get(i).cloned().flatten().unwrap_or_else(|| lift.illuminant(e)))
+                Some(o.emission_spectrum.as_deref().cloned().unwrap_or_else(|| lift.illuminant(e)))
             })
             .collect();
         let lights = scene
@@ -185,7 +182,7 @@ impl SpectralScene {
     /// dispersive one terminates the secondary wavelengths).
     #[must_use]
     pub fn bsdf_at<'a>(
-        &'a self,
+        &self,
         index: u32,
         material: &'a Material,
         uv: impl FnOnce() -> glam::Vec2,
@@ -264,5 +261,29 @@ impl SpectralScene {
             }
             _ => None,
         }
+    }
+}
+
+/// A path's view of the spectral scene: its wavelengths.
+#[derive(Clone, Copy, Debug)]
+pub struct AtWavelengths<'a> {
+    pub scene: &'a SpectralScene,
+    pub wl: Wavelengths,
+}
+
+impl crate::light::Radiance for AtWavelengths<'_> {
+    #[inline]
+    fn light(&self, index: usize, _: Rgb) -> Rgb {
+        self.scene.light(index, &self.wl)
+    }
+
+    #[inline]
+    fn emission(&self, object: u32, _: Rgb) -> Rgb {
+        self.scene.emission(object, &self.wl)
+    }
+
+    #[inline]
+    fn environment(&self, env: &Environment, d: glam::Vec3) -> Rgb {
+        self.scene.environment(env, d, &self.wl)
     }
 }
