@@ -445,16 +445,19 @@ fn sample_pixel(scene: &Scene, s: &RenderSettings, pixel: u64, x: u32, y: u32, p
     let ray = scene.camera.ray(scene.width, scene.height, fx, fy);
     let film = scene.spectra.film;
     let rgb = match &scene.spectral {
-        None => trace(scene, s, pixel, pass_seed, ray, &mut smp, &mut AsRgb, work) * film.imaging_ratio,
+        None => trace(scene, s, pixel, pass_seed, ray, &mut smp, &mut AsRgb, work).max(Rgb::ZERO) * film.imaging_ratio,
         Some(spectral) => {
             // The sample's wavelengths from one more value (pbrt-v4 draws it first; only
             // spectral renders draw it, so RGB renders keep their sample values).
             let mut colours = AtWavelengths { scene: spectral, wl: Wavelengths::sample_visible(smp.get1d()) };
             let l = trace(scene, s, pixel, pass_seed, ray, &mut smp, &mut colours, work);
-            film.to_rgb(l, &colours.wl)
+            // One sample's sRGB may be negative in a channel (a wavelength outside that
+            // primary's span): kept, as pbrt-v4's film keeps it, or the mean would be
+            // biased up (a yellow's blue by 11 %).
+            film.to_rgb(l.max(Rgb::ZERO), &colours.wl)
         }
     };
-    rgb.max(Rgb::ZERO) * weight
+    rgb * weight
 }
 
 /// Sets the pixels' low-discrepancy seeds apart from the streams.

@@ -358,6 +358,10 @@ pub struct Scene {
     /// Per-vertex surface coordinates of the triangles that have them, by primitive
     /// (empty: none in the scene).
     pub uvs: Vec<Option<[glam::Vec2; 3]>>,
+    /// The orientation (world from object, a rotation or a mirroring) of each sphere that
+    /// has one, by primitive (shorter or empty: none): its surface coordinates and `dp/du`
+    /// are those of its own space, as pbrt-v4 takes them.
+    pub sphere_frames: Vec<Option<glam::Mat3>>,
     /// Instanced geometry (pbrt-v4's `ObjectInstance`): each prototype's primitives are in
     /// `primitives` once, behind their own BVH; instances place them by a transform.
     pub prototypes: Vec<Prototype>,
@@ -429,6 +433,7 @@ impl Scene {
             filter: Filter::default(),
             sampler: PixelSampler::default(),
             uvs: Vec::new(),
+            sphere_frames: Vec::new(),
             prototypes: Vec::new(),
             instances: Vec::new(),
             spectra: crate::spectral::scene::SceneSpectra::default(),
@@ -514,7 +519,20 @@ impl Scene {
     #[must_use]
     pub fn uv(&self, hit: &Hit) -> glam::Vec2 {
         let (local, _) = self.in_object_space(hit);
+        let (local, _) = self.in_sphere_space(&local);
         crate::texture::surface_uv(&self.primitives[hit.prim as usize], &local, self.uv_of(hit))
+    }
+
+    /// A hit on a turned sphere with its point turned back into the sphere's own
+    /// orientation, and that orientation; other hits unchanged.
+    fn in_sphere_space(&self, hit: &Hit) -> (Hit, Option<glam::Mat3>) {
+        let frame = self.sphere_frames.get(hit.prim as usize).copied().flatten();
+        match (frame, &self.primitives[hit.prim as usize]) {
+            (Some(m), Primitive::Sphere { center, .. }) => {
+                (Hit { p: *center + m.transpose() * (hit.p - *center), ..*hit }, Some(m))
+            }
+            _ => (*hit, None),
+        }
     }
 
     /// The surface's `dp/du` at a hit, in world space (the instance's transform applied to
@@ -523,7 +541,9 @@ impl Scene {
     #[must_use]
     pub fn dpdu(&self, hit: &Hit) -> Vec3 {
         let (local, inst) = self.in_object_space(hit);
+        let (local, frame) = self.in_sphere_space(&local);
         let dpdu = self.primitives[hit.prim as usize].dpdu(&local, self.uv_of(hit));
+        let dpdu = frame.map_or(dpdu, |m| m * dpdu);
         inst.map_or(dpdu, |i| i.world_from_object.transform_vector3(dpdu))
     }
 

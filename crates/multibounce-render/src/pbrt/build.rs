@@ -392,6 +392,14 @@ pub(super) fn shape(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut 
                 st.warnings.push(format!("{}:{line}: sphere under a non-uniform scale is rendered round", ctx.file));
             }
             add_prim(st, Primitive::Sphere { center: ctm.transform_point3(Vec3::ZERO), radius: r * scales[0] }, None);
+            // Its orientation, where the transform turns (or mirrors) it: pbrt-v4 takes
+            // the surface coordinates and dp/du in the sphere's own space.
+            let m = glam::Mat3::from_mat4(ctm) * (1.0 / scales[0]);
+            if st.defining.is_none() && !m.abs_diff_eq(glam::Mat3::IDENTITY, 1e-6) {
+                let i = st.prims.len() - 1;
+                st.sphere_frames.resize(i, None);
+                st.sphere_frames.push(Some(m));
+            }
         }
         "trianglemesh" => {
             let Some((pos, pline)) = p.floats("P") else {

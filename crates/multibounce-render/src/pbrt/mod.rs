@@ -152,6 +152,9 @@ struct State {
     objects: Vec<Object>,
     /// Per-primitive surface coordinates (triangles of meshes with `uv`).
     uvs: Vec<Option<[glam::Vec2; 3]>>,
+    /// Per-primitive orientation of spheres that are turned (world from object, unit
+    /// scale).
+    sphere_frames: Vec<Option<glam::Mat3>>,
     lights: Vec<Light>,
     environment: Option<Environment>,
     /// What the file gave spectrally (by material and light index, the environment, the
@@ -229,6 +232,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         prims: Vec::new(),
         objects: Vec::new(),
         uvs: Vec::new(),
+        sphere_frames: Vec::new(),
         lights: Vec::new(),
         environment: None,
         spectra: crate::spectral::scene::SceneSpectra::default(),
@@ -282,6 +286,7 @@ pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Loaded, SceneError> {
         scene.set_instances(&prototypes, instances);
     }
     scene.filename = st.filename;
+    scene.sphere_frames = st.sphere_frames;
     st.spectra.film.imaging_ratio = st.iso / 100.0 * st.exposure_time;
     scene.spectra = st.spectra;
     if st.uvs.iter().any(Option::is_some) {
