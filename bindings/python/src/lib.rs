@@ -85,6 +85,7 @@ impl Bsdf {
             mis_pdf: mis_pdf.map(str::parse::<MisPdf>).transpose().map_err(value_error)?,
             sampler: sampler.map(str::parse::<Sampler>).transpose().map_err(value_error)?,
             uncorrelated,
+            pbrt_masking: false,
         };
         let inner =
             build_named(model, distribution, (alpha_x, alpha_y), fresnel, max_bounces, options).map_err(value_error)?;

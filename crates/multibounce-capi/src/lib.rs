@@ -146,12 +146,14 @@ fn parse_options(text: &str) -> Result<Options, String> {
         match (name, value) {
             ("uncorrelated", None | Some("true" | "1")) => options.uncorrelated = true,
             ("uncorrelated", Some("false" | "0")) => options.uncorrelated = false,
+            ("pbrt-masking", None | Some("true" | "1")) => options.pbrt_masking = true,
+            ("pbrt-masking", Some("false" | "0")) => options.pbrt_masking = false,
             ("estimator", Some(v)) => options.estimator = Some(v.parse().map_err(e)?),
             ("mis-pdf", Some(v)) => options.mis_pdf = Some(v.parse().map_err(e)?),
             ("sampler", Some(v)) => options.sampler = Some(v.parse().map_err(e)?),
             _ => {
                 return Err(format!(
-                    "options: cannot read '{item}': expected uncorrelated[=true|false], estimator=NAME, mis-pdf=NAME or sampler=NAME, separated by commas"
+                    "options: cannot read '{item}': expected uncorrelated[=true|false], pbrt-masking[=true|false], estimator=NAME, mis-pdf=NAME or sampler=NAME, separated by commas"
                 ));
             }
         }

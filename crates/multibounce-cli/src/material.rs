@@ -59,6 +59,11 @@ pub struct ModelOptions {
     /// of G1).
     #[arg(long)]
     pub uncorrelated: bool,
+    /// single's rough transmission with pbrt-v4's masking, 1 / (1 + Lambda_i +
+    /// Lambda_o), instead of the walk's first order B(1 + Lambda_i, 1 + Lambda_o): what
+    /// pbrt-v4's dielectric renders (up to a few percent darker at grazing angles).
+    #[arg(long)]
+    pub pbrt_masking: bool,
 }
 
 impl ModelOptions {
@@ -70,6 +75,7 @@ impl ModelOptions {
             mis_pdf: self.mis_pdf,
             sampler: self.sampler,
             uncorrelated: self.uncorrelated,
+            pbrt_masking: self.pbrt_masking,
         }
     }
 }

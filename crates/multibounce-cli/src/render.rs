@@ -198,9 +198,13 @@ fn description(a: &RenderArgs, scene: &Scene, model: Option<ModelKind>) -> Strin
         scene.filter.kind().name(),
         scene.sampler,
         a.seed,
-        // Spectral renders say so; RGB ones keep the description their states were saved
-        // with.
-        if scene.spectral.is_some() { " color=spectral" } else { "" }
+        // Spectral renders and pbrt-v4's masking say so; others keep the description
+        // their states were saved with.
+        [(scene.spectral.is_some(), " color=spectral"), (o.pbrt_masking, " pbrt_masking=true")]
+            .iter()
+            .filter(|(on, _)| *on)
+            .map(|(_, s)| *s)
+            .collect::<String>()
     )
 }
 

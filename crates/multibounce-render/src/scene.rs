@@ -97,6 +97,9 @@ pub enum Material {
 /// command line's `--model` and `--alpha` rebuild it).
 #[derive(Clone)]
 pub struct Coated {
+    /// A rough coat's model (a rough dielectric), which `--model` rebuilds too; `None`
+    /// for a smooth coat.
+    pub coat: Option<Conductor>,
     pub base: Option<Conductor>,
     /// The Lambertian base's albedo, where the base is not a conductor.
     pub diffuse: Option<Rgb>,
@@ -104,11 +107,14 @@ pub struct Coated {
 }
 
 impl Coated {
-    /// The same coat over another conductor base (refused if that base transmits: a rough
-    /// dielectric).
-    pub fn with_base(&self, base: Conductor) -> Result<Self, ParamError> {
-        let layered = self.layered.with_bottom(base.brdf.clone())?;
-        Ok(Self { base: Some(base), diffuse: None, layered: Arc::new(layered) })
+    /// The same slab with another rough coat and base (each `None`: kept).
+    pub fn with_layers(&self, coat: Option<Conductor>, base: Option<Conductor>) -> Result<Self, ParamError> {
+        let coat = coat.or_else(|| self.coat.clone());
+        let base = base.or_else(|| self.base.clone());
+        let top = coat.as_ref().map_or_else(|| self.layered.top().clone(), |c| c.brdf.clone());
+        let bottom = base.as_ref().map_or_else(|| self.layered.bottom().clone(), |c| c.brdf.clone());
+        let layered = self.layered.with_top_and_bottom(top, bottom)?;
+        Ok(Self { coat, base, diffuse: self.diffuse, layered: Arc::new(layered) })
     }
 }
 
@@ -606,10 +612,24 @@ impl Scene {
                 Material::Conductor(c) => *c = f(c)?,
                 Material::TexturedRoughness(t) if fixed_roughness => *m = Material::Conductor(f(&t.base)?),
                 Material::TexturedRoughness(t) => t.base = f(&t.base)?,
-                Material::Coated(coat) => {
-                    if let Some(base) = &coat.base {
-                        *coat = coat.with_base(f(base)?)?;
-                    }
+                Material::Coated(coated) => {
+                    // The coat takes the model too (a dielectric: the closure gives it the
+                    // model's glass), but keeps its own roughness.
+                    let coat = match &coated.coat {
+                        Some(c) => {
+                            let new = f(c)?;
+                            Some(if fixed_roughness {
+                                let mut params = new.params;
+                                params.microfacet = c.params.microfacet;
+                                Conductor::new(new.model, params, new.options)?
+                            } else {
+                                new
+                            })
+                        }
+                        None => None,
+                    };
+                    let base = coated.base.as_ref().map(f).transpose()?;
+                    *coated = coated.with_layers(coat, base)?;
                 }
                 _ => {}
             }

@@ -114,6 +114,24 @@ impl Layered {
         Self::new(self.top.clone(), bottom, Slab { albedo, ..self.slab() })
     }
 
+    /// The same slab between another coat and base (checked as [`Layered::new`] checks
+    /// them).
+    pub fn with_top_and_bottom(&self, top: Arc<dyn Bsdf>, bottom: Arc<dyn Bsdf>) -> Result<Self, ParamError> {
+        Self::new(top, bottom, self.slab())
+    }
+
+    /// The coating.
+    #[must_use]
+    pub fn top(&self) -> &Arc<dyn Bsdf> {
+        &self.top
+    }
+
+    /// The base.
+    #[must_use]
+    pub fn bottom(&self) -> &Arc<dyn Bsdf> {
+        &self.bottom
+    }
+
     /// The slab between the coat and the base.
     #[must_use]
     pub fn slab(&self) -> Slab {

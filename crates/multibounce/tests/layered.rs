@@ -109,7 +109,7 @@ fn eval_matches_sample_and_importance_is_the_adjoint() {
     )
     .unwrap();
     let m = Layered::new(
-        Arc::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true }),
+        Arc::new(SingleDielectric { microfacet: mf, eta: 1.5, correlated: true, pbrt_masking: false }),
         Arc::from(gold),
         Slab { thickness: 0.05, albedo: Rgb::ZERO, g: 0.0, max_depth: 32, samples: 1 },
     )

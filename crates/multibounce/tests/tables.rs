@@ -120,7 +120,7 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
         let eta = 1.0 + 2.0 * ei as f32 / (res.eta - 1) as f32;
         let r = Resolution::roughness_axis(res.dielectric_roughness).at(ri);
         let mu = Resolution::mu_axis(res.dielectric_mu).at(mj);
-        let model = SingleDielectric { microfacet: Microfacet::isotropic(GGX, r * r).unwrap(), eta, correlated: true };
+        let model = SingleDielectric { microfacet: Microfacet::isotropic(GGX, r * r).unwrap(), eta, correlated: true, pbrt_masking: false };
         let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if leaving { -mu } else { mu });
         let mut rng = stream(11, u64::from(leaving));
         let n = 400_000;
@@ -256,7 +256,7 @@ fn tabulated_dielectric_conserves_energy_at_table_nodes() {
     for (r, eta) in [(1.0f32, 1.5f32), (0.6, 2.0), (0.6, 1.0 / 1.5)] {
         let mf = Microfacet::isotropic(GGX, r * r).unwrap();
         let m = build(ModelKind::Tabulated, Params::new(mf, Fresnel::Dielectric { eta }), Options::default()).unwrap();
-        let single = SingleDielectric { microfacet: mf, eta, correlated: true };
+        let single = SingleDielectric { microfacet: mf, eta, correlated: true, pbrt_masking: false };
         for (mu, below) in [(1.0f32 / 3.0, false), (2.0 / 3.0, true), (1.0, false)] {
             let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if below { -mu } else { mu });
             // Light arriving along wi: importance transport, sampled by the model.

@@ -170,6 +170,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
     // The coat.
     let (ax, ay) = prefixed_roughness(p, pre, ctx, st)?;
     mean_of_texture(&format!("{pre}roughness"), st);
+    let mut coat = None;
     let top: Arc<dyn multibounce::Bsdf> = if ax <= 0.0 && ay <= 0.0 || (eta - 1.0).abs() <= 1e-4 {
         Arc::new(SmoothDielectric { eta })
     } else {
@@ -179,10 +180,10 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         let coat_model = model.for_glass(ModelKind::Heitz2016);
         let params =
             Params::new(mf, fresnel).with_max_bounces(DEFAULT_MAX_BOUNCES).map_err(|e| ctx.err(line, e.to_string()))?;
-        Arc::from(
-            multibounce::models::build(coat_model, params, Options::default())
-                .map_err(|e| ctx.err(line, e.to_string()))?,
-        )
+        let c = Conductor::new(coat_model, params, Options::default()).map_err(|e| ctx.err(line, e.to_string()))?;
+        let brdf = c.brdf.clone();
+        coat = Some(c);
+        brdf
     };
     // The base.
     let (base, diffuse, bottom): (Option<Conductor>, Option<Rgb>, Arc<dyn multibounce::Bsdf>) = if conductor {
@@ -262,7 +263,7 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         samples: samples as u32,
     };
     let layered = Layered::new(top, bottom, slab).map_err(|e| ctx.err(line, format!("{kind}: {e}")))?;
-    Ok(Material::Coated(Coated { base, diffuse, layered: Arc::new(layered) }))
+    Ok(Material::Coated(Coated { coat, base, diffuse, layered: Arc::new(layered) }))
 }
 
 /// Our `"string multibounce"` model name, or `default` (counted: pbrt-v4 renders single
@@ -339,7 +340,7 @@ pub(super) fn add_prim(st: &mut State, prim: Primitive, uv: Option<[Vec2; 3]>) {
         emission: a.area_light.as_ref().map(|l| l.0),
         two_sided: a.area_light.as_ref().is_some_and(|l| l.1),
         emission_spectrum: a.area_light.as_ref().and_then(|l| l.2.clone()),
-        reverse: a.reverse,
+        reverse: emits_backwards(&prim, a.reverse, glam::Mat3::from_mat4(a.ctm).determinant() < 0.0),
     };
     // Inside ObjectBegin the shape joins the definition, not the scene.
     let (prims, objects, uvs) = match &mut st.defining {
@@ -349,6 +350,23 @@ pub(super) fn add_prim(st: &mut State, prim: Primitive, uv: Option<[Vec2; 3]>) {
     prims.push(prim);
     objects.push(object);
     uvs.push(uv);
+}
+
+/// Whether a one-sided emitter `prim` (in world space) emits on the side opposite its
+/// geometric normal (the winding's `(p1 - p0) x (p2 - p0)`, a sphere's outward normal), as
+/// pbrt-v4 orients it: a mesh with normals `N` emits on their side (`ReverseOrientation`
+/// flips them); one without, and a sphere, on the side of their normal in their own
+/// space, flipped by `ReverseOrientation` (`reverse`) and by a transform that mirrors
+/// (`mirrors`: the world winding normal of a mirrored mesh points the other way).
+fn emits_backwards(prim: &Primitive, reverse: bool, mirrors: bool) -> bool {
+    match prim {
+        Primitive::Triangle { p, n: Some(n) } => {
+            let ns = n[0] + n[1] + n[2];
+            let ns = if reverse { -ns } else { ns };
+            (p[1] - p[0]).cross(p[2] - p[0]).dot(ns) < 0.0
+        }
+        _ => reverse != mirrors,
+    }
 }
 
 /// `prim` moved by `m` (a sphere keeps its roundness: its radius scales by the mean axis

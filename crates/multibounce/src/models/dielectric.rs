@@ -19,7 +19,8 @@
 //! `B(1 + Lambda_i, 1 + Lambda_o)` (a Beta function; `Lambda_o` of the transmitted
 //! direction seen from its own side) for transmission, so `single` uses those and
 //! `heitz2016`'s order 1 equals it. `--uncorrelated` gives `G1 G1` for both (Walter's and
-//! Mitsuba 3's `roughdielectric`).
+//! Mitsuba 3's `roughdielectric`), `--pbrt-masking` the reflection's form for transmission
+//! too (pbrt-v4's `DielectricBxDF`).
 
 use crate::bsdf::LocalModel;
 use crate::bsdf::{BsdfFlags, BsdfSample, SampleValues, TransportMode, add_order};
@@ -89,6 +90,9 @@ pub struct SingleDielectric {
     pub eta: f32,
     /// Height-correlated masking (default) or `G1 G1`.
     pub correlated: bool,
+    /// Height-correlated transmission masking as pbrt-v4 takes it,
+    /// `1 / (1 + Lambda_i + Lambda_o)`, instead of `B(1 + Lambda_i, 1 + Lambda_o)`.
+    pub pbrt_masking: bool,
 }
 
 impl SingleDielectric {
@@ -106,7 +110,7 @@ impl SingleDielectric {
         }
         if self.correlated {
             let (la, lb) = (f64::from(mf.lambda_unsigned(a)), f64::from(mf.lambda_unsigned(b_up)));
-            beta(1.0 + la, 1.0 + lb) as f32
+            if self.pbrt_masking { (1.0 / (1.0 + la + lb)) as f32 } else { beta(1.0 + la, 1.0 + lb) as f32 }
         } else {
             mf.g1(a) * mf.g1(b_up)
         }
@@ -361,7 +365,7 @@ impl Heitz2016Dielectric {
 
     /// The MIS pdf: single scattering's density (the walk's own has no closed form).
     fn mis_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true }.pdf_local(
+        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true, pbrt_masking: false }.pdf_local(
             wi,
             wo,
             TransportMode::Radiance,
@@ -652,7 +656,7 @@ impl<const N: usize> PositionFreeDielectric<N> {
         let inv_cos = 1.0 / wo.z.abs();
         let scale = walk.radiance_scale(wi, wo, mode);
         // Order 1 in closed form (the walk's masking is single's correlated one).
-        let single = SingleDielectric { microfacet: *mf, eta: self.eta, correlated: true };
+        let single = SingleDielectric { microfacet: *mf, eta: self.eta, correlated: true, pbrt_masking: false };
         let f1 = single.eval_pdf_world(wi, wo, mode).0;
         let mut f = if f1.is_finite() { f64::from(f1) } else { 0.0 };
         add_order(orders, 1, Rgb::splat(f as f32));

@@ -202,7 +202,7 @@ registry! {
     Single {
         name: "single",
         paper: "Cook-Torrance, Walter et al. 2007",
-        options: "uncorrelated",
+        options: "uncorrelated, pbrt-masking",
         glass: Own,
         build: single::build,
         types: [Single(Single), SingleDielectric(SingleDielectric)],
@@ -305,16 +305,21 @@ pub struct Options {
     pub sampler: Option<Sampler>,
     /// Uncorrelated masking-shadowing (`single`: G1 G1; `wang2022`: products of G1).
     pub uncorrelated: bool,
+    /// `single`'s rough transmission with pbrt-v4's masking, the reflection's
+    /// `1 / (1 + Lambda_i + Lambda_o)`, instead of the walk's first order
+    /// `B(1 + Lambda_i, 1 + Lambda_o)`.
+    pub pbrt_masking: bool,
 }
 
 impl Options {
     /// The options given, by their command-line names.
-    fn given(&self) -> [(&'static str, bool); 4] {
+    fn given(&self) -> [(&'static str, bool); 5] {
         [
             ("estimator", self.estimator.is_some()),
             ("mis-pdf", self.mis_pdf.is_some()),
             ("sampler", self.sampler.is_some()),
             ("uncorrelated", self.uncorrelated),
+            ("pbrt-masking", self.pbrt_masking),
         ]
     }
 
@@ -337,6 +342,7 @@ impl Options {
             mis_pdf: self.mis_pdf.filter(|_| info.takes("mis-pdf")),
             sampler: self.sampler.filter(|_| info.takes("sampler")),
             uncorrelated: self.uncorrelated && info.takes("uncorrelated"),
+            pbrt_masking: self.pbrt_masking && info.takes("pbrt-masking"),
         }
     }
 }

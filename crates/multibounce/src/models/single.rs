@@ -180,7 +180,12 @@ pub(crate) fn build(params: crate::Params, options: crate::Options) -> crate::mo
     let (microfacet, correlated) = (params.microfacet, !options.uncorrelated);
     match params.fresnel {
         Fresnel::Dielectric { eta } => {
-            Model::SingleDielectric(crate::models::dielectric::SingleDielectric { microfacet, eta, correlated })
+            Model::SingleDielectric(crate::models::dielectric::SingleDielectric {
+                microfacet,
+                eta,
+                correlated,
+                pbrt_masking: options.pbrt_masking,
+            })
         }
         fresnel => Model::Single(Single { microfacet, fresnel, correlated }),
     }

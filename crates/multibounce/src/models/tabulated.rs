@@ -360,7 +360,7 @@ impl TabulatedDielectric {
         let data = dielectric_data(microfacet.distribution());
         let (ax, ay) = microfacet.alpha();
         let r = (ax * ay).sqrt().sqrt();
-        let single = SingleDielectric { microfacet, eta, correlated: true };
+        let single = SingleDielectric { microfacet, eta, correlated: true, pbrt_masking: false };
         let side = |below: bool| -> Vec<[LobeShare; 2]> {
             let e = if below { 1.0 / eta } else { eta };
             (0..SCALE_POINTS)
