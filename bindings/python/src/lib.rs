@@ -274,10 +274,25 @@ impl Bsdf {
 
 /// The scene of `render` and `render_part`: a built-in scene or a pbrt-v4 file, the model
 /// and resolution overrides applied.
-fn scene_for(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -> PyResult<multibounce_render::Scene> {
+/// The scene `scene` with `model` and `resolution` applied, rendered spectrally or in RGB
+/// as `color` says (`"spectral"`, `"rgb"`; default: spectral for a pbrt-v4 file, RGB for
+/// a built-in scene, as the command line renders them).
+fn scene_for(
+    scene: &str,
+    model: Option<&str>,
+    resolution: Option<(u32, u32)>,
+    color: Option<&str>,
+) -> PyResult<multibounce_render::Scene> {
     use multibounce_render::builtin::{self, ModelChoice};
     let kind: Option<ModelKind> = model.map(str::parse).transpose().map_err(value_error)?;
-    let mut s = if scene.ends_with(".pbrt") || std::path::Path::new(scene).is_file() {
+    let file = scene.ends_with(".pbrt") || std::path::Path::new(scene).is_file();
+    let spectral = match color {
+        None => file,
+        Some("spectral") => true,
+        Some("rgb") => false,
+        Some(other) => return Err(value_error(format!("color '{other}': expected 'spectral' or 'rgb'"))),
+    };
+    let mut s = if file {
         let mut loaded = multibounce_render::pbrt::load(std::path::Path::new(scene)).map_err(value_error)?.scene;
         if let Some(k) = kind {
             loaded
@@ -303,12 +318,17 @@ fn scene_for(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -
         }
         (s.width, s.height) = (w, h);
     }
+    if spectral {
+        s.render_spectrally(Some(multibounce_render::spectral::Lift::srgb())).map_err(value_error)?;
+    }
     Ok(s)
 }
 
 /// Renders a built-in scene or a pbrt-v4 file; returns the linear RGB image `(H, W, 3)`.
+/// `color`: `"spectral"` or `"rgb"` (default: spectral for a file, as the command line).
 #[pyfunction]
-#[pyo3(signature = (scene, spp=None, model=None, resolution=None, seed=1, max_depth=None))]
+#[pyo3(signature = (scene, spp=None, model=None, resolution=None, seed=1, max_depth=None, color=None))]
+#[allow(clippy::too_many_arguments)]
 fn render<'py>(
     py: Python<'py>,
     scene: &str,
@@ -317,8 +337,9 @@ fn render<'py>(
     resolution: Option<(u32, u32)>,
     seed: u64,
     max_depth: Option<u32>,
+    color: Option<&str>,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
-    let s = scene_for(scene, model, resolution)?;
+    let s = scene_for(scene, model, resolution, color)?;
     let spp = spp.unwrap_or(s.spp).clamp(1, 1_000_000);
     let settings = multibounce_render::RenderSettings {
         spp,
@@ -397,7 +418,7 @@ impl Part {
 /// and depth make the same passes anywhere) and returns their exact sums as bytes, for
 /// `combine_parts` and `merge_parts`.
 #[pyfunction]
-#[pyo3(signature = (scene, first, end, model=None, resolution=None, seed=1, max_depth=None))]
+#[pyo3(signature = (scene, first, end, model=None, resolution=None, seed=1, max_depth=None, color=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_part<'py>(
     py: Python<'py>,
@@ -408,17 +429,19 @@ fn render_part<'py>(
     resolution: Option<(u32, u32)>,
     seed: u64,
     max_depth: Option<u32>,
+    color: Option<&str>,
 ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
     if !(first < end && end <= 1_000_000) {
         return Err(value_error(format!("passes {first}..{end}: expected first < end <= 1000000")));
     }
-    let s = scene_for(scene, model, resolution)?;
+    let s = scene_for(scene, model, resolution, color)?;
     let max_depth = max_depth.unwrap_or(s.max_depth).min(1000);
     let settings = multibounce_render::RenderSettings { spp: end - first, time: None, seed, max_depth };
     let mut acc = multibounce_render::Accumulation::starting_at(s.width, s.height, first);
     py.detach(|| multibounce_render::render_into(&s, &settings, &mut acc, &|_| {}, &AtomicBool::new(false)));
     let description =
-        format!("scene={scene} model={model:?} resolution={}x{} seed={seed} max_depth={max_depth}", s.width, s.height);
+        format!("scene={scene} model={model:?} resolution={}x{} seed={seed} max_depth={max_depth}{}", s.width, s.height,
+            if s.spectral.is_some() { " color=spectral" } else { "" });
     let part = Part { description, ranges: vec![(first, end)], acc };
     Ok(pyo3::types::PyBytes::new(py, &part.to_bytes()))
 }
@@ -471,7 +494,7 @@ fn merge_parts<'py>(py: Python<'py>, parts: Vec<Vec<u8>>) -> PyResult<(Bound<'py
 #[pyfunction]
 #[pyo3(signature = (scene, model=None, resolution=None))]
 fn scene_spp(scene: &str, model: Option<&str>, resolution: Option<(u32, u32)>) -> PyResult<u32> {
-    Ok(scene_for(scene, model, resolution)?.spp.clamp(1, 1_000_000))
+    Ok(scene_for(scene, model, resolution, None)?.spp.clamp(1, 1_000_000))
 }
 
 /// The table set `tables` computes: its resolution (`quick` or the default, the walk

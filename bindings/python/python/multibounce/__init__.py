@@ -172,9 +172,12 @@ def _seeds(seed, rows):
 
 
 def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_depth=None, client=None,
-           passes_per_task=None, progress=None):
+           passes_per_task=None, progress=None, color=None):
     """Renders a built-in scene (spheres, furnace, paper, mis, glass) or a pbrt-v4 file with
     multibounce's path tracer; returns the linear RGB image, shape (height, width, 3).
+
+    color: "spectral" (sampled wavelengths, as pbrt-v4 renders) or "rgb"; default spectral
+    for a pbrt-v4 file and rgb for a built-in scene, as the command line renders them.
 
     client: a dask.distributed Client. The passes (one sample per pixel each) are split into
     tasks of passes_per_task passes (default: four tasks per worker), rendered on the
@@ -184,7 +187,7 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
     called as tasks complete. A scene file must be readable at the same path on the workers.
     """
     if client is None:
-        return _multibounce.render(str(scene), spp, model, resolution, int(seed), max_depth)
+        return _multibounce.render(str(scene), spp, model, resolution, int(seed), max_depth, color)
     from distributed import as_completed
 
     spp = int(spp) if spp is not None else _multibounce.scene_spp(str(scene), model, resolution)
@@ -193,8 +196,8 @@ def render(scene="spheres", spp=None, model=None, resolution=None, seed=1, max_d
     step = _task_size(client, spp, passes_per_task, "passes_per_task")
     ranges = [(a, min(a + step, spp)) for a in range(0, spp, step)]
     futures = [
-        client.submit(_multibounce.render_part, str(scene), a, b, model, resolution, int(seed), max_depth, pure=True,
-                      key=f"multibounce-part-{scene}-{model}-{resolution}-{seed}-{max_depth}-{a}-{b}")
+        client.submit(_multibounce.render_part, str(scene), a, b, model, resolution, int(seed), max_depth, color,
+                      pure=True, key=f"multibounce-part-{scene}-{model}-{resolution}-{seed}-{max_depth}-{color}-{a}-{b}")
         for a, b in ranges
     ]
     # Parts are combined on the workers as they complete, in groups (a tree: no machine
@@ -260,10 +263,10 @@ def tables(families=("conductor", "dielectric", "lobe"), quick=False, effort=1.0
     return out
 
 
-def render_part(scene, first, end, model=None, resolution=None, seed=1, max_depth=None):
+def render_part(scene, first, end, model=None, resolution=None, seed=1, max_depth=None, color=None):
     """The exact pixel sums of passes first..end of a render, as bytes (for merge_parts):
     what one task of render(client=...) computes, for any other scheduler."""
-    return _multibounce.render_part(str(scene), int(first), int(end), model, resolution, int(seed), max_depth)
+    return _multibounce.render_part(str(scene), int(first), int(end), model, resolution, int(seed), max_depth, color)
 
 
 def merge_parts(parts):

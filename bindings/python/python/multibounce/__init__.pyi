@@ -47,6 +47,7 @@ def render(
     client: Optional[Any] = None,
     passes_per_task: Optional[int] = None,
     progress: Optional[Callable[[int, int], None]] = None,
+    color: Optional[str] = None,
 ) -> npt.NDArray[np.float32]: ...
 def render_part(
     scene: str,
@@ -56,6 +57,7 @@ def render_part(
     resolution: Optional[Tuple[int, int]] = None,
     seed: int = 1,
     max_depth: Optional[int] = None,
+    color: Optional[str] = None,
 ) -> bytes: ...
 def merge_parts(parts: Sequence[bytes]) -> Tuple[npt.NDArray[np.float32], int]: ...
 def tables(
