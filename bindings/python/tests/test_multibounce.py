@@ -188,3 +188,46 @@ def test_models_take_exactly_the_registrys_fresnel_kinds():
                 mb.Bsdf(model=model, fresnel=("dielectric", 1.5))
             assert message in str(e.value)
 
+
+
+def test_per_wavelength_fresnel_retraces_one_path_for_every_wavelength():
+    # Five wavelengths of gold-like indices: each is the model built with that index,
+    # bit for bit (the same streams), for a stochastic model and a deterministic one.
+    eta = np.array([0.2, 0.35, 0.6, 1.1, 1.4])
+    k = np.array([3.6, 2.9, 2.4, 1.9, 1.8])
+    rng = np.random.default_rng(4)
+    wi = np.column_stack([rng.normal(size=(16, 2)) * 0.4, np.ones(16)])
+    wo = np.column_stack([rng.normal(size=(16, 2)) * 0.6, np.ones(16)])
+    for model in ["cui2023", "single"]:
+        b = mb.Bsdf(model=model, alpha=0.6)
+        f = b.eval_spectral(wi, wo, eta, k, seed=9)
+        assert f.shape == (16, 5)
+        for w in range(5):
+            one = mb.Bsdf(model=model, alpha=0.6, fresnel=((eta[w],) * 3, (k[w],) * 3)).eval(wi, wo, seed=9)
+            np.testing.assert_array_equal(f[:, w], one[:, 0])
+        # And it is the Fresnel that changes: another index gives other values.
+        other = b.eval_spectral(wi, wo, eta + 0.5, k, seed=9)
+        assert np.all(other != f)
+    with pytest.raises(ValueError, match="same length"):
+        mb.Bsdf().eval_spectral(wi, wo, eta, k[:3])
+
+
+def test_scene_files_render_spectrally_unless_asked_for_rgb(tmp_path):
+    scene = tmp_path / "gold.pbrt"
+    scene.write_text(
+        'LookAt 0 -4 0  0 0 0  0 0 1\nCamera "perspective" "float fov" 30\n'
+        'Film "rgb" "integer xresolution" 8 "integer yresolution" 8\nWorldBegin\n'
+        'LightSource "infinite" "rgb L" [1 1 1]\n'
+        'Material "conductor" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k" "float roughness" 0.3\n'
+        'Shape "sphere" "float radius" 1.2\n'
+    )
+    spectral = [mb.render(str(scene), spp=1024, model="single", seed=s) for s in (1, 2)]
+    rgb = mb.render(str(scene), spp=1024, model="single", color="rgb")
+    assert spectral[0].shape == rgb.shape == (8, 8, 3)
+    # Gold's three point wavelengths are bluer than its spectrum seen through the observer
+    # (docs/PBRT_PARITY.md): the RGB render's blue differs from the spectral one's by far
+    # more than two spectral seeds differ.
+    s1, s2, r = (img[2:6, 2:6, 2].mean() for img in (*spectral, rgb))
+    assert abs(r - s1) > 5 * abs(s1 - s2), (s1, s2, r)
+    with pytest.raises(ValueError, match="color"):
+        mb.render(str(scene), spp=1, color="cmyk")

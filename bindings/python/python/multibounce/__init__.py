@@ -95,6 +95,8 @@ class Bsdf:
             raise ValueError(f"max_bounces {max_bounces!r}: expected an integer in 1..=256")
         self._b = _multibounce.Bsdf(str(model), str(distribution), float(ax), float(ay), _fresnel(fresnel),
                                     int(max_bounces), estimator, mis_pdf, sampler, bool(uncorrelated))
+        self._args = dict(model=model, alpha=alpha, distribution=distribution, max_bounces=max_bounces,
+                          estimator=estimator, mis_pdf=mis_pdf, sampler=sampler, uncorrelated=uncorrelated)
 
     def __repr__(self):
         return repr(self._b)
@@ -119,6 +121,25 @@ class Bsdf:
         seed, seeds = _seeds(seed, wi.shape[0])
         f, split = self._b.eval(wi, wo, seed, str(mode), int(orders), seeds)
         return (f, split) if orders else f
+
+    def eval_spectral(self, wi, wo, eta, k, seed=0, mode="radiance"):
+        """f(wi, wo) with a conductor's Fresnel per wavelength: eta and k of shape (W,) (the
+        complex index at W wavelengths, e.g. a spectral renderer's), returns shape (N, W).
+        One microfacet path serves every wavelength (only Fresnel depends on it): each
+        group of three wavelengths is the model with those three indices, evaluated from
+        the same streams, so a stochastic model retraces one path for all of them. This
+        BSDF's own Fresnel is not used. seed as in eval."""
+        eta = np.asarray(eta, dtype=np.float64).reshape(-1)
+        k = np.asarray(k, dtype=np.float64).reshape(-1)
+        if eta.shape != k.shape or eta.size == 0:
+            raise ValueError(f"eta {eta.shape} and k {k.shape}: expected two arrays of the same length, at least 1")
+        out = []
+        for a in range(0, eta.size, 3):
+            # The last group padded with its last wavelength.
+            pick = [min(a + j, eta.size - 1) for j in range(3)]
+            part = Bsdf(fresnel=(tuple(eta[pick]), tuple(k[pick])), **self._args)
+            out.append(part.eval(wi, wo, seed, mode)[:, : min(3, eta.size - a)])
+        return np.concatenate(out, axis=1)
 
     def pdf(self, wi, wo):
         """The MIS density of wo given wi, shape (N,)."""
