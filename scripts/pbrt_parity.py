@@ -116,6 +116,15 @@ def compare(name):
         return (np.percentile(x, 10), np.percentile(x, 90)) if x.size else (np.nan, np.nan)
 
     r["blk_ours"], r["blk_seeds"] = q(bo[big] / b1[big]), q(b2[big] / b1[big])
+    # Ours carries its own noise (three wavelengths a sample where pbrt-v4 takes four):
+    # the spread of ours / pbrt-v4 expected from noise alone is the two-seed spread times
+    # sqrt((var ours + var pbrt) / (2 var pbrt)).
+    r["noise_scale"] = float(np.sqrt((var_o.sum() + var_p.sum()) / (2 * var_p.sum() + 1e-30)))
+    # Block chi^2: mean over blocks of ((ours - pbrt) / sigma)^2 of the two-seed means, each
+    # block's variance from both renderers' seeds (about 1 where they agree).
+    bvo, bvp = (blocks(v.sum(2, keepdims=True))[..., 0] / 64.0 for v in (var_o, var_p))
+    zb = (blocks(om).sum(2) - blocks(pm).sum(2)) / np.sqrt(0.5 * (bvo + bvp) + 1e-30)
+    r["chi2"] = float(np.mean(zb[big] ** 2)) if big.any() else float("nan")
     sig = np.sqrt(0.5 * ((p1 - p2) ** 2).sum(2).mean() + 1e-12)
     d = (om - pm).sum(2) / sig / 4
     scale = max(np.percentile(pm, 99.5), 1e-6)
@@ -129,7 +138,8 @@ def verdict(r):
     lo, hi = r["blk_ours"]
     slo, shi = r["blk_seeds"]
     # Block percentiles within 1.5x the two-seed spread about 1.
-    blk_ok = (1 - lo) <= 1.5 * max(1 - slo, 1e-3) and (hi - 1) <= 1.5 * max(shi - 1, 1e-3)
+    k = 1.5 * r["noise_scale"]
+    blk_ok = (1 - lo) <= k * max(1 - slo, 1e-3) and (hi - 1) <= k * max(shi - 1, 1e-3)
     return mean_ok, blk_ok
 
 
@@ -164,12 +174,14 @@ def main():
             for r in results:
                 f.write(r["name"] + "\t" + "\t".join(f"{v:.3e}" for v in r["sigma_s1"]) + "\n")
     lines = ["| scene | ours / pbrt-v4, R G B | pbrt-v4 seed 1 / seed 2 | blocks ours / pbrt-v4, p10 p90 "
-             "| blocks seed 2 / seed 1, p10 p90 | mean | blocks | status |", "|---|---|---|---|---|---|---|---|"]
+             "| blocks seed 2 / seed 1, p10 p90 | noise ours+pbrt / 2 pbrt | block chi2 | mean | blocks | status |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         m, b = verdict(r)
         f3 = lambda v: " ".join(f"{x:.3f}" for x in v)  # noqa: E731
         lines.append(f"| {r['name']} | {f3(r['ratio'])} | {f3(r['seeds'])} | {r['blk_ours'][0]:.3f} "
                      f"{r['blk_ours'][1]:.3f} | {r['blk_seeds'][0]:.3f} {r['blk_seeds'][1]:.3f} | "
+                     f"{r['noise_scale']:.2f} | {r['chi2']:.1f} | "
                      f"{'yes' if m else 'NO'} | {'yes' if b else 'NO'} | {r['status']} |")
     print("\n".join(lines))
     with open(os.path.join(WORK, "table.md"), "w") as f:
