@@ -78,11 +78,26 @@ def run(cmd, cwd, log):
     return time.time() - t0
 
 
+def ours_scene(name):
+    """The file ours renders: NAME.ours.pbrt where the scene has one (the same scene with
+    an input pbrt-v4 reads only after a conversion: a latitude-longitude map that pbrt-v4
+    reads converted by `imgtool makeequiarea`), else NAME.pbrt."""
+    ours = f"{name}.ours.pbrt"
+    return ours if os.path.exists(os.path.join(SUITE, "scenes", ours)) else f"{name}.pbrt"
+
+
 def render(name, a):
     scene_dir = os.path.join(SUITE, "scenes")
     w = os.path.join(WORK, name)
     os.makedirs(w, exist_ok=True)
     times = {}
+    # pbrt-v4 reads a latitude-longitude map converted to its equal-area square, made here
+    # (not committed: imgtool derives it from the committed map).
+    for ll in [f for f in os.listdir(scene_dir) if f.startswith(name + "_ll") and f.endswith(".pfm")]:
+        ea = os.path.join(scene_dir, ll.replace("_ll", "_ea"))
+        if not os.path.exists(ea):
+            subprocess.run([a.imgtool, "makeequiarea", "--outfile", ea, os.path.join(scene_dir, ll)], check=True,
+                           stdout=subprocess.DEVNULL)
     for s in (1, 2):
         exr = os.path.join(w, f"pbrt.s{s}.exr")
         if not (a.ours_only and os.path.exists(exr[:-4] + ".pfm")):
@@ -91,7 +106,7 @@ def render(name, a):
             subprocess.run([a.imgtool, "convert", "--outfile", exr[:-4] + ".pfm", exr], check=True,
                            stdout=subprocess.DEVNULL)
         pfm = os.path.join(w, f"ours.s{s}.pfm")
-        times[f"ours{s}"] = run([a.multibounce, "render", "--scene", f"{name}.pbrt", "--model", "single",
+        times[f"ours{s}"] = run([a.multibounce, "render", "--scene", ours_scene(name), "--model", "single",
                                  "--pbrt-masking", "--spp", str(a.spp), "--seed", str(s), "--threads",
                                  str(a.threads), "--out", pfm], scene_dir, pfm + ".log")
     return times
@@ -164,15 +179,27 @@ def main():
         r, strip = compare(name)
         r["status"] = status
         results.append(r)
-        strips.append(np.repeat(np.repeat(strip, 2, 0), 2, 1))
+        # Halved (2x2 means), which keeps the strip small enough to commit.
+        h, w, _ = strip.shape
+        strips.append(strip[: h // 2 * 2, : w // 2 * 2].reshape(h // 2, 2, w // 2, 2, 3).mean(axis=(1, 3)))
         if a.references:
             os.makedirs(os.path.join(SUITE, "pbrt"), exist_ok=True)
             shutil.copy(os.path.join(WORK, name, "pbrt.s1.exr"), os.path.join(SUITE, "pbrt", f"{name}.exr"))
     if a.references:
-        with open(os.path.join(SUITE, "noise.tsv"), "w") as f:
+        # Updates the rows of the scenes rendered, keeping the others, in scenes.tsv's order.
+        path = os.path.join(SUITE, "noise.tsv")
+        rows = {}
+        if os.path.exists(path):
+            for line in open(path):
+                if line.strip() and not line.startswith("#"):
+                    rows[line.split("\t", 1)[0]] = line.rstrip("\n")
+        for r in results:
+            rows[r["name"]] = r["name"] + "\t" + "\t".join(f"{v:.3e}" for v in r["sigma_s1"])
+        with open(path, "w") as f:
             f.write("# scene\tstandard error of the mean of pbrt/NAME.exr, R G B (from pbrt-v4's seeds 1 and 2)\n")
-            for r in results:
-                f.write(r["name"] + "\t" + "\t".join(f"{v:.3e}" for v in r["sigma_s1"]) + "\n")
+            for name, _ in scenes():
+                if name in rows:
+                    f.write(rows[name] + "\n")
     lines = ["| scene | ours / pbrt-v4, R G B | pbrt-v4 seed 1 / seed 2 | blocks ours / pbrt-v4, p10 p90 "
              "| blocks seed 2 / seed 1, p10 p90 | noise ours+pbrt / 2 pbrt | block chi2 | mean | blocks | status |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -188,7 +215,7 @@ def main():
         f.write("\n".join(lines) + "\n")
     if strips:
         h = max(s.shape[0] for s in strips)
-        cols = 2
+        cols = 3
         grid_rows = [np.concatenate(strips[i:i + cols] + [np.zeros_like(strips[0])] * (cols - len(strips[i:i + cols])),
                                     1) for i in range(0, len(strips), cols)]
         grid = np.concatenate([g[:h] for g in grid_rows], 0)

@@ -122,7 +122,12 @@ fn every_matching_scene_agrees_with_pbrt_v4_in_each_channel() {
             continue;
         }
         let dir = temp(&name);
-        let o = ours(&suite().join("scenes").join(format!("{name}.pbrt")), &[], &dir);
+        // NAME.ours.pbrt where pbrt-v4 reads an input only after a conversion (a
+        // latitude-longitude map, converted by `imgtool makeequiarea` for pbrt-v4).
+        let scenes = suite().join("scenes");
+        let own = scenes.join(format!("{name}.ours.pbrt"));
+        let scene = if own.exists() { own } else { scenes.join(format!("{name}.pbrt")) };
+        let o = ours(&scene, &[], &dir);
         let p = pbrt(&name, &noise);
         let ok = agrees(&o, &p);
         if ok.contains(&false) {

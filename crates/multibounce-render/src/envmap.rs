@@ -100,7 +100,12 @@ impl EnvMap {
         let l = (self.from_world * d).normalize();
         match self.layout {
             Layout::EqualArea => sphere_to_square(l),
-            Layout::LatLong => Vec2::new(0.5 + l.y.atan2(l.x) / (2.0 * PI), l.z.clamp(-1.0, 1.0).acos() / PI),
+            // u = phi / (2 pi), phi = atan2(y, x) in [0, 2 pi), v = theta / pi: the layout
+            // pbrt-v4's `imgtool makeequiarea` reads (pbrt-v3's).
+            Layout::LatLong => {
+                let u = l.y.atan2(l.x) / (2.0 * PI);
+                Vec2::new(if u < 0.0 { u + 1.0 } else { u }, l.z.clamp(-1.0, 1.0).acos() / PI)
+            }
         }
     }
 
@@ -109,7 +114,7 @@ impl EnvMap {
         let l = match self.layout {
             Layout::EqualArea => square_to_sphere(uv),
             Layout::LatLong => {
-                let (phi, theta) = ((uv.x - 0.5) * 2.0 * PI, uv.y * PI);
+                let (phi, theta) = (uv.x * 2.0 * PI, uv.y * PI);
                 let s = theta.sin();
                 Vec3::new(s * phi.cos(), s * phi.sin(), theta.cos())
             }
