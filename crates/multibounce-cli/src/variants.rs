@@ -18,7 +18,11 @@ const fn variant(
     sampler: Option<Sampler>,
     label: &'static str,
 ) -> Variant {
-    Variant { model, options: Options { estimator, mis_pdf: None, sampler, uncorrelated: false, pbrt_masking: false }, label }
+    Variant {
+        model,
+        options: Options { estimator, mis_pdf: None, sampler, uncorrelated: false, pbrt_masking: false },
+        label,
+    }
 }
 
 /// The stochastic estimators, `heitz2016` first (the baseline every ratio is taken to).

@@ -209,14 +209,12 @@ impl Light {
                     pdf: None,
                 })
             }
-            Light::Distant { to_light, radiance } => {
-                Some(LightSample {
-                    dir: *to_light,
-                    dist: f32::INFINITY,
-                    li_over_pdf: colours.light(index, *radiance) * n,
-                    pdf: None,
-                })
-            }
+            Light::Distant { to_light, radiance } => Some(LightSample {
+                dir: *to_light,
+                dist: f32::INFINITY,
+                li_over_pdf: colours.light(index, *radiance) * n,
+                pdf: None,
+            }),
             Light::Area { object } => {
                 let (q, nq) = sample_light_point(&scene.primitives[*object as usize], origin, u[0], u[1]);
                 let d = q - origin;

@@ -120,7 +120,12 @@ fn dielectric_entries_agree_with_single_scattering_and_conserve_energy() {
         let eta = 1.0 + 2.0 * ei as f32 / (res.eta - 1) as f32;
         let r = Resolution::roughness_axis(res.dielectric_roughness).at(ri);
         let mu = Resolution::mu_axis(res.dielectric_mu).at(mj);
-        let model = SingleDielectric { microfacet: Microfacet::isotropic(GGX, r * r).unwrap(), eta, correlated: true, pbrt_masking: false };
+        let model = SingleDielectric {
+            microfacet: Microfacet::isotropic(GGX, r * r).unwrap(),
+            eta,
+            correlated: true,
+            pbrt_masking: false,
+        };
         let wi = glam::Vec3::new((1.0 - mu * mu).sqrt(), 0.0, if leaving { -mu } else { mu });
         let mut rng = stream(11, u64::from(leaving));
         let n = 400_000;

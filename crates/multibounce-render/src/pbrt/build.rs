@@ -196,7 +196,8 @@ fn coated(kind: &str, p: &ParamList, line: usize, ctx: &Ctx, st: &mut State) -> 
         };
         let (ce, ck) = (value("conductor.eta", st)?, value("conductor.k", st)?);
         let relative = |name: &str| spectrum_source(p, name, ctx).map(|s| s.times(1.0 / eta));
-        let copper_relative = |part: &str| crate::spectral::named(&format!("metal-Cu-{part}")).map(|s| s.times(1.0 / eta));
+        let copper_relative =
+            |part: &str| crate::spectral::named(&format!("metal-Cu-{part}")).map(|s| s.times(1.0 / eta));
         st.material_spectra = match (ce, ck) {
             (Some(_), Some(_)) => crate::spectral::scene::MaterialSpectra {
                 eta: relative("conductor.eta"),

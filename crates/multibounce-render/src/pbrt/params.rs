@@ -1,8 +1,8 @@
 //! Parameter lists (`"float radius" [ 1 ]`): parsing, typed access, RGB and named spectra.
 
-use crate::spectral::Spectrum;
 use super::lexer::{Tok, Token, describe};
 use super::{Ctx, SceneError, State, TextureValue};
+use crate::spectral::Spectrum;
 use crate::texture::{Texture, UvMapping};
 use glam::Vec2;
 use glam::Vec3;

@@ -6,28 +6,33 @@
 
 use std::sync::LazyLock;
 
-/// The rows of a data file: its numbers, line by line (comments and blank lines skipped).
+/// The rows of a data file: its numbers, line by line (comments and blank lines skipped;
+/// the files are this crate's own, and the tests check every row's length and order).
 fn rows(text: &str) -> Vec<Vec<f64>> {
     text.lines()
         .map(|l| l.split('#').next().unwrap_or(""))
         .filter(|l| !l.trim().is_empty())
-        .map(|l| l.split_whitespace().map(|v| v.parse::<f64>().expect("spectral data: a number")).collect())
+        .map(|l| l.split_whitespace().filter_map(|v| v.parse::<f64>().ok()).collect())
         .collect()
 }
 
 /// `[wavelength, x, y, z]`, 360 to 830 nm in 1 nm steps.
 pub static CIE_1NM: LazyLock<Vec<[f64; 4]>> = LazyLock::new(|| {
-    rows(include_str!("../../data/spectra/cie_1931_2deg.txt")).iter().map(|r| [r[0], r[1], r[2], r[3]]).collect()
+    rows(include_str!("../../data/spectra/cie_1931_2deg.txt"))
+        .iter()
+        .filter(|r| r.len() >= 4)
+        .map(|r| [r[0], r[1], r[2], r[3]])
+        .collect()
 });
 
 /// `[x, y, z]`, 360 to 830 nm in 5 nm steps.
-pub static CIE_5NM: LazyLock<Vec<[f64; 3]>> = LazyLock::new(|| {
-    rows(include_str!("../../data/spectra/cie_5nm.txt")).iter().map(|r| [r[1], r[2], r[3]]).collect()
-});
+pub static CIE_5NM: LazyLock<Vec<[f64; 3]>> =
+    LazyLock::new(|| rows(include_str!("../../data/spectra/cie_5nm.txt")).iter().map(|r| [r[1], r[2], r[3]]).collect());
 
 /// D65, 360 to 830 nm in 5 nm steps (relative).
-pub static D65_5NM: LazyLock<Vec<f64>> =
-    LazyLock::new(|| rows(include_str!("../../data/spectra/cie_d65_5nm.txt")).iter().map(|r| r[1]).collect());
+pub static D65_5NM: LazyLock<Vec<f64>> = LazyLock::new(|| {
+    rows(include_str!("../../data/spectra/cie_d65_5nm.txt")).iter().filter(|r| r.len() >= 2).map(|r| r[1]).collect()
+});
 
 /// The named spectra: name and file text.
 pub const NAMED: &[(&str, &str)] = &[
@@ -74,7 +79,7 @@ pub const NAMED: &[(&str, &str)] = &[
 #[must_use]
 pub fn named_pairs(name: &str) -> Option<Vec<(f32, f32)>> {
     let (_, text) = NAMED.iter().find(|(n, _)| *n == name)?;
-    Some(rows(text).iter().map(|r| (r[0] as f32, r[1] as f32)).collect())
+    Some(rows(text).iter().filter(|r| r.len() >= 2).map(|r| (r[0] as f32, r[1] as f32)).collect())
 }
 
 #[cfg(test)]
@@ -89,6 +94,7 @@ mod tests {
         assert_eq!(CIE_1NM[0][0], 360.0);
         assert_eq!(CIE_1NM[470][0], 830.0);
         assert_eq!(CIE_5NM.len(), 95);
+        assert!(rows(include_str!("../../data/spectra/cie_1931_2deg.txt")).iter().all(|r| r.len() == 4));
         assert_eq!(D65_5NM.len(), 95);
         // pbrt-v4's CIE_Y_integral: the observer's y summed at 1 nm.
         let y: f64 = CIE_1NM.iter().map(|r| r[2]).sum();
@@ -96,6 +102,8 @@ mod tests {
         for (name, _) in NAMED {
             let p = named_pairs(name).unwrap();
             assert!(p.len() > 10 && p.windows(2).all(|w| w[1].0 > w[0].0), "{name}");
+            let (_, text) = NAMED.iter().find(|(n, _)| n == name).unwrap();
+            assert!(rows(text).iter().all(|r| r.len() == 2), "{name}: a row without two numbers");
         }
     }
 }

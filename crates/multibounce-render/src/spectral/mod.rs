@@ -23,8 +23,8 @@ pub mod data;
 pub mod rgb2spec;
 pub mod scene;
 
-pub use rgb2spec::{RgbToSpectrum, Sigmoid};
 use multibounce::Rgb;
+pub use rgb2spec::{RgbToSpectrum, Sigmoid};
 use std::sync::Arc;
 
 /// Wavelengths per camera sample (pbrt-v4: 4).
@@ -43,7 +43,7 @@ pub fn visible_pdf(l: f32) -> f32 {
         return 0.0;
     }
     let c = (0.0072 * (l - 538.0)).cosh();
-    0.003_939_804_2 / (c * c)
+    0.003_939_804 / (c * c)
 }
 
 /// The inverse of that density's distribution: `538 - 138.888889 atanh(0.85691062 -
@@ -157,14 +157,24 @@ pub enum Spectrum {
     Albedo(Sigmoid),
     /// A lifted unbounded RGB value: `scale` times a sigmoid (pbrt-v4: twice the largest
     /// channel times the sigmoid of the value over that).
-    Unbounded { scale: f32, sigmoid: Sigmoid },
+    Unbounded {
+        scale: f32,
+        sigmoid: Sigmoid,
+    },
     /// A lifted RGB illuminant: an unbounded lift times the white (D65 of luminance 1 on
     /// film).
-    Illuminant { scale: f32, sigmoid: Sigmoid, white: Arc<Piecewise> },
+    Illuminant {
+        scale: f32,
+        sigmoid: Sigmoid,
+        white: Arc<Piecewise>,
+    },
     /// A tabulated spectrum (named, from a file, inline pairs).
     Piecewise(Arc<Piecewise>),
     /// A blackbody at `kelvin`, times `scale`.
-    Blackbody { kelvin: f32, scale: f32 },
+    Blackbody {
+        kelvin: f32,
+        scale: f32,
+    },
 }
 
 impl Spectrum {

@@ -27,11 +27,8 @@ const L1: f64 = 830.0;
 
 /// Linear sRGB from CIE XYZ: the matrix of sRGB's primaries and pbrt-v4's D65 white,
 /// `(0.9504707, 1, 1.0888285)`, what the film converts with.
-pub const XYZ_TO_SRGB: [[f64; 3]; 3] = [
-    [3.240_444, -1.537_134, -0.498_530],
-    [-0.969_267, 1.876_012, 0.041_556],
-    [0.055_644, -0.204_026, 1.057_227],
-];
+pub const XYZ_TO_SRGB: [[f64; 3]; 3] =
+    [[3.240_444, -1.537_134, -0.498_530], [-0.969_267, 1.876_012, 0.041_556], [0.055_644, -0.204_026, 1.057_227]];
 
 /// CIE XYZ from linear sRGB as the Jakob-Hanika fit takes its targets (the optimiser's
 /// own four-digit matrix, so that the fit solves the same problem as pbrt-v4's tables).

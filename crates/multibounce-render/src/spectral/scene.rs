@@ -44,13 +44,19 @@ enum Spectral {
     /// A texture's texels, lifted as reflectances at each hit.
     TexturedDiffuse,
     /// A microfacet model with a conductor's Fresnel.
-    Conductor { eta: Spectrum, k: Spectrum },
+    Conductor {
+        eta: Spectrum,
+        k: Spectrum,
+    },
     /// Schlick's Fresnel with a reflectance at normal incidence.
     Schlick(Spectrum),
     /// A dielectric whose index varies: the first wavelength's, the others terminated.
     Dispersive(Spectrum),
     /// A coat over a base: the base's colour and the slab's albedo.
-    Coated { base: Box<Spectral>, albedo: Spectrum },
+    Coated {
+        base: Box<Spectral>,
+        albedo: Spectrum,
+    },
 }
 
 /// The scene's colours lifted to spectra, ready for paths.
@@ -223,9 +229,7 @@ impl SpectralScene {
             }
             (Spectral::Coated { base, albedo }, Material::Coated(c)) => {
                 let bottom: Arc<dyn Bsdf> = match (base.as_ref(), &c.base) {
-                    (Spectral::Diffuse(s), _) => {
-                        Arc::new(multibounce::materials::Lambertian { albedo: s.sample(wl) })
-                    }
+                    (Spectral::Diffuse(s), _) => Arc::new(multibounce::materials::Lambertian { albedo: s.sample(wl) }),
                     (f, Some(b)) => match self.fresnel(f, wl) {
                         Some(fresnel) => {
                             let mut params = b.params;
@@ -239,7 +243,8 @@ impl SpectralScene {
                     },
                     _ => return material.bsdf_at(uv, slot),
                 };
-                slot.layered = c.layered.with_bottom_and_albedo(bottom, albedo.sample(wl).clamp(Rgb::ZERO, Rgb::ONE)).ok();
+                slot.layered =
+                    c.layered.with_bottom_and_albedo(bottom, albedo.sample(wl).clamp(Rgb::ZERO, Rgb::ONE)).ok();
                 match &slot.layered {
                     Some(l) => l,
                     None => material.bsdf(),

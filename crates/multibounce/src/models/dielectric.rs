@@ -365,11 +365,8 @@ impl Heitz2016Dielectric {
 
     /// The MIS pdf: single scattering's density (the walk's own has no closed form).
     fn mis_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true, pbrt_masking: false }.pdf_local(
-            wi,
-            wo,
-            TransportMode::Radiance,
-        )
+        SingleDielectric { microfacet: self.microfacet, eta: self.eta, correlated: true, pbrt_masking: false }
+            .pdf_local(wi, wo, TransportMode::Radiance)
     }
 }
 

@@ -179,14 +179,12 @@ pub(crate) fn build(params: crate::Params, options: crate::Options) -> crate::mo
     use crate::models::Model;
     let (microfacet, correlated) = (params.microfacet, !options.uncorrelated);
     match params.fresnel {
-        Fresnel::Dielectric { eta } => {
-            Model::SingleDielectric(crate::models::dielectric::SingleDielectric {
-                microfacet,
-                eta,
-                correlated,
-                pbrt_masking: options.pbrt_masking,
-            })
-        }
+        Fresnel::Dielectric { eta } => Model::SingleDielectric(crate::models::dielectric::SingleDielectric {
+            microfacet,
+            eta,
+            correlated,
+            pbrt_masking: options.pbrt_masking,
+        }),
         fresnel => Model::Single(Single { microfacet, fresnel, correlated }),
     }
 }
