@@ -223,6 +223,7 @@ pub unsafe extern "C" fn mb_bsdf_new(
 
 /// [`mb_bsdf_new`] with the model's options: `options` null or a comma-separated list of
 /// `uncorrelated` (G1 G1 masking for `single`, Mitsuba's `roughconductor`),
+/// `pbrt-masking` (`single`'s rough transmission masked as pbrt-v4's dielectric),
 /// `estimator=mis|pt|bdpt`, `mis-pdf=h-function|lambert`, `sampler=walk|paper`, as the
 /// command line's flags name them; an option the model does not take is an error.
 ///
