@@ -42,8 +42,10 @@ pub fn visible_pdf(l: f32) -> f32 {
     if !(LAMBDA_MIN..=LAMBDA_MAX).contains(&l) {
         return 0.0;
     }
-    let c = (0.0072 * (l - 538.0)).cosh();
-    0.003_939_804 / (c * c)
+    // 1 / cosh^2 x = 4 / (e^x + e^-x)^2, one exponential.
+    let e = (0.0072 * (l - 538.0)).exp();
+    let s = e + 1.0 / e;
+    4.0 * 0.003_939_804 / (s * s)
 }
 
 /// The inverse of that density's distribution: `538 - 138.888889 atanh(0.85691062 -
@@ -94,11 +96,13 @@ impl Wavelengths {
 }
 
 /// A spectrum linear between samples (ascending wavelengths), zero outside them (as
-/// pbrt-v4's `PiecewiseLinearSpectrum`).
+/// pbrt-v4's `PiecewiseLinearSpectrum`), held as its values at every nm of the visible
+/// range (linear between those: a path vertex reads it in constant time, where a search
+/// over the samples made spectral renders of `benches/speed/spheres.pbrt` 1.7x slower).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Piecewise {
-    lambda: Vec<f32>,
-    value: Vec<f32>,
+    /// At `LAMBDA_MIN + i` nm.
+    dense: Vec<f32>,
 }
 
 impl Piecewise {
@@ -112,26 +116,36 @@ impl Piecewise {
         {
             return None;
         }
-        Some(Self { lambda: pairs.iter().map(|p| p.0).collect(), value: pairs.iter().map(|p| p.1).collect() })
+        let n = pairs.len();
+        let at = |l: f32| -> f32 {
+            if !(l >= pairs[0].0 && l <= pairs[n - 1].0) {
+                return 0.0;
+            }
+            let i = pairs.partition_point(|p| p.0 <= l).clamp(1, n - 1);
+            let ((l0, v0), (l1, v1)) = (pairs[i - 1], pairs[i]);
+            v0 + (l - l0) / (l1 - l0) * (v1 - v0)
+        };
+        let steps = (LAMBDA_MAX - LAMBDA_MIN) as usize;
+        Some(Self { dense: (0..=steps).map(|i| at(LAMBDA_MIN + i as f32)).collect() })
     }
 
-    /// Its value at `l` (nm).
+    /// Its value at `l` (nm): 0 outside the visible range.
     #[must_use]
+    #[inline]
     pub fn eval(&self, l: f32) -> f32 {
-        let n = self.lambda.len();
-        if !(l >= self.lambda[0] && l <= self.lambda[n - 1]) {
+        let x = l - LAMBDA_MIN;
+        if !(x >= 0.0 && x <= (self.dense.len() - 1) as f32) {
             return 0.0;
         }
-        let i = self.lambda.partition_point(|&x| x <= l).clamp(1, n - 1);
-        let (l0, l1) = (self.lambda[i - 1], self.lambda[i]);
-        let t = (l - l0) / (l1 - l0);
-        self.value[i - 1] + t * (self.value[i] - self.value[i - 1])
+        let i = (x as usize).min(self.dense.len() - 2);
+        let t = x - i as f32;
+        self.dense[i] + t * (self.dense[i + 1] - self.dense[i])
     }
 
     /// The spectrum scaled by `s`.
     #[must_use]
     pub fn scaled(mut self, s: f32) -> Self {
-        self.value.iter_mut().for_each(|v| *v *= s);
+        self.dense.iter_mut().for_each(|v| *v *= s);
         self
     }
 }

@@ -55,7 +55,9 @@ impl Sigmoid {
     #[inline]
     pub fn eval(&self, l: f32) -> f32 {
         let [a, b, c] = self.0;
-        sigmoid((a * l + b).mul_add(l, c))
+        // Not `mul_add`: without FMA in the build's target features it is a library call
+        // (4 % of a spectral render's time in `fmaf`).
+        sigmoid((a * l + b) * l + c)
     }
 
     /// The grey `v` in `[0, 1]`: a constant spectrum.
