@@ -198,6 +198,8 @@ def test_per_wavelength_fresnel_retraces_one_path_for_every_wavelength():
     rng = np.random.default_rng(4)
     wi = np.column_stack([rng.normal(size=(16, 2)) * 0.4, np.ones(16)])
     wo = np.column_stack([rng.normal(size=(16, 2)) * 0.6, np.ones(16)])
+    wi /= np.linalg.norm(wi, axis=1, keepdims=True)
+    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
     for model in ["cui2023", "single"]:
         b = mb.Bsdf(model=model, alpha=0.6)
         f = b.eval_spectral(wi, wo, eta, k, seed=9)
@@ -207,7 +209,9 @@ def test_per_wavelength_fresnel_retraces_one_path_for_every_wavelength():
             np.testing.assert_array_equal(f[:, w], one[:, 0])
         # And it is the Fresnel that changes: another index gives other values.
         other = b.eval_spectral(wi, wo, eta + 0.5, k, seed=9)
-        assert np.all(other != f)
+        lit = f != 0
+        assert lit.sum() > f.size // 2, "most rows should reflect"
+        assert np.all(other[lit] != f[lit])
     with pytest.raises(ValueError, match="same length"):
         mb.Bsdf().eval_spectral(wi, wo, eta, k[:3])
 
