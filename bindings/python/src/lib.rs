@@ -319,7 +319,7 @@ fn scene_for(
         (s.width, s.height) = (w, h);
     }
     if spectral {
-        s.render_spectrally(Some(multibounce_render::spectral::Lift::srgb())).map_err(value_error)?;
+        s.render_spectrally(multibounce_render::spectral::Lift::srgb()).map_err(value_error)?;
     }
     Ok(s)
 }

@@ -229,9 +229,13 @@ def test_scene_files_render_spectrally_unless_asked_for_rgb(tmp_path):
     rgb = mb.render(str(scene), spp=1024, model="single", color="rgb")
     assert spectral[0].shape == rgb.shape == (8, 8, 3)
     # Gold's three point wavelengths are bluer than its spectrum seen through the observer
-    # (docs/PBRT_PARITY.md): the RGB render's blue differs from the spectral one's by far
-    # more than two spectral seeds differ.
-    s1, s2, r = (img[2:6, 2:6, 2].mean() for img in (*spectral, rgb))
-    assert abs(r - s1) > 5 * abs(s1 - s2), (s1, s2, r)
+    # (docs/PBRT_PARITY.md): the RGB render's blue differs from the spectral one's by more
+    # than five standard errors, each render's pixel variance taken from the two spectral
+    # seeds' pixel differences, (s1 - s2)^2 / 2.
+    s1, s2, r = (img[2:6, 2:6, 2] for img in (*spectral, rgb))
+    n = s1.size
+    var = np.mean((s1 - s2) ** 2) / 2
+    se = np.sqrt(var / n + var / (2 * n))  # the RGB mean against the two seeds' mean
+    assert se > 0 and abs(r.mean() - (s1.mean() + s2.mean()) / 2) > 5 * se, (s1.mean(), s2.mean(), r.mean(), se)
     with pytest.raises(ValueError, match="color"):
         mb.render(str(scene), spp=1, color="cmyk")

@@ -283,7 +283,7 @@ pub fn load_scene(a: &RenderArgs, model: Option<ModelKind>, quiet: bool) -> Resu
         scene.sampler = s;
     }
     if a.spectral() {
-        scene.render_spectrally(Some(multibounce_render::spectral::Lift::srgb()))?;
+        scene.render_spectrally(multibounce_render::spectral::Lift::srgb())?;
     }
     Ok(scene)
 }

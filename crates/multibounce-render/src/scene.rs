@@ -574,13 +574,10 @@ impl Scene {
         &self.materials[self.objects[prim as usize].material as usize]
     }
 
-    /// Renders from now on spectrally (`Some`, with the RGB table's lift) or in RGB
-    /// (`None`). Fails where a material's model cannot take its Fresnel per wavelength.
-    pub fn render_spectrally(&mut self, lift: Option<crate::spectral::Lift>) -> Result<(), String> {
-        self.spectral = match lift {
-            Some(lift) => Some(Arc::new(crate::spectral::scene::SpectralScene::new(self, lift)?)),
-            None => None,
-        };
+    /// Renders from now on spectrally, colours lifted with `lift`. Fails where a
+    /// material's model cannot take its Fresnel per wavelength.
+    pub fn render_spectrally(&mut self, lift: crate::spectral::Lift) -> Result<(), String> {
+        self.spectral = Some(Arc::new(crate::spectral::scene::SpectralScene::new(self, lift)?));
         Ok(())
     }
 

@@ -103,11 +103,6 @@ impl Layered {
         Ok(Self { top, bottom, thickness, albedo, g, max_depth, samples })
     }
 
-    /// The same coating and slab over another base (checked as [`Layered::new`] checks it).
-    pub fn with_bottom(&self, bottom: Arc<dyn Bsdf>) -> Result<Self, ParamError> {
-        Self::new(self.top.clone(), bottom, self.slab())
-    }
-
     /// The same coating over another base, with the slab's albedo `albedo` (a renderer's
     /// per-wavelength colours), checked as [`Layered::new`] checks them.
     pub fn with_bottom_and_albedo(&self, bottom: Arc<dyn Bsdf>, albedo: Rgb) -> Result<Self, ParamError> {

@@ -239,19 +239,13 @@ pub(super) fn spectrum_param(
             return Ok(Some(v));
         }
         let path = ctx.dir.join(s);
-        let Ok(text) = std::fs::read_to_string(&path) else {
+        let Some(nums) = spd_file(&path) else {
             st.warnings.push(format!(
                 "{}:{}: spectrum \"{s}\" is neither a named spectrum we know nor a readable .spd file; using {}",
                 ctx.file, q.line, fallback.1
             ));
             return Ok(Some(fallback.0));
         };
-        let nums: Result<Vec<f64>, _> = text
-            .lines()
-            .map(|l| l.split('#').next().unwrap_or(""))
-            .flat_map(str::split_whitespace)
-            .map(str::parse::<f64>)
-            .collect();
         return nums
             .ok()
             .and_then(|v| sampled_spectrum(&v))
@@ -264,6 +258,19 @@ pub(super) fn spectrum_param(
             .map(Some)
             .ok_or_else(|| ctx.err(q.line, format!("spectrum '{name}': expected one value or wavelength-value pairs"))),
     }
+}
+
+/// The numbers of an `.spd` file (`#` comments); `None` if it cannot be read, `Err` if a
+/// token is not a number.
+fn spd_file(path: &std::path::Path) -> Option<Result<Vec<f64>, std::num::ParseFloatError>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    Some(
+        text.lines()
+            .map(|l| l.split('#').next().unwrap_or(""))
+            .flat_map(str::split_whitespace)
+            .map(str::parse::<f64>)
+            .collect(),
+    )
 }
 
 /// The spectrum parameter `name` gives where its RGB value only stands in for it: a named
@@ -281,15 +288,7 @@ pub(super) fn spectrum_source(p: &ParamList, name: &str, ctx: &Ctx) -> Option<Sp
                 if let Some(v) = crate::spectral::named(s) {
                     return Some(v);
                 }
-                let text = std::fs::read_to_string(ctx.dir.join(s)).ok()?;
-                let nums: Vec<f64> = text
-                    .lines()
-                    .map(|l| l.split('#').next().unwrap_or(""))
-                    .flat_map(str::split_whitespace)
-                    .map(str::parse::<f64>)
-                    .collect::<Result<_, _>>()
-                    .ok()?;
-                return pairs_spectrum(&nums);
+                return pairs_spectrum(&spd_file(&ctx.dir.join(s))?.ok()?);
             }
             match q.nums.len() {
                 1 => Some(Spectrum::Constant(q.nums[0] as f32)),

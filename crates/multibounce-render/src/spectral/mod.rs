@@ -87,12 +87,6 @@ impl Wavelengths {
         }
         self.pdf = [self.pdf[0] / CHANNELS as f32, 0.0, 0.0];
     }
-
-    /// Whether [`Self::terminate_secondary`] was called.
-    #[must_use]
-    pub fn secondary_terminated(&self) -> bool {
-        self.pdf[1] == 0.0 && self.pdf[2] == 0.0
-    }
 }
 
 /// A spectrum linear between samples (ascending wavelengths), zero outside them (as
@@ -273,11 +267,6 @@ pub fn named(name: &str) -> Option<Spectrum> {
     } else {
         s
     })
-}
-
-/// The names [`named`] knows.
-pub fn names() -> impl Iterator<Item = &'static str> {
-    data::NAMED.iter().map(|(n, _)| *n)
 }
 
 /// How RGB values become spectra: the sRGB table and the white of illuminants.

@@ -204,12 +204,6 @@ fn to_nm(c: [f64; 3]) -> [f32; 3] {
     [(a / (d * d)) as f32, (b / d - 2.0 * a * L0 / (d * d)) as f32, (a * L0 * L0 / (d * d) - b * L0 / d + c0) as f32]
 }
 
-/// Quadrature nodes per 5 nm step of the data: 3 is Simpson's 3/8 rule on the data
-/// linearly interpolated (the paper's optimiser), 1 the trapezoid rule on the data. The
-/// two tables' spectra differ by about 1e-4 in reflectance; 3 took 2.6x the time (3.8
-/// against 1.5 s for the 64^3 table, two loaded cores).
-const FINE: usize = 1;
-
 /// The fit's quadrature: at each node, the normalised wavelength and the XYZ weight of a
 /// unit reflectance there under the white (summing to the white's XYZ, of Y = 1).
 struct Fit {
@@ -233,37 +227,19 @@ fn mul(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 }
 
 impl Fit {
-    /// The 5 nm CIE observer under D65, by Simpson's 3/8 rule on a grid three times finer
-    /// (values linearly interpolated), as the paper's optimiser integrates.
+    /// The 5 nm CIE observer under D65, by the trapezoid rule on the data's own nodes.
+    /// (The paper's optimiser takes Simpson's 3/8 rule on the data linearly interpolated
+    /// to a grid three times finer: the two tables' spectra differ by about 1e-4 in
+    /// reflectance, and that one took 2.6x the time, 3.8 against 1.5 s for the 64^3
+    /// table on two loaded cores.) The step cancels in the normalisation to Y = 1.
     fn srgb() -> Self {
         let n = CIE_5NM.len();
-        let fine = (n - 1) * FINE + 1;
-        let h = (L1 - L0) / (fine - 1) as f64;
-        let interp = |table: &[f64], x: f64| {
-            let p = ((x - L0) / (L1 - L0) * (n - 1) as f64).clamp(0.0, (n - 1) as f64);
-            let i = (p as usize).min(n - 2);
-            let f = p - i as f64;
-            table[i] * (1.0 - f) + table[i + 1] * f
-        };
-        let column = |k: usize| CIE_5NM.iter().map(|r| r[k]).collect::<Vec<f64>>();
-        let (xs, ys, zs) = (column(0), column(1), column(2));
-        let d65: Vec<f64> = D65_5NM.to_vec();
-        let mut t = Vec::with_capacity(fine);
-        let mut w = Vec::with_capacity(fine);
-        for i in 0..fine {
-            let l = L0 + i as f64 * h;
-            let simpson = if FINE == 1 {
-                if i == 0 || i == fine - 1 { 0.5 * h } else { h }
-            } else if i == 0 || i == fine - 1 {
-                3.0 / 8.0 * h
-            } else if i % 3 == 0 {
-                6.0 / 8.0 * h
-            } else {
-                9.0 / 8.0 * h
-            };
-            let illum = interp(&d65, l) * simpson;
-            t.push((l - L0) / (L1 - L0));
-            w.push([interp(&xs, l) * illum, interp(&ys, l) * illum, interp(&zs, l) * illum]);
+        let mut t = Vec::with_capacity(n);
+        let mut w = Vec::with_capacity(n);
+        for (i, (xyz, d65)) in CIE_5NM.iter().zip(D65_5NM.iter()).enumerate() {
+            let weight = if i == 0 || i == n - 1 { 0.5 } else { 1.0 };
+            t.push(i as f64 / (n - 1) as f64);
+            w.push(xyz.map(|c| c * d65 * weight));
         }
         let y: f64 = w.iter().map(|v| v[1]).sum();
         for v in &mut w {
@@ -406,7 +382,10 @@ mod tests {
                 }
             }
         }
-        assert!(worst < 0.01, "worst channel error {worst}");
+        // Deterministic, not a Monte Carlo estimate: the bound covers the 5 nm fit read
+        // through the 1 nm observer and the table's trilinear interpolation (measured
+        // worst on this grid: 5.5e-4).
+        assert!(worst < 2e-3, "worst channel error {worst}");
     }
 
     /// Greys are flat and exact.

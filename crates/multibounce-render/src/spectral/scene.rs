@@ -70,6 +70,14 @@ pub struct SpectralScene {
     pub film: Film,
 }
 
+/// Conductor `c`'s model with another Fresnel, by value (`None` for a model that holds
+/// tables and is not built per hit).
+fn with_fresnel(c: &crate::scene::Conductor, fresnel: Fresnel) -> Option<Model> {
+    let mut params = c.params;
+    params.fresnel = fresnel;
+    multibounce::models::build_value(c.model, params, c.options).ok().flatten()
+}
+
 /// A model's Fresnel as spectra.
 fn fresnel_spectral(f: &Fresnel, lift: &Lift, given: &MaterialSpectra) -> Spectral {
     match f {
@@ -97,9 +105,9 @@ impl SpectralScene {
         for (i, m) in scene.materials.iter().enumerate() {
             let given = s.materials.get(i).unwrap_or(&none);
             let shared = |c: &crate::scene::Conductor| -> Result<(), String> {
-                match multibounce::models::build_value(c.model, c.params, c.options) {
-                    Ok(Some(_)) => Ok(()),
-                    _ => Err(format!(
+                match with_fresnel(c, c.params.fresnel) {
+                    Some(_) => Ok(()),
+                    None => Err(format!(
                         "material {i}: model '{}' tabulates its Fresnel and cannot take one per wavelength; render with --color rgb",
                         c.model
                     )),
@@ -217,9 +225,7 @@ impl SpectralScene {
                 let Some(fresnel) = self.fresnel(f, wl) else {
                     return material.bsdf_at(uv, slot);
                 };
-                let mut params = c.params;
-                params.fresnel = fresnel;
-                slot.model = multibounce::models::build_value(c.model, params, c.options).ok().flatten();
+                slot.model = with_fresnel(c, fresnel);
                 slot.model.as_ref().map_or(c.brdf.as_ref(), |m: &Model| m)
             }
             (f, Material::TexturedRoughness(t)) => {
@@ -230,15 +236,8 @@ impl SpectralScene {
             (Spectral::Coated { base, albedo }, Material::Coated(c)) => {
                 let bottom: Arc<dyn Bsdf> = match (base.as_ref(), &c.base) {
                     (Spectral::Diffuse(s), _) => Arc::new(multibounce::materials::Lambertian { albedo: s.sample(wl) }),
-                    (f, Some(b)) => match self.fresnel(f, wl) {
-                        Some(fresnel) => {
-                            let mut params = b.params;
-                            params.fresnel = fresnel;
-                            match multibounce::models::build_value(b.model, params, b.options) {
-                                Ok(Some(m)) => Arc::new(m),
-                                _ => b.brdf.clone(),
-                            }
-                        }
+                    (f, Some(b)) => match self.fresnel(f, wl).and_then(|fresnel| with_fresnel(b, fresnel)) {
+                        Some(m) => Arc::new(m),
                         None => b.brdf.clone(),
                     },
                     _ => return material.bsdf_at(uv, slot),
