@@ -16,7 +16,7 @@
 //! depends on the seed and the pass count, never on the thread count or scheduling.
 
 use crate::geometry::{Frame, Ray};
-use crate::light::{AsRgb, Radiance, area_pdf, emitted, environment_pdf};
+use crate::light::{AsRgb, LightSample, Radiance, area_pdf, emitted, environment_pdf};
 use crate::sampler::{PathSamples, VertexSamples};
 use crate::scene::{BsdfSlot, Material, Scene};
 use crate::spectral::Wavelengths;
@@ -311,7 +311,7 @@ struct Clocks {
 
 impl Clocks {
     /// A BSDF call, its time into `work.brdf_nanos`.
-    #[inline]
+    #[inline(always)]
     fn bsdf<T>(&mut self, work: &mut Work, f: impl FnOnce() -> T) -> T {
         Self::timed(&mut self.bsdf, &mut work.brdf_nanos, self.clock, f)
     }
@@ -322,17 +322,32 @@ impl Clocks {
         Self::timed(&mut self.rays, &mut work.trace_nanos, self.clock, f)
     }
 
-    #[inline]
+    /// The start of a BSDF call timed without a closure ([`Clocks::bsdf_end`] ends it):
+    /// for the vertex's fused call, whose closure LLVM would not inline (107 more
+    /// instructions per call in one measurement).
+    #[inline(always)]
+    fn bsdf_start(&mut self) -> Option<Instant> {
+        self.bsdf += 1;
+        self.bsdf.is_multiple_of(256).then(Instant::now)
+    }
+
+    #[inline(always)]
+    fn bsdf_end(&self, work: &mut Work, start: Option<Instant>) {
+        if let Some(t) = start {
+            work.brdf_nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(self.clock);
+        }
+    }
+
+    #[inline(always)]
     fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
         *counter += 1;
-        if counter.is_multiple_of(256) {
-            let t = Instant::now();
-            let r = f();
+        // One call site of `f`, so that it inlines.
+        let start = counter.is_multiple_of(256).then(Instant::now);
+        let r = f();
+        if let Some(t) = start {
             *nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
-            r
-        } else {
-            f()
         }
+        r
     }
 }
 
@@ -394,33 +409,35 @@ impl Vertex<'_> {
     }
 }
 
-/// Next-event estimation at a vertex (pbrt-v4's `SampleLd`): one light chosen uniformly,
-/// sampled with the vertex's values `smp`, the BSDF evaluated with `bsdf_rng`, and the two
-/// strategies combined by the balance heuristic. Returns the contribution without the
-/// path throughput.
-fn sample_ld(
+/// The light sample of next-event estimation at a vertex (pbrt-v4's `SampleLd`): one
+/// light chosen uniformly and sampled with the vertex's values `smp`; `None` where it
+/// cannot contribute (no sample, no radiance, or behind an opaque surface).
+#[inline(always)]
+fn light_sample(scene: &Scene, colours: &impl Colours, v: &Vertex, smp: &VertexSamples) -> Option<LightSample> {
+    let n = scene.lights.len();
+    let li = ((smp.light * n as f32) as usize).min(n - 1);
+    let frame = &v.shaded.frame;
+    let origin = v.origin(frame.n);
+    let ls = scene.lights[li].sample_li(li, scene, origin, frame, smp.light_u, colours)?;
+    let cos_l = ls.dir.dot(frame.n);
+    let transmits = v.shaded.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
+    let faces = transmits || (cos_l > 0.0 && ls.dir.dot(v.ng) > 0.0);
+    (faces && ls.li_over_pdf.max_element() > 0.0).then_some(ls)
+}
+
+/// Next-event estimation's contribution (without the path throughput) for the light
+/// sample `ls`, the BSDF's value `f` and MIS pdf `bsdf_pdf` for its direction (evaluated
+/// with the vertex's BSDF stream, together with the vertex's BSDF sample): the shadow
+/// ray, and the two strategies combined by the balance heuristic.
+#[inline(always)]
+fn shade_light(
     scene: &Scene,
-    colours: &impl Colours,
     v: &Vertex,
-    smp: &VertexSamples,
-    bsdf_rng: &mut Stream,
+    ls: &LightSample,
+    (f, bsdf_pdf): (Rgb, f32),
     clocks: &mut Clocks,
     work: &mut Work,
 ) -> Rgb {
-    let n = scene.lights.len();
-    let li = ((smp.light * n as f32) as usize).min(n - 1);
-    let u = smp.light_u;
-    let frame = &v.shaded.frame;
-    let origin = v.origin(frame.n);
-    let Some(ls) = scene.lights[li].sample_li(li, scene, origin, frame, u, colours) else {
-        return Rgb::ZERO;
-    };
-    let cos_l = ls.dir.dot(frame.n);
-    let transmits = v.shaded.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
-    if !(transmits || (cos_l > 0.0 && ls.dir.dot(v.ng) > 0.0)) || ls.li_over_pdf.max_element() <= 0.0 {
-        return Rgb::ZERO;
-    }
-    let (f, bsdf_pdf) = clocks.bsdf(work, || v.shaded.eval_pdf(ls.dir, TransportMode::Radiance, bsdf_rng));
     if f.max_element() <= 0.0 {
         return Rgb::ZERO;
     }
@@ -430,7 +447,7 @@ fn sample_ld(
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
-    f * ls.li_over_pdf * (cos_l.abs() * w)
+    f * ls.li_over_pdf * (ls.dir.dot(v.shaded.frame.n).abs() * w)
 }
 
 /// One path through pixel `(x, y)`, pass `pass`: its radiance times the filter sample's
@@ -530,11 +547,26 @@ fn trace(
         }
         let v = Vertex { shaded, ng, p: hit.p, eps: 1e-4 * (1.0 + hit.p.abs().max_element()) };
         let mut bsdf_rng = bsdf_stream(pass_seed, pixel, depth);
-        if !flags.contains(BsdfFlags::SPECULAR) && !scene.lights.is_empty() {
-            radiance += beta * sample_ld(scene, colours, &v, &vs, &mut bsdf_rng, &mut clocks, work);
-        }
         let u = SampleValues { uc: vs.lobe, u: vs.bsdf_u };
-        let Some(bs) = clocks.bsdf(work, || v.shaded.sample(u, TransportMode::Radiance, &mut bsdf_rng)) else {
+        let mode = TransportMode::Radiance;
+        let light = if flags.contains(BsdfFlags::SPECULAR) || scene.lights.is_empty() {
+            None
+        } else {
+            light_sample(scene, colours, &v, &vs)
+        };
+        // Next-event estimation and the next direction in one BSDF call, which lets the
+        // model share work between them.
+        let sampled = match &light {
+            Some(ls) => {
+                let start = clocks.bsdf_start();
+                let (fp, bs) = v.shaded.eval_pdf_sample(ls.dir, u, mode, &mut bsdf_rng);
+                clocks.bsdf_end(work, start);
+                radiance += beta * shade_light(scene, &v, ls, fp, &mut clocks, work);
+                bs
+            }
+            None => clocks.bsdf(work, || v.shaded.sample(u, mode, &mut bsdf_rng)),
+        };
+        let Some(bs) = sampled else {
             break;
         };
         let dir = bs.wo;

@@ -239,6 +239,21 @@ mod sealed {
         fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
             (self.eval_local(wi, wo, mode, rng, &mut []), self.pdf_local(wi, wo, mode))
         }
+
+        /// Next-event estimation and BSDF sampling of one vertex together: `f` and the MIS
+        /// pdf of `wl` (the light's direction) and a sample, as `eval_pdf_local` and
+        /// `sample_local` give them. The hook for models whose two calls can share work
+        /// (each result must stay exact on its own; they may be correlated).
+        fn eval_pdf_sample_local(
+            &self,
+            wi: Vec3,
+            wl: Vec3,
+            u: SampleValues,
+            mode: TransportMode,
+            rng: &mut Stream,
+        ) -> ((Rgb, f32), Option<BsdfSample>) {
+            (self.eval_pdf_local(wi, wl, mode, rng), self.sample_local(wi, u, mode, rng))
+        }
     }
 }
 
@@ -315,6 +330,19 @@ pub trait Bsdf: Send + Sync {
         self.eval_pdf_with(wi, wo, TransportMode::Radiance, rng)
     }
 
+    /// [`Bsdf::eval_pdf_with`] for `wl` and [`Bsdf::sample_with`] in one call, as a path
+    /// tracer's vertex asks for them (next-event estimation, then the next direction):
+    /// the same checks and results, with the work the model's two calls can share done
+    /// once. The two results may be correlated; each is what its own call would give.
+    fn eval_pdf_sample_with(
+        &self,
+        wi: Vec3,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>);
+
     /// Samples `wo` for radiance transport.
     fn sample(&self, wi: Vec3, u: SampleValues, rng: &mut Stream) -> Option<BsdfSample> {
         self.sample_with(wi, u, TransportMode::Radiance, rng)
@@ -373,9 +401,31 @@ impl<T: LocalModel> Bsdf for T {
             return None;
         }
         let s = self.sample_local(wi, u, mode, rng)?;
-        let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && allowed(transmits, s.wo);
-        fine.then_some(s)
+        checked_sample(transmits, s)
     }
+
+    fn eval_pdf_sample_with(
+        &self,
+        wi: Vec3,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>) {
+        if !self.accepts(wi, wl) || !u.is_valid() {
+            return (self.eval_pdf_with(wi, wl, mode, rng), self.sample_with(wi, u, mode, rng));
+        }
+        let ((f, p), s) = self.eval_pdf_sample_local(wi, wl, u, mode, rng);
+        let transmits = LocalModel::flags(self).contains(BsdfFlags::TRANSMISSION);
+        ((value_or_zero(f), density_or_zero(p)), s.and_then(|s| checked_sample(transmits, s)))
+    }
+}
+
+/// A model's sample where its weight, pdf and direction are valid.
+#[inline]
+fn checked_sample(transmits: bool, s: BsdfSample) -> Option<BsdfSample> {
+    let fine = is_valid(s.weight) && s.pdf.is_finite() && s.pdf >= 0.0 && allowed(transmits, s.wo);
+    fine.then_some(s)
 }
 
 /// Smallest `|z|` of a usable direction: below it `1 / cos` overflows f32 arithmetic, and

@@ -92,6 +92,26 @@ impl<'a> Shaded<'a> {
         self.bsdf.eval_pdf_with(self.wi, self.frame.to_local(wo), mode, rng)
     }
 
+    /// [`Shaded::eval_pdf`] for the world-space `wl` and [`Shaded::sample`] in one call
+    /// ([`Bsdf::eval_pdf_sample_with`]: the model shares what it can between them).
+    #[inline]
+    pub fn eval_pdf_sample(
+        &self,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>) {
+        let (fp, s) = self.bsdf.eval_pdf_sample_with(self.wi, self.frame.to_local(wl), u, mode, rng);
+        (
+            fp,
+            s.map(|mut s| {
+                s.wo = self.frame.to_world(s.wo);
+                s
+            }),
+        )
+    }
+
     /// A sampled direction, returned in world space (its weight, pdf and `eta` as the
     /// BSDF gives them).
     #[inline]

@@ -39,7 +39,7 @@
 use crate::bsdf::LocalModel;
 use crate::bsdf::{BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{
-    Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, eval_pt, random_walk_sample, sample_walk,
+    Estimator, PathTerm, Sampler, Step, eval_bdpt, eval_mis, eval_pt, random_walk_from, random_walk_sample, sample_walk,
 };
 use crate::models::single::Single;
 use crate::sampling::Stream;
@@ -101,6 +101,22 @@ impl Cui2023 {
     }
 }
 
+impl Cui2023 {
+    /// The MIS pdf for upward `wi`, `wo` with `Lambda(wi) = lambda_i`: the VNDF pdf
+    /// `D(h) G1(wi) / (4 cos_i)` (`h` the half vector) plus the multiple-bounce lobe.
+    #[inline]
+    fn mis_pdf(&self, wi: Vec3, wo: Vec3, lambda_i: f32) -> f32 {
+        let mf = &self.params.microfacet;
+        let h = wi + wo;
+        let single = mf.d_half(h, h.length_squared()) / (4.0 * wi.z * (1.0 + lambda_i));
+        let single = if single.is_finite() { single } else { 0.0 };
+        match self.pdf {
+            MisPdf::HFunction => single + h_lobe(mf.alpha(), wi.z, wo.z),
+            MisPdf::Lambert => single + wo.z * std::f32::consts::FRAC_1_PI,
+        }
+    }
+}
+
 impl<const CAP: usize> PathTerm for SegmentTerm<CAP> {
     fn start(lambda_o: f32) -> Self {
         Self::new(lambda_o)
@@ -157,6 +173,7 @@ impl LocalModel for Cui2023 {
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let p = &self.params;
         let small = p.max_bounces() <= SMALL_CAP as u32;
+        let lambda_i = p.microfacet.lambda_unsigned(wi);
         // The paper's setting is its own estimator; an explicit bdpt stays bdpt.
         let estimator = match (self.estimator, self.sampler) {
             (Estimator::Mis, Sampler::Paper) => Estimator::Pt,
@@ -165,8 +182,8 @@ impl LocalModel for Cui2023 {
         match (estimator, small) {
             (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
-            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, rng, orders),
-            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, rng, orders),
+            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, lambda_i, None, rng, orders),
+            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, lambda_i, None, rng, orders),
             (Estimator::Bdpt, true) => {
                 eval_bdpt::<SegmentTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
             }
@@ -188,12 +205,39 @@ impl LocalModel for Cui2023 {
         Some(BsdfSample::walk(wo, weight, pdf, bounces))
     }
 
-    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        let mf = &self.params.microfacet;
-        match self.pdf {
-            MisPdf::HFunction => h_pdf(mf, wi, wo),
-            MisPdf::Lambert => Single::vndf_pdf(mf, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI,
+    /// The defaults (`mis` eval, `walk` sampler) share the first reflection: the sample's
+    /// first direction, drawn by its sample values, is also the first reflection of the
+    /// eval's forward walk (the eval needs one there, `-wi` pointing down, whatever
+    /// follows). Both are still exact: each sees a VNDF reflection of `-wi`, the two
+    /// estimates are merely correlated. Saves a reflection, a Fresnel factor and a Lambda
+    /// per vertex.
+    fn eval_pdf_sample_local(
+        &self,
+        wi: Vec3,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>) {
+        let p = &self.params;
+        if self.estimator != Estimator::Mis || self.sampler != Sampler::Walk {
+            return (self.eval_pdf_local(wi, wl, mode, rng), self.sample_local(wi, u, mode, rng));
         }
+        let lambda_i = p.microfacet.lambda_unsigned(wi);
+        let first = Step::first(p, wi, u.u);
+        let f = if p.max_bounces() <= SMALL_CAP as u32 {
+            eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wl, lambda_i, first, rng, &mut [])
+        } else {
+            eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wl, lambda_i, first, rng, &mut [])
+        };
+        let sample = first
+            .and_then(|s| random_walk_from(p, lambda_i, s, rng))
+            .map(|(wo, weight, bounces)| BsdfSample::walk(wo, weight, self.mis_pdf(wi, wo, lambda_i), bounces));
+        ((f, self.mis_pdf(wi, wl, lambda_i)), sample)
+    }
+
+    fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
+        self.mis_pdf(wi, wo, self.params.microfacet.lambda_unsigned(wi))
     }
 }
 

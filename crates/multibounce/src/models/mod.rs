@@ -418,6 +418,16 @@ impl LocalModel for Model {
     fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
         with_model!(self, m => m.eval_pdf_local(wi, wo, mode, rng))
     }
+    fn eval_pdf_sample_local(
+        &self,
+        wi: Vec3,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>) {
+        with_model!(self, m => m.eval_pdf_sample_local(wi, wl, u, mode, rng))
+    }
 }
 
 /// A model behind an `Arc` is the model: every method forwarded.
@@ -442,6 +452,16 @@ impl<T: LocalModel + ?Sized> LocalModel for Arc<T> {
     }
     fn eval_pdf_local(&self, wi: Vec3, wo: Vec3, mode: TransportMode, rng: &mut Stream) -> (Rgb, f32) {
         (**self).eval_pdf_local(wi, wo, mode, rng)
+    }
+    fn eval_pdf_sample_local(
+        &self,
+        wi: Vec3,
+        wl: Vec3,
+        u: SampleValues,
+        mode: TransportMode,
+        rng: &mut Stream,
+    ) -> ((Rgb, f32), Option<BsdfSample>) {
+        (**self).eval_pdf_sample_local(wi, wl, u, mode, rng)
     }
 }
 

@@ -224,7 +224,9 @@ fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
 }
 
 /// Unidirectional eval with two strategies for the last direction before `wo` (the
-/// default estimator, [`Estimator::Mis`]; MODEL.md section 6).
+/// default estimator, [`Estimator::Mis`]; MODEL.md section 6), for `Lambda(wi) =
+/// lambda_i`; `first`, where given, is the walk's first reflection (a VNDF reflection of
+/// `-wi` drawn by the caller: the vertex's BSDF sample shares it).
 ///
 /// The walk is [`eval_pt`]'s (VNDF reflection from `-wi`, the exit roulette). Before it
 /// starts, one *reverse* sample `r` is drawn: `-wo` reflected by a visible normal of
@@ -241,11 +243,32 @@ fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
 /// unbiased for every order; order 1 (`d0` to `wo`) has one strategy and weight 1. The
 /// reverse strategy finds the second collision that a narrow lobe makes the forward
 /// walk miss, at the cost of one VNDF sample and one more connection per vertex.
-pub(crate) fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
+pub(crate) fn eval_mis<T: PathTerm>(
+    params: &Params,
+    wi: Vec3,
+    wo: Vec3,
+    lambda_i: f32,
+    first: Option<Step>,
+    rng: &mut Stream,
+    orders: &mut [Rgb],
+) -> Rgb {
     let Params { microfacet: mf, fresnel, .. } = params;
     let k_max = params.max_bounces();
     let lambda_o = mf.lambda(wo);
     let inv_cos_o = 1.0 / wo.z;
+    let mut term = T::start(lambda_o);
+    let mut d = -wi;
+    let mut lambda = -1.0 - lambda_i;
+    // Order 1 (d0 to wo): one strategy, deterministic.
+    term.push(lambda);
+    let mut f = vertex(mf, fresnel, d, wo) * (term.value() * inv_cos_o);
+    if !f.is_finite() {
+        f = Rgb::ZERO;
+    }
+    add_order(orders, 1, f);
+    if k_max == 1 {
+        return f;
+    }
     let pr_scale = 1.0 / (4.0 * wo.z * (1.0 + lambda_o));
     // The reverse sample: r, Lambda(r), v(r, wo) / cos_o and p_r(r).
     let (u1, u2) = (uniform(rng), uniform(rng));
@@ -256,26 +279,10 @@ pub(crate) fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &m
         let p_r = d_r * pr_scale;
         (p_r > 0.0 && p_r.is_finite() && v_r.is_finite()).then(|| (r, mf.lambda(r), v_r * inv_cos_o, p_r))
     });
-    let mut term = T::start(lambda_o);
-    let mut d = -wi;
-    let mut lambda = mf.lambda(d);
     let mut throughput = Rgb::ONE;
-    let mut f = Rgb::ZERO;
-    let mut p_fwd = 0.0f32; // forward density of d, roulette included (unused for d0)
-    for k in 1..=k_max {
-        term.push(lambda);
-        let (v, d_conn) = vertex_with_d(mf, fresnel, d, wo);
-        let mut c = throughput * v * (term.value() * inv_cos_o);
-        if k >= 2 {
-            c *= p_fwd / (p_fwd + d_conn * pr_scale);
-        }
-        if c.is_finite() {
-            f += c;
-            add_order(orders, k, c);
-        }
-        if k == k_max {
-            break;
-        }
+    let mut first = first;
+    // k counts the collisions of the path up to d; its contribution (order k) is made.
+    for k in 1..k_max {
         // The exit roulette of `exit_roulette`: continue with q; going on from an upward
         // direction multiplies the throughput by |Lambda| / q = 1 + Lambda.
         let (q, gain) = if lambda < 0.0 { (1.0, -lambda) } else { (lambda / (1.0 + lambda), 1.0 + lambda) };
@@ -294,22 +301,67 @@ pub(crate) fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &m
         if q < 1.0 && !(uniform(rng) < q) {
             break;
         }
-        let (u1, u2) = (uniform(rng), uniform(rng));
-        let Some(Reflection { next, m, cos: c }) = reflect(mf, d, u1, u2) else {
-            break;
+        // The first reflection (k = 1, where q = 1) may come from the caller.
+        let step = match first.take() {
+            Some(step) => step,
+            None => {
+                let (u1, u2) = (uniform(rng), uniform(rng));
+                let Some(r) = reflect(mf, d, u1, u2) else {
+                    break;
+                };
+                // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo
+                // or r (checked before the Fresnel factor and Lambda, which such a path
+                // never uses).
+                if r.next.z >= wo.z {
+                    break;
+                }
+                Step::new(mf, fresnel, r)
+            }
         };
-        // Reflection raises z: once d.z >= wo.z no later vertex can connect to wo or r
-        // (checked before the Fresnel factor and the density, which such a path never uses).
-        if next.z >= wo.z {
+        if step.next.z >= wo.z {
             break;
         }
-        p_fwd = q * forward_density(mf.d(m), d, lambda);
+        // Forward density of the new direction, roulette included.
+        let p_fwd = q * forward_density(mf.d(step.m), d, lambda);
         // v / p = F |Lambda(d)| (MODEL.md section 4), over the roulette's q.
-        throughput *= fresnel.eval(c) * gain;
-        d = next;
-        lambda = mf.lambda(d);
+        throughput *= step.fresnel * gain;
+        d = step.next;
+        lambda = step.lambda;
+        // The forward strategy's path d0 .. d, wo (order k + 1).
+        term.push(lambda);
+        let (v, d_conn) = vertex_with_d(mf, fresnel, d, wo);
+        let c = throughput * v * (term.value() * inv_cos_o) * (p_fwd / (p_fwd + d_conn * pr_scale));
+        if c.is_finite() {
+            f += c;
+            add_order(orders, k + 1, c);
+        }
     }
     f
+}
+
+/// One visible-normal reflection with what every walk reads of it: the Fresnel factor of
+/// its collision and the signed Lambda of the new direction. `sample` and `eval` at one
+/// vertex can share the first one ([`crate::bsdf::LocalModel::eval_pdf_sample_local`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Step {
+    pub next: Vec3,
+    pub m: Vec3,
+    pub fresnel: Rgb,
+    pub lambda: f32,
+}
+
+impl Step {
+    #[inline]
+    pub fn new(mf: &Microfacet, fresnel: &Fresnel, r: Reflection) -> Self {
+        Self { next: r.next, m: r.m, fresnel: fresnel.eval(r.cos), lambda: mf.lambda(r.next) }
+    }
+
+    /// The first reflection of `-wi` for the uniforms `u`.
+    #[inline]
+    pub fn first(params: &Params, wi: Vec3, u: [f32; 2]) -> Option<Self> {
+        let Params { microfacet: mf, fresnel, .. } = params;
+        reflect(mf, -wi, u[0], u[1]).map(|r| Self::new(mf, fresnel, r))
+    }
 }
 
 /// The random walk of Heitz et al. 2016 in optical depth (MODEL.md section 3): returns
@@ -318,15 +370,41 @@ pub(crate) fn eval_mis<T: PathTerm>(params: &Params, wi: Vec3, wo: Vec3, rng: &m
 /// bounce limit or leaving below the horizon.
 /// The first reflection takes the uniforms `u`, every later decision the stream.
 pub(crate) fn random_walk_sample(params: &Params, wi: Vec3, u: [f32; 2], rng: &mut Stream) -> Option<(Vec3, Rgb, u32)> {
+    let lambda_i = params.microfacet.lambda_unsigned(wi);
+    random_walk_from(params, lambda_i, Step::first(params, wi, u)?, rng)
+}
+
+/// [`random_walk_sample`] from its first reflection `first`, for `Lambda(wi) = lambda_i`.
+///
+/// The first collision's depth is never drawn where the path leaves after it: with the
+/// depth `t ~ Exp(a)`, `a = 1 + Lambda(wi)`, and an upward flight `s ~ Exp(Lambda)`, the
+/// path leaves (`s >= t`) with probability `a / (a + Lambda)`, and where it does not the
+/// depth left, `t - s`, is again `Exp(a)` (the joint density of `(t - s, s)` factors into
+/// `a e^(-a (t - s))` and `Lambda e^(-(a + Lambda) s)`). One uniform decides the common
+/// case; the logarithms come only with a second collision.
+pub(crate) fn random_walk_from(
+    params: &Params,
+    lambda_i: f32,
+    first: Step,
+    rng: &mut Stream,
+) -> Option<(Vec3, Rgb, u32)> {
     let Params { microfacet: mf, fresnel, .. } = params;
-    let mut d = -wi;
-    let mut tau = exponential(rng, -mf.lambda(d));
-    let mut throughput = Rgb::ONE;
-    for k in 1..=params.max_bounces() {
-        let (next, fr) = if k == 1 { reflect(mf, d, u[0], u[1]) } else { reflect_random(mf, d, rng) }
-            .map(|r| (r.next, fresnel.eval(r.cos)))?;
-        throughput *= fr;
-        d = next;
+    let a = 1.0 + lambda_i;
+    let mut throughput = first.fresnel;
+    let mut d = first.next;
+    let mut tau = if d.z > 0.0 {
+        let lambda = first.lambda;
+        if !(lambda > 0.0) || uniform(rng) * (a + lambda) < a {
+            return upward(d).then_some((d, throughput, 1));
+        }
+        exponential(rng, a)
+    } else {
+        exponential(rng, a) + exponential(rng, -first.lambda)
+    };
+    for k in 2..=params.max_bounces() {
+        let r = reflect_random(mf, d, rng)?;
+        throughput *= fresnel.eval(r.cos);
+        d = r.next;
         match flight(rng, tau, d, mf.lambda(d)) {
             Some(t) => tau = t,
             None => return upward(d).then_some((d, throughput, k)),
