@@ -41,7 +41,7 @@ pub struct MaterialArgs {
 /// The options some models take; giving one to a model that does not take it is an error.
 #[derive(Args, Clone, Debug, Default)]
 pub struct ModelOptions {
-    /// MIS pdf of cui2023: h-function (the paper's, default) or lambert (single + cos/pi).
+    /// MIS pdf of cui2023: lambert (single + cos/pi, default: lower noise at equal time) or h-function (the paper's lobe).
     #[arg(long, value_parser = parse_mis_pdf)]
     pub mis_pdf: Option<MisPdf>,
     /// Eval estimator of cui2023, bitterli2022 and wang2022: mis (default: the

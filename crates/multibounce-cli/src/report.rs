@@ -491,6 +491,10 @@ fn render_variants() -> Result<Vec<RenderVariant>, String> {
     for l in ["heitz2016", "cui2023 mis"] {
         out.push((format!("{l}, independent"), by_label(l)?, Some(PixelSampler::Independent)));
     }
+    // The paper's MIS pdf against the default (the MIS pdf section reads these rows).
+    let cui = variants::by_label("cui2023 mis").ok_or("no variant 'cui2023 mis'")?;
+    let h = Variant { options: Options { mis_pdf: Some(MisPdf::HFunction), ..cui.options }, ..cui };
+    out.push(("cui2023 mis, H-function pdf".to_string(), choice(&h), None));
     Ok(out)
 }
 
@@ -533,9 +537,9 @@ pub fn run(a: ReportArgs) -> Result<(), String> {
 
     efficiency_section(&a, &z, &results, &mut md)?;
     let variants = render_variants()?;
-    let mut references = equal_time_section(&a, &z, &results, &variants, &mut md)?;
+    let (mut references, pdf_ratios) = equal_time_section(&a, &z, &results, &variants, &mut md)?;
     let cui = variants::by_label("cui2023 mis").ok_or("no cui2023 variant")?;
-    references.push(("mis", mis_section(&a, &z, &results, &cui, &mut md)?));
+    references.push(("mis", mis_section(&a, &z, &results, &cui, &pdf_ratios, &mut md)?));
     dielectric_section(&a, &z, &results, &mut md)?;
     dielectric_estimator_section(&a, &z, &mut md)?;
     sampler_section(&a, &z, &cui, &references, &mut md)?;
@@ -592,10 +596,11 @@ fn equal_time_section(
     results: &Path,
     variants: &[RenderVariant],
     md: &mut String,
-) -> Result<Vec<(&'static str, Reference)>, String> {
+) -> Result<(Vec<(&'static str, Reference)>, Vec<(&'static str, f64)>), String> {
     let heitz = variants.first().map(|v| v.1.clone()).ok_or("no render variants")?;
     let mut ratios = Vec::new();
     let mut references = Vec::new();
+    let mut pdf_ratios = Vec::new();
     for (scene, title) in [
         ("paper", "silver, GGX alpha 1 (`paper` scene, the setting of the paper's equal-time figure)"),
         ("spheres", "gold spheres alpha 0.2 to 1.5 (`spheres`, the default scene)"),
@@ -616,26 +621,38 @@ fn equal_time_section(
             mse_of("cui2023 mis, independent") / mse_of("heitz2016, independent"),
         );
         ratios.push((scene, mse_of("cui2023 mis") / mse_of("heitz2016")));
+        pdf_ratios.push((scene, mse_of("cui2023 mis, H-function pdf") / mse_of("cui2023 mis")));
     }
-    md.push_str("Goal: `cui2023` at most 0.7x the equal-time MSE of `heitz2016` and of `bitterli2022`. The published figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz, 0.80x) and 1.62e-4 (Bitterli, 0.94x).\n\n");
+    md.push_str("Goal: `cui2023` at most 0.7x the equal-time MSE of `heitz2016` and of `bitterli2022`. The published figure (silver, GGX alpha 1) gives 1.53e-4 (Cui) against 1.91e-4 (Heitz, 0.80x) and 1.62e-4 (Bitterli, 0.94x). Every walk-sampled model here reports the same MIS pdf (single + Lambert, the default; `cui2023 mis, H-function pdf` is the paper's).\n\n");
 
-    Ok(references)
+    Ok((references, pdf_ratios))
 }
 
-/// The MIS pdfs on the `mis` scene; returns its reference.
-fn mis_section(a: &ReportArgs, z: &Sizes, results: &Path, cui: &Variant, md: &mut String) -> Result<Reference, String> {
+/// The MIS pdfs on the `mis` scene, and the ratios the equal-time sections measured on
+/// `paper` and `spheres` (`others`); returns the `mis` scene's reference.
+fn mis_section(
+    a: &ReportArgs,
+    z: &Sizes,
+    results: &Path,
+    cui: &Variant,
+    others: &[(&str, f64)],
+    md: &mut String,
+) -> Result<Reference, String> {
     eprintln!("report: MIS pdf comparison");
-    md.push_str("## MIS pdf: H-function lobe against single + Lambert (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
-    let lambert = Variant { options: Options { mis_pdf: Some(MisPdf::Lambert), ..cui.options }, ..*cui };
+    md.push_str("## MIS pdf: single + Lambert (the default) against the paper's H-function lobe (`mis` scene: aluminium, GGX alpha 0.15, sky and a small light)\n\n");
+    let h = Variant { options: Options { mis_pdf: Some(MisPdf::HFunction), ..cui.options }, ..*cui };
     let mis_variants = vec![
-        ("cui2023, H-function pdf".to_string(), choice(cui), None),
-        ("cui2023, single + Lambert pdf".to_string(), choice(&lambert), None),
+        ("cui2023, single + Lambert pdf".to_string(), choice(cui), None),
+        ("cui2023, H-function pdf".to_string(), choice(&h), None),
     ];
     let (mis, mis_reference) = equal_time("mis", &choice(cui), &mis_variants, z, a.seed + 7, results, "mis", md)?;
+    let mut all = vec![("mis", mis[1].mse.0 / mis[0].mse.0)];
+    all.extend_from_slice(others);
+    let listed: Vec<String> = all.iter().map(|(s, r)| format!("{s} {r:.3}")).collect();
     let _ = writeln!(
         md,
-        "MSE ratio H-function / Lambert: {:.3} (below 1: the paper's pdf lowers the noise).\n",
-        mis[0].mse.0 / mis[1].mse.0
+        "MSE ratio H-function / Lambert at equal time: {} (above 1: the default wins; `paper` and `spheres` from their equal-time sections). Any deterministic pdf keeps the estimate unbiased (the walk samples, the pdf only weighs the strategies); the H-function lobe under-claims what the walk samples, which leaves too much weight to light sampling.\n",
+        listed.join(", ")
     );
 
     Ok(mis_reference)

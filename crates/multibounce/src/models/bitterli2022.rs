@@ -28,7 +28,7 @@ use crate::bsdf::{
     BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, upward, vertex,
 };
 use crate::microfacet::Microfacet;
-use crate::models::cui2023::h_pdf;
+use crate::models::cui2023::lambert_pdf;
 use crate::models::position_free::{
     Estimator, PathTerm, Sampler, eval_bdpt, eval_mis, exit_roulette, random_walk_sample, sample_walk,
 };
@@ -245,7 +245,7 @@ impl LocalModel for Bitterli2022 {
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        h_pdf(&self.params.microfacet, wi, wo)
+        lambert_pdf(&self.params.microfacet, wi, wo)
     }
 }
 

@@ -10,7 +10,7 @@
 //! | `params.rr_depth` | 3 | bounce count from which roulette may end the eval walk |
 //! | `estimator` | `Mis` | eval estimator: unidirectional with a reverse last step (`Mis`), unidirectional (`Pt`) or bidirectional (`Bdpt`) |
 //! | `sampler` | `Walk` | sampler and roulette: the random walk (default) or the paper's Algorithm 2 and released roulette |
-//! | `pdf` | `HFunction` | MIS pdf: single-bounce VNDF pdf plus the half-space H-function lobe, or plus `cos / pi` |
+//! | `pdf` | `Lambert` | MIS pdf: single-bounce VNDF pdf plus `cos / pi` (it wins at equal time), or plus the paper's half-space H-function lobe |
 //!
 //! `f cos_o = sum_k int prod v(d_i, d_{i+1}) S(d0..dk)` (Eq. 1 of the supplementary), with
 //! the exact segment term of [`crate::segment`]. Estimators:
@@ -47,14 +47,19 @@ use crate::segment::{MAX_BOUNCES, SMALL_CAP, SegmentTerm};
 use crate::spectrum::Rgb;
 use glam::Vec3;
 
-/// Which deterministic pdf `pdf()` and `sample()` report for MIS.
+/// Which deterministic pdf `pdf()` and `sample()` report for MIS. The sampler is the
+/// random walk whatever this says; the pdf only shares the weight between the renderer's
+/// strategies (any deterministic positive function keeps the estimate unbiased).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum MisPdf {
     /// Single-bounce VNDF pdf plus `(a / 4 pi) (H(mu_i) H(mu_o) - 1) / (mu_i + mu_o)`
-    /// (MODEL.md section 6, with the corrected H).
-    #[default]
+    /// (MODEL.md section 6, with the corrected H): the paper's.
     HFunction,
-    /// Single-bounce VNDF pdf plus `cos(theta_o) / pi`.
+    /// Single-bounce VNDF pdf plus `cos(theta_o) / pi`: the default, lower noise at equal
+    /// time than the H-function lobe on the `mis`, `paper` and `spheres` scenes
+    /// (`docs/RESULTS.md`; the lobe under-claims what the walk samples, which leaves
+    /// too much weight to light sampling where the multiple bounces carry the value).
+    #[default]
     Lambert,
 }
 
@@ -94,10 +99,10 @@ pub struct Cui2023 {
 }
 
 impl Cui2023 {
-    /// The model with its defaults: the H-function MIS pdf, the `mis` estimator, the walk sampler.
+    /// The model with its defaults: the single + Lambert MIS pdf, the `mis` estimator, the walk sampler.
     #[must_use]
     pub fn new(params: Params) -> Self {
-        Self { params, pdf: MisPdf::HFunction, estimator: Estimator::default(), sampler: Sampler::Walk }
+        Self { params, pdf: MisPdf::default(), estimator: Estimator::default(), sampler: Sampler::Walk }
     }
 }
 
@@ -150,11 +155,13 @@ pub fn h_lobe(alpha: (f32, f32), mu_i: f32, mu_o: f32) -> f32 {
     (a * std::f32::consts::FRAC_1_PI * 0.25 * (hh - 1.0) / (mu_i + mu_o)).max(0.0)
 }
 
-/// The MIS pdf of the multiple-bounce models: the single-bounce VNDF pdf plus [`h_lobe`].
+/// The MIS pdf of the walk-sampled multiple-bounce models (`heitz2016`, `bitterli2022`,
+/// `wang2022`; `cui2023` by default): the single-bounce VNDF pdf plus `cos(theta_o) / pi`
+/// (see [`MisPdf::Lambert`]).
 #[must_use]
 #[inline]
-pub fn h_pdf(mf: &crate::Microfacet, wi: Vec3, wo: Vec3) -> f32 {
-    Single::vndf_pdf(mf, wi, wo) + h_lobe(mf.alpha(), wi.z, wo.z)
+pub fn lambert_pdf(mf: &crate::Microfacet, wi: Vec3, wo: Vec3) -> f32 {
+    Single::vndf_pdf(mf, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
 }
 
 impl LocalModel for Cui2023 {

@@ -20,7 +20,7 @@ use crate::bsdf::LocalModel;
 use crate::bsdf::{
     BsdfFlags, BsdfSample, Params, Reflection, SampleValues, TransportMode, add_order, reflect_random, vertex,
 };
-use crate::models::cui2023::h_pdf;
+use crate::models::cui2023::lambert_pdf;
 use crate::models::position_free::random_walk_sample;
 use crate::sampling::{Stream, exponential};
 use crate::spectrum::Rgb;
@@ -111,7 +111,7 @@ impl LocalModel for Heitz2016 {
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        h_pdf(&self.params.microfacet, wi, wo)
+        lambert_pdf(&self.params.microfacet, wi, wo)
     }
 }
 

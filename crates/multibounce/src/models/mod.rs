@@ -299,7 +299,7 @@ impl std::fmt::Display for ModelKind {
 pub struct Options {
     /// Eval estimator of `cui2023`, `bitterli2022` and `wang2022` (default `mis`).
     pub estimator: Option<Estimator>,
-    /// MIS pdf of `cui2023` (default the H-function lobe).
+    /// MIS pdf of `cui2023` (default single + Lambert).
     pub mis_pdf: Option<MisPdf>,
     /// Sampler and roulette of `cui2023` and `bitterli2022` (default the walk).
     pub sampler: Option<Sampler>,

@@ -150,7 +150,7 @@ impl LocalModel for Wang2022 {
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {
-        Single::vndf_pdf(&self.params.microfacet, wi, wo) + wo.z * std::f32::consts::FRAC_1_PI
+        crate::models::cui2023::lambert_pdf(&self.params.microfacet, wi, wo)
     }
 }
 
