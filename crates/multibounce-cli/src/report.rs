@@ -325,9 +325,9 @@ fn traversal_section(quick: bool) -> String {
         s.triangles.len(),
         s.build_seconds
     );
-    for (label, count, hits, _, mrays) in s.measure() {
+    for (label, simd, count, hits, _, mrays) in s.measure() {
         let label = if label == "primary" { "primary (coherent)" } else { "secondary (incoherent)" };
-        let _ = writeln!(md, "| {label} | {count} | {hits} | {mrays:.2} |");
+        let _ = writeln!(md, "| {label}, {} | {count} | {hits} | {mrays:.2} |", simd.name());
     }
     md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 6.01-6.02 M primary and 3.88 M secondary rays per second on the development machine (2026-12-14, stop 25), against 4.15-4.16 and 2.76-2.77 here back to back in the same session: this BVH is 1.45x and 1.40x slower per ray (the four-wide tree before it: 1.59x and 1.69x; obvhs's compressed 8-wide BVH: 2.6x and 2.5x; the hand-written binary BVH before that: 3.0x and 3.8x). Goal (issue 16): within 1.5x, met.\n");
     md

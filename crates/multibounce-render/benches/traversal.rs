@@ -66,7 +66,8 @@ fn main() {
         println!("wrote {}/mesh.ply, primary.bin, secondary.bin", dir.display());
     }
     println!("{} triangles, {} vertices; BVH build {:.2} s", s.triangles.len(), s.vertices.len(), s.build_seconds);
-    for (label, count, hits, mean_t, mrays) in s.measure() {
-        println!("{label}: {count} rays, {hits} hits (mean t {mean_t:.6}), {mrays:.2} M rays/s on one thread");
+    for (label, simd, count, hits, mean_t, mrays) in s.measure() {
+        let simd = simd.name();
+        println!("{label} ({simd}): {count} rays, {hits} hits (mean t {mean_t:.6}), {mrays:.2} M rays/s on one thread");
     }
 }

@@ -180,8 +180,12 @@ impl Bvh8 {
     /// `t_max` has fallen below its entry distance is skipped. `stack` holds at least
     /// [`stack_size`]`(self.depth())` entries (uninitialised: a walk reads only what it
     /// wrote, and zeroing it cost 3 % of a query).
+    ///
+    /// With `AVX`, the eight boxes are tested in one AVX lane group with fused
+    /// multiply-subtracts ([`avx::Rays`]); callers pass `true` only from code compiled
+    /// for AVX2 and FMA on a CPU that has them (`geometry::Bvh::distance` checks).
     #[inline(always)]
-    pub(crate) fn walk<T>(
+    pub(crate) fn walk<T, const AVX: bool>(
         &self,
         stack: &mut [MaybeUninit<(u32, f32)>],
         o: Vec3A,
@@ -211,21 +215,32 @@ impl Bvh8 {
         // The far distances are widened by a few ulps so that rounding never culls a box
         // the ray grazes.
         let widen = 1.0 + 4.0 * f32::EPSILON;
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: with `AVX` the caller runs on a CPU with AVX2 and FMA (see above).
+        let rays = AVX.then(|| unsafe { avx::Rays::new(inv, oi, [nx, ny, nz], [fx, fy, fz]) });
         let (mut top, mut t_max, mut best, mut current) = (0usize, t_max, None, 0u32);
         loop {
             let node = &self.nodes[current as usize];
             let p = &node.planes;
             let mut t0 = [Vec4::ZERO; H];
             let (mut hits, mut leaves) = (0u32, 0u32);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(r) = &rays {
+                // SAFETY: as for `rays`.
+                (hits, t0) = unsafe { r.test(node, t_max, widen) };
+            }
             for h in 0..H {
-                let a = (p[nx + h] * ix - ox).max(p[ny + h] * iy - oy).max((p[nz + h] * iz - oz).max(Vec4::ZERO));
-                let b =
-                    (p[fx + h] * ix - ox).min(p[fy + h] * iy - oy).min((p[fz + h] * iz - oz).min(Vec4::splat(t_max)));
-                hits |= a.cmple(b * widen).bitmask() << (4 * h);
+                if !AVX || cfg!(not(target_arch = "x86_64")) {
+                    let a = (p[nx + h] * ix - ox).max(p[ny + h] * iy - oy).max((p[nz + h] * iz - oz).max(Vec4::ZERO));
+                    let b = (p[fx + h] * ix - ox)
+                        .min(p[fy + h] * iy - oy)
+                        .min((p[fz + h] * iz - oz).min(Vec4::splat(t_max)));
+                    hits |= a.cmple(b * widen).bitmask() << (4 * h);
+                    t0[h] = a;
+                }
                 // Leaf lanes have the top bit of `child` set (so do empty ones, never hit).
                 let c = Vec4::from_array(std::array::from_fn(|k| f32::from_bits(node.child[4 * h + k])));
                 leaves |= c.is_negative_bitmask() << (4 * h);
-                t0[h] = a;
             }
             let mut mask = hits & leaves;
             while mask != 0 {
@@ -306,6 +321,76 @@ impl Bvh8 {
                 }
             };
             current = next;
+        }
+    }
+}
+
+/// The node test in one group of eight AVX lanes with fused multiply-subtracts, for
+/// CPUs with AVX2 and FMA (chosen at run time: the default build stays portable).
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::{H, Node8};
+    use glam::{Vec3A, Vec4};
+    use std::arch::x86_64::{
+        __m256, _CMP_LE_OQ, _mm256_castps256_ps128, _mm256_cmp_ps, _mm256_extractf128_ps, _mm256_fmsub_ps,
+        _mm256_load_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps,
+        _mm256_setzero_ps,
+    };
+
+    // The two groups of four lanes of a plane are one aligned group of eight.
+    const _: () = assert!(H == 2 && std::mem::align_of::<Node8>() >= 32);
+
+    /// One ray's reciprocal direction and scaled origin in eight lanes, and its near and
+    /// far plane of each axis.
+    pub(super) struct Rays {
+        inv: [__m256; 3],
+        oi: [__m256; 3],
+        near: [usize; 3],
+        far: [usize; 3],
+    }
+
+    impl Rays {
+        /// # Safety
+        /// The CPU has AVX2 and FMA.
+        #[inline(always)]
+        pub(super) unsafe fn new(inv: Vec3A, oi: Vec3A, near: [usize; 3], far: [usize; 3]) -> Self {
+            // SAFETY: the caller's.
+            unsafe {
+                Self {
+                    inv: [_mm256_set1_ps(inv.x), _mm256_set1_ps(inv.y), _mm256_set1_ps(inv.z)],
+                    oi: [_mm256_set1_ps(oi.x), _mm256_set1_ps(oi.y), _mm256_set1_ps(oi.z)],
+                    near,
+                    far,
+                }
+            }
+        }
+
+        /// The slab test of the node's eight boxes before `t_max` (far distances times
+        /// `widen`): the mask of boxes hit and the entry distances. The same test as the
+        /// SSE one but for the rounding of `plane * inv - o * inv`, once here, twice there
+        /// (the widening covers both).
+        ///
+        /// # Safety
+        /// The CPU has AVX2 and FMA.
+        #[inline(always)]
+        pub(super) unsafe fn test(&self, node: &Node8, t_max: f32, widen: f32) -> (u32, [Vec4; H]) {
+            // SAFETY: the caller's; planes `i * H .. i * H + 2` are 32 aligned bytes of
+            // the 64-aligned node.
+            unsafe {
+                let plane = |i: usize| _mm256_load_ps(node.planes.as_ptr().add(i).cast::<f32>());
+                let t = |i: usize, axis: usize| _mm256_fmsub_ps(plane(i), self.inv[axis], self.oi[axis]);
+                let (n, f) = (self.near, self.far);
+                let a = _mm256_max_ps(
+                    _mm256_max_ps(t(n[0], 0), t(n[1], 1)),
+                    _mm256_max_ps(t(n[2], 2), _mm256_setzero_ps()),
+                );
+                let b = _mm256_min_ps(
+                    _mm256_min_ps(t(f[0], 0), t(f[1], 1)),
+                    _mm256_min_ps(t(f[2], 2), _mm256_set1_ps(t_max)),
+                );
+                let hits = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(a, _mm256_mul_ps(b, _mm256_set1_ps(widen))));
+                (hits as u32, [Vec4::from(_mm256_castps256_ps128(a)), Vec4::from(_mm256_extractf128_ps::<1>(a))])
+            }
         }
     }
 }

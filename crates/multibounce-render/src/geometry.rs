@@ -270,6 +270,41 @@ pub struct Bvh {
     deep: bool,
     /// At most `SMALL` primitives: `groups` searched whole, no tree.
     small: bool,
+    /// The instructions `distance` walks with.
+    simd: Simd,
+}
+
+/// The instructions a hierarchy's walk uses, chosen at run time: the default build is
+/// portable (x86-64-v2: SSE4.2), and on a CPU with AVX2 and FMA the primitives'
+/// hierarchies are walked by code compiled for them (the node test in one group of eight
+/// lanes with fused multiply-subtracts).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// SSE through glam, four lanes: every x86-64-v2 CPU (and other targets' glam).
+    Portable,
+    /// AVX2 and FMA, eight lanes.
+    Avx2Fma,
+}
+
+impl Simd {
+    /// The widest this CPU runs.
+    #[must_use]
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            return Self::Avx2Fma;
+        }
+        Self::Portable
+    }
+
+    /// `portable` or `avx2+fma`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2Fma => "avx2+fma",
+        }
+    }
 }
 
 /// Deepest tree walked with a fixed stack (uninitialised, so its size costs nothing as long
@@ -302,7 +337,14 @@ impl Bvh {
         if usable.len() <= SMALL {
             let (triangles, spheres) = split(&usable);
             let groups = Packed4::new(&triangles, &spheres);
-            return Self { tree: Bvh8::default(), groups, entries: Vec::new(), deep: false, small: true };
+            return Self {
+                tree: Bvh8::default(),
+                groups,
+                entries: Vec::new(),
+                deep: false,
+                small: true,
+                simd: Simd::detect(),
+            };
         }
         let boxes: Vec<ObAabb> = usable.iter().map(|&i| ob_box(&prims[i as usize].bounds())).collect();
         let mut groups = Packed4::default();
@@ -313,7 +355,7 @@ impl Bvh {
             groups.add(&triangles, &spheres)
         });
         let deep = tree.depth() > FIXED_DEPTH;
-        Self { tree, groups, entries: Vec::new(), deep, small: false }
+        Self { tree, groups, entries: Vec::new(), deep, small: false, simd: Simd::detect() }
     }
 
     /// A hierarchy over boxes (leaf entries index `bounds`): the instances' top level.
@@ -329,7 +371,7 @@ impl Bvh {
             [first, leaf.len() as u32]
         });
         let deep = tree.depth() > FIXED_DEPTH;
-        Self { tree, groups: Packed4::default(), entries, deep, small: false }
+        Self { tree, groups: Packed4::default(), entries, deep, small: false, simd: Simd::Portable }
     }
 
     /// The nearest hit along `ray` before `t_max` (`prims` as built).
@@ -350,12 +392,47 @@ impl Bvh {
     /// [`Bvh::build`].
     #[must_use]
     pub fn distance(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2Fma {
+            // SAFETY: `simd` is `Avx2Fma` only where the CPU has both (`Simd::detect`).
+            return unsafe { self.distance_avx2(ray, t_max, any) };
+        }
+        self.distance_with::<false>(ray, t_max, any)
+    }
+
+    /// [`Bvh::distance`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn distance_avx2(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
+        self.distance_with::<true>(ray, t_max, any)
+    }
+
+    #[inline(always)]
+    fn distance_with<const AVX: bool>(&self, ray: &Ray, t_max: f32, any: bool) -> Option<(u32, f32, glam::Vec2)> {
         let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
         if self.small {
             // A tree of one node: testing every primitive is cheaper than the node test.
             return self.groups.distance(o, d, t_max, any);
         }
-        self.walk(o, d, t_max, any, |runs, t| self.groups.leaf_distance(runs, o, d, t, any))
+        self.walk::<_, AVX>(o, d, t_max, any, |runs, t| self.groups.leaf_distance(runs, o, d, t, any))
+    }
+
+    /// Which instructions the walk uses ([`Simd::detect`]'s choice when built).
+    #[must_use]
+    pub fn simd(&self) -> Simd {
+        self.simd
+    }
+
+    /// The hierarchy walked with `simd` instead: [`Simd::Portable`] always works; a wider
+    /// choice the CPU lacks falls back to it. For benchmarks and tests that compare the
+    /// two on one machine.
+    #[must_use]
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.simd = if simd == Simd::detect() { simd } else { Simd::Portable };
+        self
     }
 
     /// The traversal with `leaf(entry, t_max)` testing one leaf entry (a primitive, or an
@@ -370,7 +447,7 @@ impl Bvh {
         mut leaf: impl FnMut(u32, f32) -> Option<(f32, T)>,
     ) -> Option<(u32, f32, T)> {
         let (o, d) = (Vec3A::from(ray.o), Vec3A::from(ray.d));
-        self.walk(o, d, t_max, any, |[first, count], t_max| {
+        self.walk::<_, false>(o, d, t_max, any, |[first, count], t_max| {
             let mut best = None;
             let mut t_max = t_max;
             for &entry in &self.entries[first as usize..(first + count) as usize] {
@@ -388,7 +465,7 @@ impl Bvh {
 
     /// The tree's walk with a fixed stack, or one on the heap for a deep tree.
     #[inline(always)]
-    fn walk<T>(
+    fn walk<T, const AVX: bool>(
         &self,
         o: Vec3A,
         d: Vec3A,
@@ -398,10 +475,10 @@ impl Bvh {
     ) -> Option<(u32, f32, T)> {
         if self.deep {
             let mut stack = vec![MaybeUninit::uninit(); stack_size(self.tree.depth())];
-            return self.tree.walk(&mut stack, o, d, t_max, any, leaf);
+            return self.tree.walk::<T, AVX>(&mut stack, o, d, t_max, any, leaf);
         }
         let mut stack = [MaybeUninit::uninit(); stack_size(FIXED_DEPTH)];
-        self.tree.walk(&mut stack, o, d, t_max, any, leaf)
+        self.tree.walk::<T, AVX>(&mut stack, o, d, t_max, any, leaf)
     }
 }
 
@@ -469,16 +546,25 @@ mod bvh_tests {
     /// primitives (searched without the tree), 9, 600 and 5000, walked with the fixed stack
     /// and with the heap stack of deep trees (forced here: no random scene is that deep). A
     /// traversal that dropped stack entries (the old hand-written BVH did, when its stack
-    /// was full) fails this.
+    /// was full) fails this. Every walk this CPU runs (the portable one and, where the CPU
+    /// has them, AVX2 and FMA) is checked, and the two find the same hit to the bit.
     #[test]
     fn the_hierarchy_finds_what_brute_force_finds() {
         for (seed, n) in [(3, 600), (4, 9), (5, 1), (6, SMALL), (9, 5000)] {
             let (prims, rays) = scene(seed, n);
             let fixed = Bvh::build(&prims);
             assert!(!fixed.deep);
+            assert_eq!(fixed.simd(), Simd::detect());
             let heap = Bvh { deep: true, ..fixed.clone() };
+            let portable = fixed.clone().with_simd(Simd::Portable);
+            let heap_portable = heap.clone().with_simd(Simd::Portable);
+            for ray in &rays {
+                let bits =
+                    |b: &Bvh| b.distance(ray, f32::INFINITY, false).map(|(i, t, u)| (i, t.to_bits(), u.x.to_bits()));
+                assert_eq!(bits(&fixed), bits(&portable), "{n} primitives: the two walks differ");
+            }
             let mut found = 0;
-            for bvh in [&fixed, &heap] {
+            for bvh in [&fixed, &heap, &portable, &heap_portable] {
                 for ray in &rays {
                     let (a, b) = (bvh.intersect(&prims, ray, f32::INFINITY), intersect_all(&prims, ray, f32::INFINITY));
                     assert_eq!(a.map(|h| h.prim), b.map(|h| h.prim), "{n} primitives");

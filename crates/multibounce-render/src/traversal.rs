@@ -3,7 +3,7 @@
 //! triangles (an icosahedron subdivided 8 times, its radius modulated by products of
 //! sines), primary rays from a pinhole camera and diffuse secondary rays from their hits.
 
-use crate::geometry::{Bvh, Primitive, Ray};
+use crate::geometry::{Bvh, Primitive, Ray, Simd};
 use glam::Vec3;
 use multibounce::sampling::{stream, uniform};
 use std::collections::HashMap;
@@ -157,14 +157,32 @@ impl Setup {
         Self { vertices, triangles, prims, bvh, build_seconds, primary, secondary }
     }
 
-    /// `(label, rays, hits, mean hit distance, M rays/s)` for the primary and the secondary
-    /// rays, best of three passes on this thread.
+    /// `(rays, simd, count, hits, mean hit distance, M rays/s)` for the primary and the
+    /// secondary rays, walked with every [`Simd`] this CPU runs (the widest first, then
+    /// the portable walk: both in one run, interleaved), best of three passes on this
+    /// thread.
     #[must_use]
-    pub fn measure(&self) -> [(&'static str, usize, usize, f64, f64); 2] {
-        [("primary", &self.primary), ("secondary", &self.secondary)].map(|(label, rays)| {
-            let (secs, hits, mean_t) = best_of(&self.bvh, &self.prims, rays, 3);
-            (label, rays.len(), hits, mean_t, rays.len() as f64 / secs / 1e6)
-        })
+    pub fn measure(&self) -> Vec<(&'static str, Simd, usize, usize, f64, f64)> {
+        let mut walks = vec![(self.bvh.simd(), self.bvh.clone())];
+        if self.bvh.simd() != Simd::Portable {
+            walks.push((Simd::Portable, self.bvh.clone().with_simd(Simd::Portable)));
+        }
+        let mut out = Vec::new();
+        for (label, rays) in [("primary", &self.primary), ("secondary", &self.secondary)] {
+            let mut best = vec![(f64::INFINITY, 0usize, 0.0f64); walks.len()];
+            for _ in 0..3 {
+                for (b, (_, bvh)) in best.iter_mut().zip(&walks) {
+                    let r = shoot(bvh, &self.prims, rays);
+                    if r.0 < b.0 {
+                        *b = r;
+                    }
+                }
+            }
+            for ((simd, _), (secs, hits, mean_t)) in walks.iter().zip(best) {
+                out.push((label, *simd, rays.len(), hits, mean_t, rays.len() as f64 / secs / 1e6));
+            }
+        }
+        out
     }
 }
 
