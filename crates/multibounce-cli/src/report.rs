@@ -588,15 +588,21 @@ fn efficiency_section(a: &ReportArgs, z: &Sizes, results: &Path, md: &mut String
     Ok(())
 }
 
+/// A scene and its equal-time MSE ratio of the H-function MIS pdf to the default.
+type ScenePdfRatio = (&'static str, f64);
+
+/// A scene and its reference render.
+type SceneReference = (&'static str, Reference);
+
 /// Equal-time renders of `paper` and `spheres` against their references; returns the
-/// references (for the pixel-sampler section).
+/// references (for the pixel-sampler section) and the MIS pdf ratios.
 fn equal_time_section(
     a: &ReportArgs,
     z: &Sizes,
     results: &Path,
     variants: &[RenderVariant],
     md: &mut String,
-) -> Result<(Vec<(&'static str, Reference)>, Vec<(&'static str, f64)>), String> {
+) -> Result<(Vec<SceneReference>, Vec<ScenePdfRatio>), String> {
     let heitz = variants.first().map(|v| v.1.clone()).ok_or("no render variants")?;
     let mut ratios = Vec::new();
     let mut references = Vec::new();
