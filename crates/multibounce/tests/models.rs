@@ -286,3 +286,81 @@ fn eval_pdf_is_eval_and_pdf() {
         }
     }
 }
+
+/// Mean and standard error of `n` draws of `x()`.
+fn mean_se(n: u64, mut x: impl FnMut() -> f64) -> (f64, f64) {
+    let (mut s, mut s2) = (0.0, 0.0);
+    for _ in 0..n {
+        let v = x();
+        s += v;
+        s2 += v * v;
+    }
+    let m = s / n as f64;
+    (m, ((s2 / n as f64 - m * m).max(0.0) / (n - 1) as f64).sqrt())
+}
+
+/// The largest of `|a - b| / (5 sigma + floor)` over what `eval_pdf_sample` and the two
+/// separate calls estimate of one vertex: `f(wi, wl)`, and of the sample its mean weight
+/// and its mean `weight * wo.z` (a moment of the sampled distribution); the separate
+/// calls on `reference`. 1 or less: they agree.
+fn fused_against_separate(fused: &dyn Bsdf, reference: &dyn Bsdf, wi: Vec3, wl: Vec3, seed: u64) -> f64 {
+    const N: u64 = 200_000;
+    let u = |rng: &mut Stream| multibounce::SampleValues::draw(rng);
+    let (mut a, mut b) = (stream(seed, 0), stream(seed, 1));
+    let luminance = |c: multibounce::Rgb| f64::from(c.as_vec3().element_sum()) / 3.0;
+    let mut samples = Vec::with_capacity(N as usize);
+    let f_fused = mean_se(N, || {
+        let v = u(&mut a);
+        let ((f, p), s) = fused.eval_pdf_sample_with(wi, wl, v, multibounce::TransportMode::Radiance, &mut a);
+        assert_eq!(p, fused.pdf(wi, wl), "the fused pdf is the pdf");
+        if let Some(s) = s {
+            assert!((s.pdf - fused.pdf(wi, s.wo)).abs() <= 1e-6 * s.pdf, "the sample's pdf is the pdf");
+        }
+        samples.push(s.map_or((0.0, 0.0), |s| (luminance(s.weight), luminance(s.weight) * f64::from(s.wo.z))));
+        luminance(f)
+    });
+    let f_separate = mean_se(N, || luminance(reference.eval(wi, wl, &mut b)));
+    let separate: Vec<(f64, f64)> = (0..N)
+        .map(|_| {
+            let v = u(&mut b);
+            reference
+                .sample(wi, v, &mut b)
+                .map_or((0.0, 0.0), |s| (luminance(s.weight), luminance(s.weight) * f64::from(s.wo.z)))
+        })
+        .collect();
+    let moment = |v: &[(f64, f64)], k: usize| {
+        let mut it = v.iter().map(|p| if k == 0 { p.0 } else { p.1 });
+        mean_se(v.len() as u64, || it.next().unwrap_or(0.0))
+    };
+    let z = |x: (f64, f64), y: (f64, f64)| (x.0 - y.0).abs() / (5.0 * x.1.hypot(y.1) + 1e-4 * y.0.abs());
+    z(f_fused, f_separate)
+        .max(z(moment(&samples, 0), moment(&separate, 0)))
+        .max(z(moment(&samples, 1), moment(&separate, 1)))
+}
+
+/// `eval_pdf_sample` (the renderer's one call per vertex, where cui2023 shares the first
+/// reflection between next-event estimation and the sample) estimates what `eval_pdf`
+/// and `sample` estimate apart: the value, the pdf, and the sample's weight and a moment
+/// of its directions, within 5 sigma, for gold and white, GGX and Beckmann, near-normal
+/// and grazing. The same comparison against a model one roughness step away fails (the
+/// check can tell).
+#[test]
+fn eval_pdf_sample_agrees_with_eval_pdf_and_sample() {
+    let cases = [
+        (ggx(0.3), Fresnel::preset("Au").unwrap(), 20.0, (40.0, 170.0)),
+        (ggx(1.0), Fresnel::One, 70.0, (60.0, 60.0)),
+        (beckmann(0.6), Fresnel::preset("Cu").unwrap(), 45.0, (10.0, 0.0)),
+    ];
+    for (i, (mf, fresnel, ti, (to, phi))) in cases.into_iter().enumerate() {
+        let (wi, wl) = (dir(ti, 0.0), dir(to, phi));
+        let cui = Cui2023::new(params(mf, fresnel, 10));
+        let z = fused_against_separate(&cui, &cui, wi, wl, 40 + i as u64);
+        assert!(z <= 1.0, "{mf:?}: fused and separate calls differ ({z} of the tolerance)");
+    }
+    // Control: alpha 1.0 against alpha 0.8 (values 7 % apart here) must not pass.
+    let (wi, wl) = (dir(70.0, 0.0), dir(60.0, 60.0));
+    let a = Cui2023::new(params(ggx(1.0), Fresnel::One, 10));
+    let b = Cui2023::new(params(ggx(0.8), Fresnel::One, 10));
+    let z = fused_against_separate(&a, &b, wi, wl, 50);
+    assert!(z > 1.0, "the check cannot tell alpha 1.0 from 0.8 ({z})");
+}
