@@ -218,10 +218,10 @@ impl LocalModel for Bitterli2022 {
         match (self.estimator, small) {
             (Estimator::Pt, _) => self.eval_checked(wi, wo, rng, orders).0,
             (Estimator::Mis, true) => {
-                eval_mis::<ExitTerm<SMALL_CAP>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders)
+                eval_mis::<ExitTerm<SMALL_CAP>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
             }
             (Estimator::Mis, false) => {
-                eval_mis::<ExitTerm<MAX_BOUNCES>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders)
+                eval_mis::<ExitTerm<MAX_BOUNCES>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
             }
             (Estimator::Bdpt, true) => {
                 eval_bdpt::<ExitTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)

@@ -111,9 +111,15 @@ impl Cui2023 {
     /// `D(h) G1(wi) / (4 cos_i)` (`h` the half vector) plus the multiple-bounce lobe.
     #[inline]
     fn mis_pdf(&self, wi: Vec3, wo: Vec3, lambda_i: f32) -> f32 {
-        let mf = &self.params.microfacet;
         let h = wi + wo;
-        let single = mf.d_half(h, h.length_squared()) / (4.0 * wi.z * (1.0 + lambda_i));
+        self.mis_pdf_with(wi, wo, lambda_i, self.params.microfacet.d_half(h, h.length_squared()))
+    }
+
+    /// [`Cui2023::mis_pdf`] given `D(h)` of the half vector `h = wi + wo`.
+    #[inline]
+    fn mis_pdf_with(&self, wi: Vec3, wo: Vec3, lambda_i: f32, d_h: f32) -> f32 {
+        let mf = &self.params.microfacet;
+        let single = d_h / (4.0 * wi.z * (1.0 + lambda_i));
         let single = if single.is_finite() { single } else { 0.0 };
         match self.pdf {
             MisPdf::HFunction => single + h_lobe(mf.alpha(), wi.z, wo.z),
@@ -189,8 +195,8 @@ impl LocalModel for Cui2023 {
         match (estimator, small) {
             (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
-            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, lambda_i, None, rng, orders),
-            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, lambda_i, None, rng, orders),
+            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, lambda_i, None, rng, orders).0,
+            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, lambda_i, None, rng, orders).0,
             (Estimator::Bdpt, true) => {
                 eval_bdpt::<SegmentTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
             }
@@ -232,7 +238,7 @@ impl LocalModel for Cui2023 {
         }
         let lambda_i = p.microfacet.lambda_unsigned(wi);
         let first = Step::first(p, wi, u.u);
-        let f = if p.max_bounces() <= SMALL_CAP as u32 {
+        let (f, d_l) = if p.max_bounces() <= SMALL_CAP as u32 {
             eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wl, lambda_i, first, rng, &mut [])
         } else {
             eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wl, lambda_i, first, rng, &mut [])
@@ -240,7 +246,7 @@ impl LocalModel for Cui2023 {
         let sample = first
             .and_then(|s| random_walk_from(p, lambda_i, s, rng))
             .map(|(wo, weight, bounces)| BsdfSample::walk(wo, weight, self.mis_pdf(wi, wo, lambda_i), bounces));
-        ((f, self.mis_pdf(wi, wl, lambda_i)), sample)
+        ((f, self.mis_pdf_with(wi, wl, lambda_i, d_l)), sample)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3, _: TransportMode) -> f32 {

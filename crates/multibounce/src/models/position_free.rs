@@ -226,7 +226,9 @@ fn forward_density(d_m: f32, d: Vec3, lambda_d: f32) -> f32 {
 /// Unidirectional eval with two strategies for the last direction before `wo` (the
 /// default estimator, [`Estimator::Mis`]; MODEL.md section 6), for `Lambda(wi) =
 /// lambda_i`; `first`, where given, is the walk's first reflection (a VNDF reflection of
-/// `-wi` drawn by the caller: the vertex's BSDF sample shares it).
+/// `-wi` drawn by the caller: the vertex's BSDF sample shares it). Returns `f` and `D(h)`
+/// of the half vector `h = wi + wo` (the caller's MIS pdf needs it: the same float
+/// operations as computing it anew).
 ///
 /// The walk is [`eval_pt`]'s (VNDF reflection from `-wi`, the exit roulette). Before it
 /// starts, one *reverse* sample `r` is drawn: `-wo` reflected by a visible normal of
@@ -251,7 +253,7 @@ pub(crate) fn eval_mis<T: PathTerm>(
     first: Option<Step>,
     rng: &mut Stream,
     orders: &mut [Rgb],
-) -> Rgb {
+) -> (Rgb, f32) {
     let Params { microfacet: mf, fresnel, .. } = params;
     let k_max = params.max_bounces();
     let lambda_o = mf.lambda(wo);
@@ -261,13 +263,14 @@ pub(crate) fn eval_mis<T: PathTerm>(
     let mut lambda = -1.0 - lambda_i;
     // Order 1 (d0 to wo): one strategy, deterministic.
     term.push(lambda);
-    let mut f = vertex(mf, fresnel, d, wo) * (term.value() * inv_cos_o);
+    let (v, d_h) = vertex_with_d(mf, fresnel, d, wo);
+    let mut f = v * (term.value() * inv_cos_o);
     if !f.is_finite() {
         f = Rgb::ZERO;
     }
     add_order(orders, 1, f);
     if k_max == 1 {
-        return f;
+        return (f, d_h);
     }
     let pr_scale = 1.0 / (4.0 * wo.z * (1.0 + lambda_o));
     // The reverse sample: r, Lambda(r), v(r, wo) / cos_o and p_r(r).
@@ -336,7 +339,7 @@ pub(crate) fn eval_mis<T: PathTerm>(
             add_order(orders, k + 1, c);
         }
     }
-    f
+    (f, d_h)
 }
 
 /// One visible-normal reflection with what every walk reads of it: the Fresnel factor of

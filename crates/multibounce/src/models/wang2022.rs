@@ -115,10 +115,10 @@ impl LocalModel for Wang2022 {
             (Estimator::Bdpt, true) => eval_bdpt::<LocalShadowing<true>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
             (Estimator::Bdpt, false) => eval_bdpt::<LocalShadowing<false>, { MAX_BOUNCES + 1 }>(p, wi, wo, rng, orders),
             (Estimator::Mis, true) => {
-                eval_mis::<LocalShadowing<true>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders)
+                eval_mis::<LocalShadowing<true>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
             }
             (Estimator::Mis, false) => {
-                eval_mis::<LocalShadowing<false>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders)
+                eval_mis::<LocalShadowing<false>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
             }
         }
     }
