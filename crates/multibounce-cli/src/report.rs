@@ -321,7 +321,7 @@ fn traversal_section(quick: bool) -> String {
     let (levels, side) = if quick { (4, 64) } else { (8, 1024) };
     let s = multibounce_render::traversal::Setup::new(levels, side);
     let mut md = format!(
-        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (an eight-wide tree of uncompressed SSE nodes, widened from obvhs's binary PLOC tree) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
+        "\n## Ray traversal (a displaced sphere of {} triangles, one thread)\n\nThe benchmark mesh of `cargo bench -p multibounce-render --bench traversal`: primary rays from a {side} x {side} pinhole camera, secondary rays cosine-distributed from every primary hit; the BVH (an eight-wide tree of uncompressed nodes, widened from obvhs's binary PLOC tree) built in {:.2} s; best of three passes.\n\n| rays | count | hits | M rays/s |\n|---|---|---|---|\n",
         s.triangles.len(),
         s.build_seconds
     );
@@ -329,7 +329,7 @@ fn traversal_section(quick: bool) -> String {
         let label = if label == "primary" { "primary (coherent)" } else { "secondary (incoherent)" };
         let _ = writeln!(md, "| {label}, {} | {count} | {hits} | {mrays:.2} |", simd.name());
     }
-    md.push_str("\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances) measured 6.01-6.02 M primary and 3.88 M secondary rays per second on the development machine (2026-12-14, stop 25), against 4.15-4.16 and 2.76-2.77 here back to back in the same session: this BVH is 1.45x and 1.40x slower per ray (the four-wide tree before it: 1.59x and 1.69x; obvhs's compressed 8-wide BVH: 2.6x and 2.5x; the hand-written binary BVH before that: 3.0x and 3.8x). Goal (issue 16): within 1.5x, met.\n");
+    md.push_str("\nThe walk with AVX2 and FMA is chosen at run time where the CPU has them (the node test in one group of eight lanes with fused multiply-subtracts; the leaf tests are the same float operations, so both walks find the same hits to the bit); the portable rows are the SSE walk every x86-64-v2 CPU runs, measured in the same passes.\n\nThe anchor (not run here: it needs Debian's `libembree-dev`): Embree 3.13.5 shooting the same exported rays one at a time with `rtcIntersect1` on one thread (`benches/speed/embree_traversal.c`, the same hit counts and mean distances). On the development machine of 2026-12-24 (an AMD Zen 5, AVX-512 and AVX2; three rounds back to back with this benchmark) it measured 6.34-6.70 M primary and 4.00-4.38 M secondary rays per second against 3.80-4.35 and 2.84-3.00 here with AVX2 and FMA (portable: 3.56-4.14 and 2.51-2.78): 1.54-1.67x and 1.40-1.52x slower per ray. Goal (issue 36): within 1.15x, missed. On the machine of 2026-12-14 (stop 25, a first-generation Zen) it was 6.01 M and 3.88 M against 4.15 and 2.76 here, 1.45x and 1.40x.\n");
     md
 }
 
