@@ -657,7 +657,7 @@ fn mis_section(
     let listed: Vec<String> = all.iter().map(|(s, r)| format!("{s} {r:.3}")).collect();
     let _ = writeln!(
         md,
-        "MSE ratio H-function / Lambert at equal time: {} (above 1: the default wins; `paper` and `spheres` from their equal-time sections). Any deterministic pdf keeps the estimate unbiased (the walk samples, the pdf only weighs the strategies); the H-function lobe under-claims what the walk samples, which leaves too much weight to light sampling.\n",
+        "MSE ratio H-function / Lambert at equal time: {} (above 1: the default wins; `paper` and `spheres` from their equal-time sections). Any deterministic pdf keeps the estimate unbiased (the walk samples, the pdf only weighs the strategies); the Lambert lobe integrates to 1 at every roughness, the H-function lobe to about 0.006, 0.09 and 0.9 at alpha 0.15, 0.5 and 1 (at mu_i = 0.5), and it weights grazing directions where Lambert weights the normal; which of these wins the scenes is measured here, not derived.\n",
         listed.join(", ")
     );
 

@@ -57,8 +57,10 @@ pub enum MisPdf {
     HFunction,
     /// Single-bounce VNDF pdf plus `cos(theta_o) / pi`: the default, lower noise at equal
     /// time than the H-function lobe on the `mis`, `paper` and `spheres` scenes
-    /// (`docs/RESULTS.md`; the lobe under-claims what the walk samples, which leaves
-    /// too much weight to light sampling where the multiple bounces carry the value).
+    /// (`docs/RESULTS.md`). This lobe integrates to 1 at every roughness, the H-function
+    /// lobe to about 0.006, 0.09 and 0.9 at alpha 0.15, 0.5 and 1 (`mu_i = 0.5`), and that
+    /// one weights grazing directions where this one weights the normal; which of these
+    /// wins the scenes is measured, not derived.
     #[default]
     Lambert,
 }
