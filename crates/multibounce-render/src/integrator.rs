@@ -327,26 +327,35 @@ impl Clocks {
     /// instructions per call in one measurement).
     #[inline(always)]
     fn bsdf_start(&mut self) -> Option<Instant> {
-        self.bsdf += 1;
-        self.bsdf.is_multiple_of(256).then(Instant::now)
+        Self::start(&mut self.bsdf)
     }
 
     #[inline(always)]
     fn bsdf_end(&self, work: &mut Work, start: Option<Instant>) {
+        Self::end(&mut work.brdf_nanos, self.clock, start);
+    }
+
+    /// Counts a call; the clock reading where this one is timed.
+    #[inline(always)]
+    fn start(counter: &mut u32) -> Option<Instant> {
+        *counter += 1;
+        counter.is_multiple_of(256).then(Instant::now)
+    }
+
+    /// Adds a timed call's time, scaled by 256, less the clock's own cost.
+    #[inline(always)]
+    fn end(nanos: &mut u64, clock: u64, start: Option<Instant>) {
         if let Some(t) = start {
-            work.brdf_nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(self.clock);
+            *nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
         }
     }
 
     #[inline(always)]
     fn timed<T>(counter: &mut u32, nanos: &mut u64, clock: u64, f: impl FnOnce() -> T) -> T {
-        *counter += 1;
         // One call site of `f`, so that it inlines.
-        let start = counter.is_multiple_of(256).then(Instant::now);
+        let start = Self::start(counter);
         let r = f();
-        if let Some(t) = start {
-            *nanos += 256 * (t.elapsed().as_nanos() as u64).saturating_sub(clock);
-        }
+        Self::end(nanos, clock, start);
         r
     }
 }
@@ -411,9 +420,10 @@ impl Vertex<'_> {
 
 /// The light sample of next-event estimation at a vertex (pbrt-v4's `SampleLd`): one
 /// light chosen uniformly and sampled with the vertex's values `smp`; `None` where it
-/// cannot contribute (no sample, no radiance, or behind an opaque surface).
+/// cannot contribute (no sample, no radiance, or behind an opaque surface); with the
+/// cosine of its direction to the shading normal.
 #[inline(always)]
-fn light_sample(scene: &Scene, colours: &impl Colours, v: &Vertex, smp: &VertexSamples) -> Option<LightSample> {
+fn light_sample(scene: &Scene, colours: &impl Colours, v: &Vertex, smp: &VertexSamples) -> Option<(LightSample, f32)> {
     let n = scene.lights.len();
     let li = ((smp.light * n as f32) as usize).min(n - 1);
     let frame = &v.shaded.frame;
@@ -422,7 +432,7 @@ fn light_sample(scene: &Scene, colours: &impl Colours, v: &Vertex, smp: &VertexS
     let cos_l = ls.dir.dot(frame.n);
     let transmits = v.shaded.bsdf.flags().contains(BsdfFlags::TRANSMISSION);
     let faces = transmits || (cos_l > 0.0 && ls.dir.dot(v.ng) > 0.0);
-    (faces && ls.li_over_pdf.max_element() > 0.0).then_some(ls)
+    (faces && ls.li_over_pdf.max_element() > 0.0).then_some((ls, cos_l))
 }
 
 /// Next-event estimation's contribution (without the path throughput) for the light
@@ -433,7 +443,7 @@ fn light_sample(scene: &Scene, colours: &impl Colours, v: &Vertex, smp: &VertexS
 fn shade_light(
     scene: &Scene,
     v: &Vertex,
-    ls: &LightSample,
+    (ls, cos_l): &(LightSample, f32),
     (f, bsdf_pdf): (Rgb, f32),
     clocks: &mut Clocks,
     work: &mut Work,
@@ -447,7 +457,7 @@ fn shade_light(
         return Rgb::ZERO;
     }
     let w = ls.pdf.map_or(1.0, |p| mis(p, bsdf_pdf));
-    f * ls.li_over_pdf * (ls.dir.dot(v.shaded.frame.n).abs() * w)
+    f * ls.li_over_pdf * (cos_l.abs() * w)
 }
 
 /// One path through pixel `(x, y)`, pass `pass`: its radiance times the filter sample's
@@ -559,7 +569,7 @@ fn trace(
         let sampled = match &light {
             Some(ls) => {
                 let start = clocks.bsdf_start();
-                let (fp, bs) = v.shaded.eval_pdf_sample(ls.dir, u, mode, &mut bsdf_rng);
+                let (fp, bs) = v.shaded.eval_pdf_sample(ls.0.dir, u, mode, &mut bsdf_rng);
                 clocks.bsdf_end(work, start);
                 radiance += beta * shade_light(scene, &v, ls, fp, &mut clocks, work);
                 bs

@@ -163,10 +163,9 @@ impl Setup {
     /// thread.
     #[must_use]
     pub fn measure(&self) -> Vec<(&'static str, Simd, usize, usize, f64, f64)> {
-        let mut walks = vec![(self.bvh.simd(), self.bvh.clone())];
-        if self.bvh.simd() != Simd::Portable {
-            walks.push((Simd::Portable, self.bvh.clone().with_simd(Simd::Portable)));
-        }
+        let portable = (self.bvh.simd() != Simd::Portable).then(|| self.bvh.clone().with_simd(Simd::Portable));
+        let walks: Vec<(Simd, &Bvh)> =
+            std::iter::once((self.bvh.simd(), &self.bvh)).chain(portable.iter().map(|b| (Simd::Portable, b))).collect();
         let mut out = Vec::new();
         for (label, rays) in [("primary", &self.primary), ("secondary", &self.secondary)] {
             let mut best = vec![(f64::INFINITY, 0usize, 0.0f64); walks.len()];
@@ -184,12 +183,4 @@ impl Setup {
         }
         out
     }
-}
-
-/// Best of `passes` (the machine is shared): (seconds, hits, mean hit distance).
-#[must_use]
-pub fn best_of(bvh: &Bvh, prims: &[Primitive], rays: &[Ray], passes: usize) -> (f64, usize, f64) {
-    (0..passes.max(1))
-        .map(|_| shoot(bvh, prims, rays))
-        .fold((f64::INFINITY, 0, 0.0), |a, b| if b.0 < a.0 { b } else { a })
 }

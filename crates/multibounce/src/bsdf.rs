@@ -251,13 +251,17 @@ mod sealed {
             u: SampleValues,
             mode: TransportMode,
             rng: &mut Stream,
-        ) -> ((Rgb, f32), Option<BsdfSample>) {
+        ) -> super::EvalPdfSample {
             (self.eval_pdf_local(wi, wl, mode, rng), self.sample_local(wi, u, mode, rng))
         }
     }
 }
 
 pub(crate) use sealed::LocalModel;
+
+/// What a path vertex's one call returns ([`Bsdf::eval_pdf_sample_with`]): `f` and the
+/// MIS pdf for the light's direction, and the sample of the next direction.
+pub type EvalPdfSample = ((Rgb, f32), Option<BsdfSample>);
 
 /// A BSDF in the local shading frame (normal +z), checked: every model of this library and
 /// every material of the renderer, as the integrator, the C API, the Python package and
@@ -341,7 +345,7 @@ pub trait Bsdf: Send + Sync {
         u: SampleValues,
         mode: TransportMode,
         rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>);
+    ) -> EvalPdfSample;
 
     /// Samples `wo` for radiance transport.
     fn sample(&self, wi: Vec3, u: SampleValues, rng: &mut Stream) -> Option<BsdfSample> {
@@ -411,7 +415,7 @@ impl<T: LocalModel> Bsdf for T {
         u: SampleValues,
         mode: TransportMode,
         rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>) {
+    ) -> EvalPdfSample {
         if !self.accepts(wi, wl) || !u.is_valid() {
             return (self.eval_pdf_with(wi, wl, mode, rng), self.sample_with(wi, u, mode, rng));
         }

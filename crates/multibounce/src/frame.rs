@@ -1,7 +1,7 @@
 //! The shading frame (normal and tangent) and a BSDF placed in it ([`Shaded`]): what a
 //! renderer holds at a scattering vertex, with world-space directions.
 
-use crate::bsdf::{Bsdf, BsdfSample, SampleValues, TransportMode};
+use crate::bsdf::{Bsdf, BsdfSample, EvalPdfSample, SampleValues, TransportMode};
 use crate::sampling::Stream;
 use crate::spectrum::Rgb;
 use glam::Vec3;
@@ -95,30 +95,23 @@ impl<'a> Shaded<'a> {
     /// [`Shaded::eval_pdf`] for the world-space `wl` and [`Shaded::sample`] in one call
     /// ([`Bsdf::eval_pdf_sample_with`]: the model shares what it can between them).
     #[inline]
-    pub fn eval_pdf_sample(
-        &self,
-        wl: Vec3,
-        u: SampleValues,
-        mode: TransportMode,
-        rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>) {
+    pub fn eval_pdf_sample(&self, wl: Vec3, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> EvalPdfSample {
         let (fp, s) = self.bsdf.eval_pdf_sample_with(self.wi, self.frame.to_local(wl), u, mode, rng);
-        (
-            fp,
-            s.map(|mut s| {
-                s.wo = self.frame.to_world(s.wo);
-                s
-            }),
-        )
+        (fp, s.map(|s| self.in_world(s)))
     }
 
     /// A sampled direction, returned in world space (its weight, pdf and `eta` as the
     /// BSDF gives them).
     #[inline]
     pub fn sample(&self, u: SampleValues, mode: TransportMode, rng: &mut Stream) -> Option<BsdfSample> {
-        let mut s = self.bsdf.sample_with(self.wi, u, mode, rng)?;
+        self.bsdf.sample_with(self.wi, u, mode, rng).map(|s| self.in_world(s))
+    }
+
+    /// A sample with its direction in world space.
+    #[inline]
+    fn in_world(&self, mut s: BsdfSample) -> BsdfSample {
         s.wo = self.frame.to_world(s.wo);
-        Some(s)
+        s
     }
 }
 

@@ -46,7 +46,7 @@ pub mod tables;
 #[doc(hidden)]
 pub mod testing;
 
-pub use bsdf::{Bsdf, BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
+pub use bsdf::{Bsdf, BsdfFlags, BsdfSample, EvalPdfSample, Params, SampleValues, TransportMode};
 pub use error::ParamError;
 pub use fresnel::Fresnel;
 pub use microfacet::{Distribution, Microfacet};

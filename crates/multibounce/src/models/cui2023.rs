@@ -37,7 +37,7 @@
 //! All are unbiased for the Smith multiple-scattering model truncated at K bounces.
 
 use crate::bsdf::LocalModel;
-use crate::bsdf::{BsdfFlags, BsdfSample, Params, SampleValues, TransportMode};
+use crate::bsdf::{BsdfFlags, BsdfSample, EvalPdfSample, Params, SampleValues, TransportMode};
 use crate::models::position_free::{
     Estimator, PathTerm, Sampler, Step, eval_bdpt, eval_mis, eval_pt, random_walk_from, random_walk_sample, sample_walk,
 };
@@ -106,9 +106,7 @@ impl Cui2023 {
     pub fn new(params: Params) -> Self {
         Self { params, pdf: MisPdf::default(), estimator: Estimator::default(), sampler: Sampler::Walk }
     }
-}
 
-impl Cui2023 {
     /// The MIS pdf for upward `wi`, `wo` with `Lambda(wi) = lambda_i`: the VNDF pdf
     /// `D(h) G1(wi) / (4 cos_i)` (`h` the half vector) plus the multiple-bounce lobe.
     #[inline]
@@ -188,7 +186,6 @@ impl LocalModel for Cui2023 {
     fn eval_local(&self, wi: Vec3, wo: Vec3, _: TransportMode, rng: &mut Stream, orders: &mut [Rgb]) -> Rgb {
         let p = &self.params;
         let small = p.max_bounces() <= SMALL_CAP as u32;
-        let lambda_i = p.microfacet.lambda_unsigned(wi);
         // The paper's setting is its own estimator; an explicit bdpt stays bdpt.
         let estimator = match (self.estimator, self.sampler) {
             (Estimator::Mis, Sampler::Paper) => Estimator::Pt,
@@ -197,8 +194,12 @@ impl LocalModel for Cui2023 {
         match (estimator, small) {
             (Estimator::Pt, true) => eval_pt::<SegmentTerm<SMALL_CAP>>(p, self.sampler, wi, wo, rng, orders),
             (Estimator::Pt, false) => eval_pt::<SegmentTerm<MAX_BOUNCES>>(p, self.sampler, wi, wo, rng, orders),
-            (Estimator::Mis, true) => eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, lambda_i, None, rng, orders).0,
-            (Estimator::Mis, false) => eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, lambda_i, None, rng, orders).0,
+            (Estimator::Mis, true) => {
+                eval_mis::<SegmentTerm<SMALL_CAP>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
+            }
+            (Estimator::Mis, false) => {
+                eval_mis::<SegmentTerm<MAX_BOUNCES>>(p, wi, wo, p.microfacet.lambda_unsigned(wi), None, rng, orders).0
+            }
             (Estimator::Bdpt, true) => {
                 eval_bdpt::<SegmentTerm<{ SMALL_CAP + 1 }>, { SMALL_CAP + 1 }>(p, wi, wo, rng, orders)
             }
@@ -233,7 +234,7 @@ impl LocalModel for Cui2023 {
         u: SampleValues,
         mode: TransportMode,
         rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>) {
+    ) -> EvalPdfSample {
         let p = &self.params;
         if self.estimator != Estimator::Mis || self.sampler != Sampler::Walk {
             return (self.eval_pdf_local(wi, wl, mode, rng), self.sample_local(wi, u, mode, rng));

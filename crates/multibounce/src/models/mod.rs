@@ -20,7 +20,7 @@ pub use single::Single;
 pub use tabulated::Tabulated;
 pub use wang2022::Wang2022;
 
-use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, LocalModel, Params, SampleValues, TransportMode};
+use crate::bsdf::{Bsdf, BsdfFlags, BsdfSample, EvalPdfSample, LocalModel, Params, SampleValues, TransportMode};
 use crate::error::ParamError;
 use crate::fresnel::Fresnel;
 use crate::sampling::Stream;
@@ -425,7 +425,7 @@ impl LocalModel for Model {
         u: SampleValues,
         mode: TransportMode,
         rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>) {
+    ) -> EvalPdfSample {
         with_model!(self, m => m.eval_pdf_sample_local(wi, wl, u, mode, rng))
     }
 }
@@ -460,7 +460,7 @@ impl<T: LocalModel + ?Sized> LocalModel for Arc<T> {
         u: SampleValues,
         mode: TransportMode,
         rng: &mut Stream,
-    ) -> ((Rgb, f32), Option<BsdfSample>) {
+    ) -> EvalPdfSample {
         (**self).eval_pdf_sample_local(wi, wl, u, mode, rng)
     }
 }
