@@ -208,10 +208,11 @@ impl Bvh8 {
         // The near plane of each axis: the box's min for a positive direction, else its max.
         // Plane `2 axis` is the min, `2 axis + 1` the max; group `h` of a plane is at
         // `plane * H + h`.
-        let near_plane = |axis: usize, negative: bool| (2 * axis + usize::from(negative)) * H;
-        let far_plane = |axis: usize, negative: bool| (2 * axis + usize::from(!negative)) * H;
-        let (nx, ny, nz) = (near_plane(0, inv.x < 0.0), near_plane(1, inv.y < 0.0), near_plane(2, inv.z < 0.0));
-        let (fx, fy, fz) = (far_plane(0, inv.x < 0.0), far_plane(1, inv.y < 0.0), far_plane(2, inv.z < 0.0));
+        let negative = inv.is_negative_bitmask() as usize;
+        let near_plane = |axis: usize| (2 * axis + (negative >> axis & 1)) * H;
+        let far_plane = |axis: usize| (2 * axis + 1 - (negative >> axis & 1)) * H;
+        let (nx, ny, nz) = (near_plane(0), near_plane(1), near_plane(2));
+        let (fx, fy, fz) = (far_plane(0), far_plane(1), far_plane(2));
         // The far distances are widened by a few ulps so that rounding never culls a box
         // the ray grazes.
         let widen = 1.0 + 4.0 * f32::EPSILON;
@@ -220,14 +221,17 @@ impl Bvh8 {
         let rays = AVX.then(|| unsafe { avx::Rays::new(inv, oi, [nx, ny, nz], [fx, fy, fz]) });
         let (mut top, mut t_max, mut best, mut current) = (0usize, t_max, None, 0u32);
         loop {
-            let node = &self.nodes[current as usize];
+            debug_assert!((current as usize) < self.nodes.len(), "child indices come from `build`");
+            // SAFETY: `build` made every child index from `nodes.len()`.
+            let node = unsafe { self.nodes.get_unchecked(current as usize) };
             let p = &node.planes;
-            let mut t0 = [Vec4::ZERO; H];
+            // Entry distances of the eight boxes.
+            let mut ts = [0.0f32; W];
             let (mut hits, mut leaves) = (0u32, 0u32);
             #[cfg(target_arch = "x86_64")]
             if let Some(r) = &rays {
                 // SAFETY: as for `rays`.
-                (hits, t0) = unsafe { r.test(node, t_max, widen) };
+                hits = unsafe { r.test(node, t_max, widen, &mut ts) };
             }
             for h in 0..H {
                 if !AVX || cfg!(not(target_arch = "x86_64")) {
@@ -236,13 +240,14 @@ impl Bvh8 {
                         .min(p[fy + h] * iy - oy)
                         .min((p[fz + h] * iz - oz).min(Vec4::splat(t_max)));
                     hits |= a.cmple(b * widen).bitmask() << (4 * h);
-                    t0[h] = a;
+                    ts[4 * h..4 * h + 4].copy_from_slice(&a.to_array());
                 }
                 // Leaf lanes have the top bit of `child` set (so do empty ones, never hit).
                 let c = Vec4::from_array(std::array::from_fn(|k| f32::from_bits(node.child[4 * h + k])));
                 leaves |= c.is_negative_bitmask() << (4 * h);
             }
             let mut mask = hits & leaves;
+            let t_node = t_max;
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -254,20 +259,17 @@ impl Bvh8 {
                     }
                 }
             }
-            // The inner children still before the nearest hit, nearest walked next and the
-            // others pushed farthest first.
-            let mut before = 0u32;
-            for (h, t) in t0.iter().enumerate() {
-                before |= t.cmple(Vec4::splat(t_max)).bitmask() << (4 * h);
-            }
-            let mut mask = hits & before & !leaves;
-            if mask != 0 {
-                // Entry distances read from one array (lanes read out of the `Vec4`s as
-                // needed: 3.75 / 2.39 M rays/s on the traversal benchmark, not 4.1 / 2.75).
-                let mut ts = [0.0f32; W];
-                for (h, t) in t0.iter().enumerate() {
-                    ts[4 * h..4 * h + 4].copy_from_slice(&t.to_array());
+            // The inner children still before the nearest hit (a hit box's entry is within
+            // `t_node` times `widen`: only a leaf's hit culls more), nearest walked next
+            // and the others pushed farthest first.
+            let mut mask = hits & !leaves;
+            if t_max < t_node {
+                for h in 0..H {
+                    let t = Vec4::from_slice(&ts[4 * h..4 * h + 4]);
+                    mask &= !(t.cmpgt(Vec4::splat(t_max)).bitmask() << (4 * h));
                 }
+            }
+            if mask != 0 {
                 let entry = |lane: usize| ts[lane];
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -279,8 +281,7 @@ impl Bvh8 {
                 mask &= mask - 1;
                 if mask == 0 {
                     let (near, far) = if entry(first) <= entry(second) { (first, second) } else { (second, first) };
-                    stack[top].write((node.child[far], entry(far)));
-                    top += 1;
+                    push(stack, &mut top, (node.child[far], entry(far)));
                     current = node.child[near];
                     continue;
                 }
@@ -302,8 +303,7 @@ impl Bvh8 {
                     n += 1;
                 }
                 for &e in &inner[..n - 1] {
-                    stack[top].write(e);
-                    top += 1;
+                    push(stack, &mut top, e);
                 }
                 current = inner[n - 1].0;
                 continue;
@@ -314,8 +314,9 @@ impl Bvh8 {
                     return best;
                 }
                 top -= 1;
-                // SAFETY: the entries below the old `top` were all written above.
-                let e = unsafe { stack[top].assume_init() };
+                // SAFETY: `top` is below the length (`push`), and the entries below the old
+                // `top` were all written there.
+                let e = unsafe { stack.get_unchecked(top).assume_init() };
                 if e.1 <= t_max {
                     break e.0;
                 }
@@ -325,16 +326,28 @@ impl Bvh8 {
     }
 }
 
+/// Writes `e` at `top` and moves `top` up.
+///
+/// A walk pushes at most `W - 1` entries for each node level above the one it is at (it
+/// goes down after pushing, and pops back only to a child of a node it pushed from), so
+/// with a stack of [`stack_size`]`(depth)` `top` stays within it.
+#[inline(always)]
+fn push(stack: &mut [MaybeUninit<(u32, f32)>], top: &mut usize, e: (u32, f32)) {
+    debug_assert!(*top < stack.len(), "a stack of at least stack_size(depth)");
+    // SAFETY: `top` is below the length (above).
+    unsafe { stack.get_unchecked_mut(*top) }.write(e);
+    *top += 1;
+}
+
 /// The node test in one group of eight AVX lanes with fused multiply-subtracts, for
 /// CPUs with AVX2 and FMA (chosen at run time: the default build stays portable).
 #[cfg(target_arch = "x86_64")]
 mod avx {
     use super::{H, Node8};
-    use glam::{Vec3A, Vec4};
+    use glam::Vec3A;
     use std::arch::x86_64::{
-        __m256, _CMP_LE_OQ, _mm256_castps256_ps128, _mm256_cmp_ps, _mm256_extractf128_ps, _mm256_fmsub_ps,
-        _mm256_load_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps,
-        _mm256_setzero_ps,
+        __m256, _CMP_LE_OQ, _mm256_cmp_ps, _mm256_fmsub_ps, _mm256_load_ps, _mm256_max_ps, _mm256_min_ps,
+        _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
     };
 
     // The two groups of four lanes of a plane are one aligned group of eight.
@@ -366,14 +379,14 @@ mod avx {
         }
 
         /// The slab test of the node's eight boxes before `t_max` (far distances times
-        /// `widen`): the mask of boxes hit and the entry distances. The same test as the
-        /// SSE one but for the rounding of `plane * inv - o * inv`, once here, twice there
-        /// (the widening covers both).
+        /// `widen`): the mask of boxes hit, with their entry distances written to `ts`.
+        /// The same test as the SSE one but for the rounding of `plane * inv - o * inv`,
+        /// once here, twice there (the widening covers both).
         ///
         /// # Safety
         /// The CPU has AVX2 and FMA.
         #[inline(always)]
-        pub(super) unsafe fn test(&self, node: &Node8, t_max: f32, widen: f32) -> (u32, [Vec4; H]) {
+        pub(super) unsafe fn test(&self, node: &Node8, t_max: f32, widen: f32, ts: &mut [f32; 8]) -> u32 {
             // SAFETY: the caller's; planes `i * H .. i * H + 2` are 32 aligned bytes of
             // the 64-aligned node.
             unsafe {
@@ -388,8 +401,8 @@ mod avx {
                     _mm256_min_ps(t(f[0], 0), t(f[1], 1)),
                     _mm256_min_ps(t(f[2], 2), _mm256_set1_ps(t_max)),
                 );
-                let hits = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(a, _mm256_mul_ps(b, _mm256_set1_ps(widen))));
-                (hits as u32, [Vec4::from(_mm256_castps256_ps128(a)), Vec4::from(_mm256_extractf128_ps::<1>(a))])
+                _mm256_storeu_ps(ts.as_mut_ptr(), a);
+                _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(a, _mm256_mul_ps(b, _mm256_set1_ps(widen)))) as u32
             }
         }
     }

@@ -141,13 +141,22 @@ impl Packed4 {
     }
 
     /// [`Packed4::distance`] among the groups of one leaf.
+    ///
+    /// # Safety
+    /// `runs` was returned by [`Packed4::add`] on this set of groups (it is not bounds
+    /// checked: 3 % of a ray on the traversal benchmark).
     #[inline(always)]
-    pub(crate) fn leaf_distance(&self, runs: Runs, o: Vec3A, d: Vec3A, t_max: f32, any: bool) -> Option<Found> {
-        let run = |w: u32| {
-            let first = (w & FIRST) as usize;
-            first..first + (w >> 28) as usize
-        };
-        search(&self.triangles[run(runs[0])], &self.spheres[run(runs[1])], o, d, t_max, any)
+    pub(crate) unsafe fn leaf_distance(&self, runs: Runs, o: Vec3A, d: Vec3A, t_max: f32, any: bool) -> Option<Found> {
+        /// The groups `w` names (made by [`Packed4::add`] on `all`: within it).
+        #[inline(always)]
+        fn run<G>(all: &[G], w: u32) -> &[G] {
+            let (first, count) = ((w & FIRST) as usize, (w >> 28) as usize);
+            debug_assert!(first + count <= all.len(), "runs made by `add`");
+            // SAFETY: the caller's: `add` made `w` for groups it had pushed onto `all`,
+            // which only grows.
+            unsafe { all.get_unchecked(first..first + count) }
+        }
+        search(run(&self.triangles, runs[0]), run(&self.spheres, runs[1]), o, d, t_max, any)
     }
 }
 
