@@ -27,8 +27,13 @@ const EMPTY: u32 = u32::MAX;
 /// Set in `child` for a leaf, whose first payload word is the rest.
 const LEAF: u32 = 1 << 31;
 
-/// The most primitives a leaf holds: one group of four for the tests.
-pub(crate) const LEAF_PRIMITIVES: u32 = 4;
+/// The most primitives a leaf holds: two groups of four for the tests, which the AVX2 walk
+/// tests as one group of eight lanes. Against leaves of four (one group), on the traversal
+/// benchmark, the AVX2 walk takes 0.98x the instructions per primary ray and 0.97x per
+/// secondary ray, and shoots 1.07-1.20x the primary and 0.97-1.14x the secondary rays per
+/// second (three interleaved rounds: fewer nodes to load); the portable walk, which tests
+/// the two groups one after the other, takes about 1.03x the instructions.
+pub(crate) const LEAF_PRIMITIVES: u32 = 8;
 
 /// Groups of four child lanes in a node (a node has `4 H` children; any `H >= 1` works).
 const H: usize = 2;

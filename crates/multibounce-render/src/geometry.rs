@@ -423,9 +423,16 @@ impl Bvh {
             d,
             t_max,
             any,
-            // SAFETY: `build` gave each leaf the runs that `groups.add` returned.
+            // SAFETY: `build` gave each leaf the runs that `groups.add` returned (and with
+            // `AVX` the caller has AVX2).
             #[inline(always)]
-            |runs, t| unsafe { self.groups.leaf_distance(runs, o, d, t, any) },
+            |runs, t| unsafe {
+                #[cfg(target_arch = "x86_64")]
+                if AVX {
+                    return self.groups.leaf_distance_avx(runs, o, d, t, any);
+                }
+                self.groups.leaf_distance(runs, o, d, t, any)
+            },
         )
     }
 
@@ -568,9 +575,13 @@ mod bvh_tests {
             let portable = fixed.clone().with_simd(Simd::Portable);
             let heap_portable = heap.clone().with_simd(Simd::Portable);
             for ray in &rays {
-                let bits =
-                    |b: &Bvh| b.distance(ray, f32::INFINITY, false).map(|(i, t, u)| (i, t.to_bits(), u.x.to_bits()));
-                assert_eq!(bits(&fixed), bits(&portable), "{n} primitives: the two walks differ");
+                for any in [false, true] {
+                    let bits = |b: &Bvh| {
+                        b.distance(ray, f32::INFINITY, any)
+                            .map(|(i, t, u)| (i, t.to_bits(), u.x.to_bits(), u.y.to_bits()))
+                    };
+                    assert_eq!(bits(&fixed), bits(&portable), "{n} primitives: the two walks differ");
+                }
             }
             let mut found = 0;
             for bvh in [&fixed, &heap, &portable, &heap_portable] {
