@@ -417,7 +417,7 @@ impl Bvh {
             // A tree of one node: testing every primitive is cheaper than the node test.
             return self.groups.distance(o, d, t_max, any);
         }
-        // The leaf test inlined into the walk: 1.07x the rays per second of a call.
+        // The leaf test inlined into the walk: 1.05-1.1x the rays per second of a call.
         self.walk::<_, AVX>(
             o,
             d,
