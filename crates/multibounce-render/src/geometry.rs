@@ -251,8 +251,8 @@ impl Packed {
 }
 
 /// Bounding volume hierarchy over primitives (or boxes): an eight-wide tree of uncompressed
-/// nodes (`bvh8.rs`) built from obvhs's binary PLOC tree, its leaves (at most four
-/// primitives) tested four at a time (`wide.rs`).
+/// nodes (`bvh8.rs`) built from obvhs's binary PLOC tree, its leaves (at most eight
+/// primitives) tested four at a time (`wide.rs`; a leaf's eight triangles at once with AVX2).
 ///
 /// Only boxes that can be hit (finite, `min <= max`) enter the tree. A walk's stack is a
 /// fixed array for trees of at most 48 levels and is sized to the tree on the heap for
