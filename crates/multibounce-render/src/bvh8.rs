@@ -186,6 +186,10 @@ impl Bvh8 {
     /// [`stack_size`]`(self.depth())` entries (uninitialised: a walk reads only what it
     /// wrote, and zeroing it cost 3 % of a query).
     ///
+    /// # Panics
+    /// If `stack` is shorter than that (a bug of the caller's: the entries are written
+    /// without bounds checks, so the length is checked once per walk).
+    ///
     /// With `AVX`, the eight boxes are tested in one AVX lane group with fused
     /// multiply-subtracts ([`avx::Rays`]); callers pass `true` only from code compiled
     /// for AVX2 and FMA on a CPU that has them (`geometry::Bvh::distance` checks).
@@ -202,7 +206,8 @@ impl Bvh8 {
         if self.nodes.is_empty() || !(t_max > 0.0) {
             return None;
         }
-        debug_assert!(stack.len() >= stack_size(self.depth), "a stack of at least stack_size(depth)");
+        // Checked in every build: `push` writes without bounds checks on the strength of it.
+        assert!(stack.len() >= stack_size(self.depth), "a stack of at least stack_size(depth)");
         // A zero direction component becomes a tiny one of the same sign, so that no slab
         // distance is 0 * inf.
         let tiny = |c: f32| if c.abs() < 1e-20 { 1e-20f32.copysign(c) } else { c };
@@ -339,7 +344,7 @@ impl Bvh8 {
 #[inline(always)]
 fn push(stack: &mut [MaybeUninit<(u32, f32)>], top: &mut usize, e: (u32, f32)) {
     debug_assert!(*top < stack.len(), "a stack of at least stack_size(depth)");
-    // SAFETY: `top` is below the length (above).
+    // SAFETY: `top` is below the length (above; `walk` checks the stack's length).
     unsafe { stack.get_unchecked_mut(*top) }.write(e);
     *top += 1;
 }
