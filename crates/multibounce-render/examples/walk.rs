@@ -1,21 +1,11 @@
 //! One walk of the traversal benchmark's rays, for profiles and A/B timings:
 //! `cargo run --release -p multibounce-render --example walk -- [PASSES] [primary|secondary]`
 //! prints the best of `PASSES` (default 5) passes in million rays per second for the walk
-//! this CPU gets (each ray's nearest hit, as `traversal::shoot`). Unlike the benchmark it
+//! this CPU gets (each ray's nearest hit, `traversal::shoot`). Unlike the benchmark it
 //! builds one tree and runs one walk, so `valgrind --tool=callgrind
-//! --toggle-collect='*shoot_rays*'` counts the instructions of one pass alone.
+//! --toggle-collect='*traversal*shoot*'` counts the instructions of one pass alone.
 
-use multibounce_render::geometry::{Bvh, Ray};
 use multibounce_render::traversal;
-use std::time::Instant;
-
-/// One pass: seconds and hits.
-#[inline(never)]
-fn shoot_rays(bvh: &Bvh, rays: &[Ray]) -> (f64, usize) {
-    let start = Instant::now();
-    let hits = rays.iter().filter(|r| bvh.distance(r, f32::INFINITY, false).is_some()).count();
-    (start.elapsed().as_secs_f64(), hits)
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -39,7 +29,7 @@ fn main() {
         }
         let (mut best, mut hits) = (f64::INFINITY, 0);
         for _ in 0..passes {
-            let (secs, h) = shoot_rays(&s.bvh, rays);
+            let (secs, h, _) = traversal::shoot(&s.bvh, rays);
             (best, hits) = (best.min(secs), h);
         }
         println!(

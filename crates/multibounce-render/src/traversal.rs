@@ -125,8 +125,10 @@ pub fn diffuse_rays(bvh: &Bvh, prims: &[Primitive], primary: &[Ray], seed: u64) 
 /// ([`Primitive::hit_at`]: position and normals, from the mesh) is not timed, as the Embree
 /// program does not read its mesh back either. With it, the primary rays took 1.3x as long
 /// (it reads each hit's triangle from a second array of 130 MB: a cache miss per hit), the
-/// secondary rays (5 % of them hit) 1.0-1.1x.
+/// secondary rays (5 % of them hit) 1.0-1.1x. Never inlined, so that a profile can count
+/// one pass alone (`examples/walk.rs`).
 #[must_use]
+#[inline(never)]
 pub fn shoot(bvh: &Bvh, rays: &[Ray]) -> (f64, usize, f64) {
     let start = Instant::now();
     let (mut hits, mut sum_t) = (0usize, 0.0f64);
@@ -144,7 +146,6 @@ pub fn shoot(bvh: &Bvh, rays: &[Ray]) -> (f64, usize, f64) {
 pub struct Setup {
     pub vertices: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
-    pub prims: Vec<Primitive>,
     pub bvh: Bvh,
     pub build_seconds: f64,
     pub primary: Vec<Ray>,
@@ -162,7 +163,7 @@ impl Setup {
         let build_seconds = start.elapsed().as_secs_f64();
         let primary = camera_rays(side, side);
         let secondary = diffuse_rays(&bvh, &prims, &primary, 16);
-        Self { vertices, triangles, prims, bvh, build_seconds, primary, secondary }
+        Self { vertices, triangles, bvh, build_seconds, primary, secondary }
     }
 
     /// `(rays, simd, count, hits, mean hit distance, M rays/s)` for the primary and the
