@@ -23,6 +23,7 @@ fn main() {
         std::process::exit(2);
     }
     let s = traversal::Setup::new(8, 1024);
+    println!("{} triangles; BVH build {:.2} s (one thread)", s.triangles.len(), s.build_seconds);
     for (which, rays) in [("primary", &s.primary), ("secondary", &s.secondary)] {
         if only.is_some_and(|o| o != which) {
             continue;

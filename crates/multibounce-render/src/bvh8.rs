@@ -48,6 +48,28 @@ pub(crate) const fn stack_size(depth: usize) -> usize {
     (W - 1) * depth + 1
 }
 
+/// The near and far plane of each axis (`[near x, near y, near z, far x, far y, far z]`,
+/// as indices of a node's first group of the plane) for each sign mask of a direction
+/// (bit `axis` set: negative). The near plane is the box's min for a positive direction,
+/// else its max; plane `2 axis` is the min, `2 axis + 1` the max, and group `h` of a plane
+/// is at `plane * H + h`. A table read instead of the arithmetic: 6 fewer instructions
+/// per ray (0.7 %).
+const PLANES: [[usize; 6]; 8] = {
+    let mut t = [[0; 6]; 8];
+    let mut negative = 0;
+    while negative < 8 {
+        let mut axis = 0;
+        while axis < 3 {
+            let bit = negative >> axis & 1;
+            t[negative][axis] = (2 * axis + bit) * H;
+            t[negative][3 + axis] = (2 * axis + 1 - bit) * H;
+            axis += 1;
+        }
+        negative += 1;
+    }
+    t
+};
+
 /// `W` children: their boxes as planes (`planes[plane * H + h]` lane k: child `4 h + k`)
 /// and what each holds.
 #[derive(Clone, Copy, Debug)]
@@ -90,8 +112,13 @@ impl Bvh8 {
         if boxes.is_empty() {
             return Self::default();
         }
+        // `medium_build` with twice its reinsertion batch (the share of nodes moved per
+        // pass of the optimiser): on the traversal benchmark 0.975x the instructions per
+        // primary ray and 0.973x per secondary ray, for 1.2-1.3x the build time (1.3 s for
+        // 1.3 M triangles); 0.2 took 0.975x / 0.967x for 2.3x the build time.
         let params = obvhs::BvhBuildParams {
             max_prims_per_leaf: per_leaf.clamp(1, LEAF_PRIMITIVES),
+            reinsertion_batch_ratio: 0.1,
             ..obvhs::BvhBuildParams::medium_build()
         };
         let b2 = obvhs::bvh2::builder::build_bvh2(boxes, params, &mut std::time::Duration::default());
@@ -215,14 +242,8 @@ impl Bvh8 {
         let oi = o * inv;
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
         let (ox, oy, oz) = (Vec4::splat(oi.x), Vec4::splat(oi.y), Vec4::splat(oi.z));
-        // The near plane of each axis: the box's min for a positive direction, else its max.
-        // Plane `2 axis` is the min, `2 axis + 1` the max; group `h` of a plane is at
-        // `plane * H + h`.
-        let negative = inv.is_negative_bitmask() as usize;
-        let near_plane = |axis: usize| (2 * axis + (negative >> axis & 1)) * H;
-        let far_plane = |axis: usize| (2 * axis + 1 - (negative >> axis & 1)) * H;
-        let (nx, ny, nz) = (near_plane(0), near_plane(1), near_plane(2));
-        let (fx, fy, fz) = (far_plane(0), far_plane(1), far_plane(2));
+        // The near and far plane of each axis, by the direction's signs.
+        let [nx, ny, nz, fx, fy, fz] = PLANES[inv.is_negative_bitmask() as usize & 7];
         // The far distances are widened by a few ulps so that rounding never culls a box
         // the ray grazes.
         let widen = 1.0 + 4.0 * f32::EPSILON;
