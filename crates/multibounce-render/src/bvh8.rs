@@ -114,8 +114,8 @@ impl Bvh8 {
         }
         // `medium_build` with twice its reinsertion batch (the share of nodes moved per
         // pass of the optimiser): on the traversal benchmark 0.975x the instructions per
-        // primary ray and 0.973x per secondary ray, for 1.2-1.3x the build time (1.3 s for
-        // 1.3 M triangles); 0.2 took 0.975x / 0.967x for 2.3x the build time.
+        // primary ray and 0.974x per secondary ray, for 1.2-1.3x the build time (1.3 s for
+        // 1.3 M triangles); 0.2 took 0.975x / 0.967x for 2.2x the build time.
         let params = obvhs::BvhBuildParams {
             max_prims_per_leaf: per_leaf.clamp(1, LEAF_PRIMITIVES),
             reinsertion_batch_ratio: 0.1,
