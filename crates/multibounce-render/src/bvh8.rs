@@ -48,12 +48,16 @@ pub(crate) const fn stack_size(depth: usize) -> usize {
     (W - 1) * depth + 1
 }
 
+/// The first group of a node's plane of `axis` (0, 1, 2): its min with `max = 0`, its
+/// max with `max = 1`; group `h` of the plane is `plane(axis, max) + h`.
+const fn plane(axis: usize, max: usize) -> usize {
+    (2 * axis + max) * H
+}
+
 /// The near and far plane of each axis (`[near x, near y, near z, far x, far y, far z]`,
-/// as indices of a node's first group of the plane) for each sign mask of a direction
-/// (bit `axis` set: negative). The near plane is the box's min for a positive direction,
-/// else its max; plane `2 axis` is the min, `2 axis + 1` the max, and group `h` of a plane
-/// is at `plane * H + h`. A table read instead of the arithmetic: 6 fewer instructions
-/// per ray (0.7 %).
+/// as [`plane`]s) for each sign mask of a direction (bit `axis` set: negative): the near
+/// plane is the box's min for a positive direction, else its max. A table read instead of
+/// the arithmetic: 6 fewer instructions per ray (0.7 %).
 const PLANES: [[usize; 6]; 8] = {
     let mut t = [[0; 6]; 8];
     let mut negative = 0;
@@ -61,8 +65,8 @@ const PLANES: [[usize; 6]; 8] = {
         let mut axis = 0;
         while axis < 3 {
             let bit = negative >> axis & 1;
-            t[negative][axis] = (2 * axis + bit) * H;
-            t[negative][3 + axis] = (2 * axis + 1 - bit) * H;
+            t[negative][axis] = plane(axis, bit);
+            t[negative][3 + axis] = plane(axis, 1 - bit);
             axis += 1;
         }
         negative += 1;
@@ -174,8 +178,8 @@ impl Bvh8 {
         let (lo, hi) = (n.aabb.min, n.aabb.max);
         let (h, l4) = (lane / 4, lane % 4);
         for (axis, (l, hh)) in [(lo.x, hi.x), (lo.y, hi.y), (lo.z, hi.z)].into_iter().enumerate() {
-            node.planes[2 * axis * H + h][l4] = l;
-            node.planes[(2 * axis + 1) * H + h][l4] = hh;
+            node.planes[plane(axis, 0) + h][l4] = l;
+            node.planes[plane(axis, 1) + h][l4] = hh;
         }
         if n.prim_count > 0 {
             let first = n.first_index as usize;
@@ -193,10 +197,8 @@ impl Bvh8 {
     fn lane_box(node: &Node8, lane: usize) -> (Vec3A, Vec3A) {
         let p = &node.planes;
         let (h, l) = (lane / 4, lane % 4);
-        (
-            Vec3A::new(p[h][l], p[2 * H + h][l], p[4 * H + h][l]),
-            Vec3A::new(p[H + h][l], p[3 * H + h][l], p[5 * H + h][l]),
-        )
+        let at = |axis: usize, max: usize| p[plane(axis, max) + h][l];
+        (Vec3A::new(at(0, 0), at(1, 0), at(2, 0)), Vec3A::new(at(0, 1), at(1, 1), at(2, 1)))
     }
 
     /// Node levels (the root alone: 1; 0 when empty).
@@ -243,6 +245,7 @@ impl Bvh8 {
         let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
         let (ox, oy, oz) = (Vec4::splat(oi.x), Vec4::splat(oi.y), Vec4::splat(oi.z));
         // The near and far plane of each axis, by the direction's signs.
+        // (`& 7`: the mask has three bits, and the index needs no bounds check.)
         let [nx, ny, nz, fx, fy, fz] = PLANES[inv.is_negative_bitmask() as usize & 7];
         // The far distances are widened by a few ulps so that rounding never culls a box
         // the ray grazes.
