@@ -87,14 +87,17 @@ struct Node8 {
     payload: [u32; W],
 }
 
+/// A node of empty lanes: every box `+inf` to `-inf`, which no ray enters.
 const BLANK: Node8 = {
     let mut planes = [Vec4::INFINITY; 6 * H];
-    let mut i = 0;
-    while i < 6 * H {
-        if (i / H) % 2 == 1 {
-            planes[i] = Vec4::NEG_INFINITY;
+    let mut axis = 0;
+    while axis < 3 {
+        let mut h = 0;
+        while h < H {
+            planes[plane(axis, 1) + h] = Vec4::NEG_INFINITY;
+            h += 1;
         }
-        i += 1;
+        axis += 1;
     }
     Node8 { planes, child: [EMPTY; W], payload: [0; W] }
 };
@@ -424,8 +427,8 @@ mod avx {
             // SAFETY: the caller's; planes `i * H .. i * H + 2` are 32 aligned bytes of
             // the 64-aligned node.
             unsafe {
-                let plane = |i: usize| _mm256_load_ps(node.planes.as_ptr().add(i).cast::<f32>());
-                let t = |i: usize, axis: usize| _mm256_fmsub_ps(plane(i), self.inv[axis], self.oi[axis]);
+                let group = |i: usize| _mm256_load_ps(node.planes.as_ptr().add(i).cast::<f32>());
+                let t = |i: usize, axis: usize| _mm256_fmsub_ps(group(i), self.inv[axis], self.oi[axis]);
                 let (n, f) = (self.near, self.far);
                 let a = _mm256_max_ps(
                     _mm256_max_ps(t(n[0], 0), t(n[1], 1)),
