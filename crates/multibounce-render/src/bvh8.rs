@@ -450,6 +450,15 @@ mod tests {
     use super::*;
     use multibounce::sampling::{stream, uniform};
 
+    /// Every lane of a blank node is the empty box, `+inf` to `-inf`, on every axis (a
+    /// max plane left at `+inf`, or a min at `-inf`, fails it).
+    #[test]
+    fn blank_lanes_are_empty_boxes() {
+        for lane in 0..W {
+            assert_eq!(Bvh8::lane_box(&BLANK, lane), (Vec3A::INFINITY, Vec3A::NEG_INFINITY), "lane {lane}");
+        }
+    }
+
     /// Random boxes, some tiny, some large, some repeated.
     fn boxes(seed: u64, n: usize) -> Vec<ObAabb> {
         let mut rng = stream(seed, 0);
